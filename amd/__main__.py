@@ -1,0 +1,7 @@
+"""``python -m amd``: see :mod:`amd.cli`."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,162 @@
+"""Amnesic averaging: a running mean that keeps weighting new samples [JW03, Sec. 4.1, Eq. 6–7].
+
+With the plain incremental mean the newest of ``n`` samples weighs ``1/n``, so after many updates a
+micro-cluster (or an IHDR cluster) can no longer move. The amnesic mean gives the newest sample the
+weight ``(1 + μ(n))/n`` with the schedule
+
+.. math::
+
+    \\mu(n) = \\begin{cases} 0 & n \\le n_1 \\\\
+              c\\,(n - n_1)/(n_2 - n_1) & n_1 < n \\le n_2 \\\\
+              c + (n - n_2)/m & n > n_2 \\end{cases}
+
+and :math:`\\bar x_n = \\frac{n-1-\\mu(n)}{n}\\bar x_{n-1} + \\frac{1+\\mu(n)}{n} x_n`. The paper prints
+``c = 2``; its values of ``n1, n2, m`` are not given, so the defaults are those of Weng's CCIPCA
+(``n1 = 20, n2 = 500, m = 1000``), where the same schedule comes from. ``μ`` is clamped to
+``n − 1`` so the weight on the old mean never turns negative (only matters for tiny ``n1``).
+
+Shared by the AVQ micro-clusters (HCGS) and the IHDR memory. Notebook: ``notebooks/03_amnesic_averaging.ipynb``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .validation import check_array, check_real
+
+__all__ = ["AmnesicSchedule", "amnesic_mu", "AmnesicMean", "AmnesicCovariance"]
+
+
+@dataclass(frozen=True)
+class AmnesicSchedule:
+    """Parameters of the amnesic function μ(n) [JW03, Eq. 7].
+
+    Parameters
+    ----------
+    n1 : float
+        Up to ``n1`` samples the mean is the plain average (μ = 0). Must satisfy ``0 ≤ n1 < n2``.
+    n2 : float
+        End of the linear ramp of μ from 0 to ``c``.
+    m : float
+        Beyond ``n2``, μ grows by ``1/m`` per sample. Must be > 0.
+    c : float
+        Height of the ramp; the paper prints 2. Must be ≥ 0.
+    """
+
+    n1: float = 20.0
+    n2: float = 500.0
+    m: float = 1000.0
+    c: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_real("n1", self.n1, low=0.0)
+        check_real("n2", self.n2, low=0.0)
+        if self.n1 >= self.n2:
+            raise ValueError(f"n1 must be smaller than n2, got n1={self.n1}, n2={self.n2}")
+        check_real("m", self.m, low=0.0, low_open=True)
+        check_real("c", self.c, low=0.0)
+
+    def mu(self, n: ArrayLike) -> np.ndarray:
+        """Return μ(n) for sample counts ``n ≥ 1`` (vectorised) [JW03, Eq. 7]."""
+        return amnesic_mu(n, self.n1, self.n2, self.m, self.c)
+
+    def new_weight(self, n: ArrayLike) -> np.ndarray:
+        """Weight ``(1 + μ(n))/n`` that the n-th sample receives in the mean [JW03, Eq. 6]."""
+        n = np.asarray(n, dtype=float)
+        return (1.0 + self.mu(n)) / n
+
+
+def amnesic_mu(n: ArrayLike, n1: float = 20.0, n2: float = 500.0, m: float = 1000.0,
+               c: float = 2.0) -> np.ndarray:
+    """The amnesic parameter μ(n) [JW03, Sec. 4.1, Eq. 7], clamped to ``n − 1``.
+
+    Parameters
+    ----------
+    n : array_like
+        Sample count(s), each ≥ 1.
+    n1, n2, m, c : float
+        Schedule parameters, see :class:`AmnesicSchedule`.
+
+    Returns
+    -------
+    numpy.ndarray
+        μ(n), same shape as ``n``.
+    """
+    n = np.asarray(n, dtype=float)
+    if np.any(~np.isfinite(n)) or np.any(n < 1):
+        raise ValueError("n must be a finite sample count >= 1")
+    ramp = c * (n - n1) / (n2 - n1)
+    tail = c + (n - n2) / m
+    mu = np.where(n <= n1, 0.0, np.where(n <= n2, ramp, tail))
+    return np.minimum(mu, n - 1.0)
+
+
+class AmnesicMean:
+    """Incremental amnesic mean of scalars or vectors [JW03, Sec. 4.1, Eq. 6].
+
+    Parameters
+    ----------
+    shape : tuple of int
+        Shape of one sample (``()`` for scalars).
+    schedule : AmnesicSchedule, optional
+        The μ(n) schedule; ``AmnesicSchedule()`` by default.
+
+    Examples
+    --------
+    >>> m = AmnesicMean()
+    >>> for x in [1.0, 2.0, 3.0]:
+    ...     _ = m.update(x)
+    >>> float(m.mean), m.count
+    (2.0, 3)
+    """
+
+    def __init__(self, shape: tuple[int, ...] = (), schedule: AmnesicSchedule | None = None) -> None:
+        self.schedule = schedule if schedule is not None else AmnesicSchedule()
+        self.shape = tuple(shape)
+        self.mean = np.zeros(self.shape)
+        self.count = 0
+
+    def update(self, x: ArrayLike) -> np.ndarray:
+        """Add one sample and return the new mean."""
+        x = check_array("x", x, shape=self.shape)
+        self.count += 1
+        w = float(self.schedule.new_weight(self.count))
+        self.mean = (1.0 - w) * self.mean + w * x
+        return self.mean
+
+
+class AmnesicCovariance:
+    """Incremental amnesic mean and covariance of vectors (used by IHDR clusters).
+
+    With ``δ = x_n − x̄_{n−1}`` and the same weight ``w = (1 + μ(n))/n`` as the mean [JW03, Eq. 6;
+    Weng & Hwang 2007]: ``x̄_n = x̄_{n−1} + wδ`` and ``Γ_n = (1 − w)(Γ_{n−1} + w δδᵀ)``. With μ ≡ 0
+    (``n ≤ n1``, so ``w = 1/n``) this is Welford's update and equals the batch mean and the batch
+    (``1/n``) covariance exactly; with μ > 0 old samples are forgotten at the amnesic rate.
+
+    Parameters
+    ----------
+    dim : int
+        Vector dimension.
+    schedule : AmnesicSchedule, optional
+        The μ(n) schedule.
+    """
+
+    def __init__(self, dim: int, schedule: AmnesicSchedule | None = None) -> None:
+        self.schedule = schedule if schedule is not None else AmnesicSchedule()
+        self.dim = int(dim)
+        self.mean = np.zeros(self.dim)
+        self.cov = np.zeros((self.dim, self.dim))
+        self.count = 0
+
+    def update(self, x: ArrayLike) -> None:
+        """Add one sample to the mean and the covariance."""
+        x = check_array("x", x, shape=(self.dim,))
+        self.count += 1
+        w = float(self.schedule.new_weight(self.count))
+        # Welford-style: with w = 1/n this reproduces the batch (biased, 1/n) covariance exactly.
+        delta = x - self.mean
+        self.mean = self.mean + w * delta
+        self.cov = (1.0 - w) * (self.cov + w * np.outer(delta, delta))

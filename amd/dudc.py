@@ -1,0 +1,194 @@
+"""DUDC: Direct Update on Direction Cosines with the reversible step size [JW03, Sec. 3].
+
+An action is ``d·C'``: the direction cosines ``C`` (a unit vector) perturbed by EMMP
+(:mod:`amd.emmp`), times the step size ``d``. After the teacher's reward ``r ∈ {+1, 0, −1}``
+
+.. math::
+
+    C \\leftarrow C + a\\, r\\, (C' - C), \\qquad a = 0.1 \\qquad \\text{[JW03, Eq. 1]}
+
+and the *reversible step-size rule* (Sec. 3.3): a Good reward (the attempt is within the bound of
+this step size) shrinks ``d`` and restarts EMMP; Bad rewards are counted and, when the count exceeds
+the threshold ``T``, ``d`` grows again and EMMP restarts, so a false Good cannot freeze the search.
+
+The paper leaves most of the mechanics unstated. :class:`DUDCConfig` makes each choice a named
+field whose default is the specification adopted in ``NOTES §3`` (it reproduces Table 1), and
+:meth:`DUDCConfig.literal` is the paper read literally (the point always moves to the attempt, as in
+Fig. 2, and ``C`` is never renormalised), which drifts into corners for ``D ≥ 5``.
+Notebook: ``notebooks/02_reversible_step_size_table1.ipynb``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .emmp import TAU, perturb, random_unit_vectors
+from .learner import BatchedLearner
+from .validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS"]
+
+#: When the cumulative Bad counter is reset: only when d grows (adopted), also on Good, or never.
+BAD_COUNTER_RESETS = ("growth", "good", "never")
+
+
+@dataclass(frozen=True)
+class DUDCConfig:
+    """The DUDC learner's parameters; defaults are the adopted specification (NOTES §3).
+
+    Parameters
+    ----------
+    learning_rate : float
+        ``a`` in Eq. 1, in (0, 1]; paper: 0.1.
+    tau : float
+        Maturation constant τ of Eq. 2, > 0; paper: 40.
+    d0 : float
+        Initial step size, > 0 (unstated; adopted 4, larger than the cube's diagonal for D ≤ 10 so
+        the first Goods come at once and ``d`` shrinks geometrically to the right scale).
+    shrink : float
+        Factor on ``d`` after Good, in (0, 1) (unstated; adopted 0.95; halving collapses at 25 % error).
+    grow : float or None
+        Factor on ``d`` when the Bad counter exceeds ``T``, > 1; ``None`` means ``1/shrink``.
+    max_step_factor : float
+        ``d`` never exceeds ``max_step_factor · d0`` (≥ 1; adopted 4).
+    bad_threshold : int
+        ``T``: ``d`` grows when the Bad count *exceeds* it (≥ 1; adopted 20).
+    bad_counter_reset : {"growth", "good", "never"}
+        When the Bad counter restarts from 0: only when ``d`` grows (adopted), also on every Good,
+        or never (then every Bad after the first ``T`` grows ``d``).
+    return_after_bad : bool
+        After Bad, go back to the previous point (the attempt is not kept). Adopted True; the
+        literal reading (Fig. 2: the end of one action is the start of the next) is False.
+    renormalize : bool
+        Renormalise ``C`` to unit length after Eq. 1 (adopted True; unstated in the paper).
+    restart_on_good : bool
+        A Good restarts EMMP (t = 0, new random ``C``) because ``d`` changed (Sec. 3: "the learning of
+        the direction cosines starts afresh with every change in the step size").
+    """
+
+    learning_rate: float = 0.1
+    tau: float = TAU
+    d0: float = 4.0
+    shrink: float = 0.95
+    grow: float | None = None
+    max_step_factor: float = 4.0
+    bad_threshold: int = 20
+    bad_counter_reset: str = "growth"
+    return_after_bad: bool = True
+    renormalize: bool = True
+    restart_on_good: bool = True
+
+    def __post_init__(self) -> None:
+        check_real("learning_rate", self.learning_rate, low=0.0, high=1.0, low_open=True)
+        check_real("tau", self.tau, low=0.0, low_open=True)
+        check_real("d0", self.d0, low=0.0, low_open=True)
+        check_real("shrink", self.shrink, low=0.0, high=1.0, low_open=True, high_open=True)
+        if self.grow is not None:
+            check_real("grow", self.grow, low=1.0, low_open=True)
+        check_real("max_step_factor", self.max_step_factor, low=1.0)
+        check_int("bad_threshold", self.bad_threshold, low=1)
+        check_choice("bad_counter_reset", self.bad_counter_reset, BAD_COUNTER_RESETS)
+        for flag in ("return_after_bad", "renormalize", "restart_on_good"):
+            if not isinstance(getattr(self, flag), bool):
+                raise TypeError(f"{flag} must be a bool")
+
+    @property
+    def grow_factor(self) -> float:
+        """The factor actually applied when ``d`` grows."""
+        return 1.0 / self.shrink if self.grow is None else float(self.grow)
+
+    @classmethod
+    def literal(cls, **overrides: Any) -> "DUDCConfig":
+        """The paper read literally: the point always moves to the attempt, ``C`` not renormalised."""
+        return cls(**{"return_after_bad": False, "renormalize": False, **overrides})
+
+
+class DUDC(BatchedLearner):
+    """Batched DUDC learner with EMMP and the reversible step size [JW03, Sec. 3.1–3.4].
+
+    Parameters
+    ----------
+    dim : int
+        Dimension ``D`` of the action space (the unit cube ``[0, 1]^D``).
+    runs : int
+        Number of independent runs held in the batch.
+    config : DUDCConfig, optional
+        Parameters; defaults to the adopted specification.
+    rng : numpy.random.Generator or int, optional
+        Random source (or a seed).
+    start : array_like, optional
+        Start point(s), shape ``(D,)`` or ``(runs, D)`` inside the cube; default the corner ``0``.
+
+    Notes
+    -----
+    One iteration: ``propose`` draws ``C' = EMMP(C, t)`` and returns ``clip(p + d C', 0, 1)``; ``learn``
+    applies Eq. 1 with the received reward, then (Good) shrinks ``d`` and restarts, or (Bad) counts
+    and, past ``T``, grows ``d`` and restarts. ``t`` counts iterations since the last restart.
+    """
+
+    name: ClassVar[str] = "dudc"
+    config_class: ClassVar[type] = DUDCConfig
+    _run_arrays: ClassVar[tuple[str, ...]] = ("position", "c", "d", "t", "bad_count", "_c_prime")
+
+    def __init__(self, dim: int, runs: int = 1, config: DUDCConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None) -> None:
+        super().__init__(dim, runs, config, rng)
+        if start is None:
+            self.position = np.zeros((self.runs, self.dim))
+        else:
+            s = check_array("start", start, low=0.0, high=1.0)
+            if s.shape not in ((self.dim,), (self.runs, self.dim)):
+                raise ValueError(f"start must have shape ({self.dim},) or ({self.runs}, {self.dim}), "
+                                 f"got {s.shape}")
+            self.position = np.broadcast_to(s, (self.runs, self.dim)).copy()
+        self.c = random_unit_vectors(self.rng, self.runs, self.dim)
+        self.d = np.full(self.runs, self.config.d0)
+        self.t = np.zeros(self.runs)
+        self.bad_count = np.zeros(self.runs, dtype=np.int64)
+        self._c_prime = np.zeros((self.runs, self.dim))
+
+    @property
+    def point(self) -> np.ndarray:
+        return self.position.copy()
+
+    @property
+    def step_length(self) -> np.ndarray:
+        return self.d.copy()
+
+    def _propose(self) -> np.ndarray:
+        self._c_prime = perturb(self.c, self.t, self.rng, self.config.tau)
+        return np.clip(self.position + self.d[:, None] * self._c_prime, 0.0, 1.0)
+
+    def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        cfg = self.config
+        r = rewards.astype(float)[:, None]
+        self.c = self.c + cfg.learning_rate * r * (self._c_prime - self.c)  # Eq. 1
+        if cfg.renormalize:
+            norm = np.linalg.norm(self.c, axis=1, keepdims=True)
+            degenerate = norm[:, 0] == 0
+            if np.any(degenerate):  # C' = 2C can cancel C exactly only with probability zero
+                self.c[degenerate] = random_unit_vectors(self.rng, int(degenerate.sum()), self.dim)
+                norm[degenerate] = 1.0
+            self.c = self.c / norm
+        good = rewards == 1
+        bad = rewards == -1
+        moves = ~bad if cfg.return_after_bad else np.ones_like(bad)
+        self.position[moves] = attempts[moves]
+        self.t += 1.0
+        self.bad_count[bad] += 1
+        if cfg.bad_counter_reset == "good":
+            self.bad_count[good] = 0
+        # Good takes precedence over growth within one step.
+        grow = bad & (self.bad_count > cfg.bad_threshold) & ~good
+        self.d[good] *= cfg.shrink
+        self.d[grow] = np.minimum(self.d[grow] * cfg.grow_factor, cfg.max_step_factor * cfg.d0)
+        if cfg.bad_counter_reset != "never":
+            self.bad_count[grow] = 0
+        restart = grow | (good if cfg.restart_on_good else np.zeros_like(good))
+        n_restart = int(restart.sum())
+        if n_restart:
+            self.t[restart] = 0.0
+            self.c[restart] = random_unit_vectors(self.rng, n_restart, self.dim)

@@ -1,0 +1,86 @@
+"""EMMP: Exploration with Maturation using Multidimensional Perturbation [JW03, Sec. 3.2, Eq. 2–5].
+
+The learner's direction cosines ``C`` (a unit vector) are perturbed before every action:
+
+.. math::
+
+    \\kappa(t) = \\ln(1 + t/\\tau), \\qquad V_i = e_i + \\kappa\\, C_i, \\quad e_i \\sim U(-1, 1),
+    \\qquad C'_i = V_i / \\lVert V \\rVert_2 .
+
+At ``t = 0`` the direction is purely random; as the maturity κ grows the noise ``e`` (whose norm is
+about ``√(D/3)``) is outweighed by ``κC`` and ``C'`` settles on ``C``. ``τ = 40`` in the paper.
+Everything here is batched: ``C`` has shape ``(runs, D)`` and ``t`` shape ``(runs,)``.
+Notebook: ``notebooks/01_emmp_maturation.ipynb``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .validation import check_real
+
+__all__ = ["TAU", "maturity", "perturb", "random_unit_vectors", "angle_between"]
+
+#: The paper's maturation constant τ [JW03, Eq. 2].
+TAU = 40.0
+
+
+def maturity(t: ArrayLike, tau: float = TAU) -> np.ndarray:
+    """Maturity ``κ(t) = ln(1 + t/τ)`` [JW03, Sec. 3.2, Eq. 2].
+
+    Parameters
+    ----------
+    t : array_like
+        Iterations since the last EMMP (re)start, ``t ≥ 0``.
+    tau : float
+        Maturation constant τ > 0 (paper: 40).
+    """
+    tau = check_real("tau", tau, low=0.0, low_open=True)
+    t = np.asarray(t, dtype=float)
+    if np.any(~np.isfinite(t)) or np.any(t < 0):
+        raise ValueError("t must be finite and >= 0")
+    return np.log1p(t / tau)
+
+
+def perturb(c: np.ndarray, t: ArrayLike, rng: np.random.Generator, tau: float = TAU) -> np.ndarray:
+    """Perturbed direction cosines ``C'`` [JW03, Sec. 3.2, Eq. 3–5].
+
+    Parameters
+    ----------
+    c : numpy.ndarray, shape (runs, D)
+        Current direction cosines (unit rows).
+    t : array_like, shape (runs,) or scalar
+        Iterations since the last restart of each run.
+    rng : numpy.random.Generator
+        Draws ``e ~ U(-1, 1)`` of shape ``(runs, D)``.
+    tau : float
+        Maturation constant τ.
+
+    Returns
+    -------
+    numpy.ndarray, shape (runs, D)
+        Unit vectors ``C' = V/‖V‖`` with ``V = e + κ(t) C``.
+    """
+    c = np.atleast_2d(np.asarray(c, dtype=float))
+    kappa = np.broadcast_to(maturity(t, tau), c.shape[:1])[:, None]
+    v = rng.uniform(-1.0, 1.0, size=c.shape) + kappa * c
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    # ‖V‖ = 0 has probability zero; guard it so a unit vector is always returned.
+    return np.where(norm > 0, v / np.where(norm > 0, norm, 1.0), c)
+
+
+def random_unit_vectors(rng: np.random.Generator, runs: int, dim: int) -> np.ndarray:
+    """``runs`` independent uniformly distributed unit vectors in ``R^dim`` (normalised normal draws)."""
+    v = rng.standard_normal((runs, dim))
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    v[norm[:, 0] == 0] = 1.0  # probability zero; keeps the result a unit vector
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle in degrees between corresponding rows of ``a`` and ``b``."""
+    a = np.atleast_2d(a)
+    b = np.atleast_2d(b)
+    cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
