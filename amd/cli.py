@@ -50,10 +50,10 @@ def _nonneg_int(text: str) -> int:
 
 
 def _table1(args: argparse.Namespace) -> None:
-    from .experiments import LEARNERS, TABLE1_COLUMNS, _load_optional_learners, table1
+    from .experiments import LEARNERS, TABLE1_COLUMNS, TABLE1_LEARNERS, _load_optional_learners, table1
 
     _load_optional_learners()
-    names = list(LEARNERS) if args.learner == "all" else [args.learner]
+    names = list(TABLE1_LEARNERS) if args.learner == "all" else [args.learner]
     for name in names:
         if name not in LEARNERS:
             raise SystemExit(f"error: --learner must be one of {('all', *LEARNERS)}, got {name!r}")

@@ -26,7 +26,7 @@ from .validation import check_choice, check_int, check_real
 
 __all__ = ["TARGETS", "STARTS", "Task", "LEARNERS", "register_learner", "make_learner",
            "target_points", "start_points", "steps_to_converge", "table1", "trace_run",
-           "TABLE1_COLUMNS"]
+           "TABLE1_COLUMNS", "TABLE1_LEARNERS"]
 
 TARGETS = ("center", "boundary", "random")
 STARTS = ("corner", "center", "random")
@@ -36,11 +36,18 @@ TABLE1_COLUMNS = ("learner", "dim", "error_rate", "target", "runs", "mean_steps"
 LearnerFactory = Callable[..., BatchedLearner]
 #: Learners by name; other modules add theirs with :func:`register_learner`.
 LEARNERS: dict[str, LearnerFactory] = {"dudc": DUDC}
+#: The learners that ``reproduce table1 --learner all`` compares.
+TABLE1_LEARNERS: list[str] = ["dudc"]
 
 
-def register_learner(name: str, factory: LearnerFactory) -> None:
-    """Make ``factory(dim, runs, config=None, rng=None, start=None)`` available by ``name``."""
+def register_learner(name: str, factory: LearnerFactory, in_table1: bool = True) -> None:
+    """Make ``factory(dim, runs, config=None, rng=None, start=None)`` available by ``name``.
+
+    ``in_table1`` adds it to the learners compared by ``--learner all``.
+    """
     LEARNERS[name] = factory
+    if in_table1 and name not in TABLE1_LEARNERS:
+        TABLE1_LEARNERS.append(name)
 
 
 def make_learner(name: str, dim: int, runs: int, rng: np.random.Generator,
