@@ -64,6 +64,9 @@ class DUDCConfig:
         literal reading (Fig. 2: the end of one action is the start of the next) is False.
     renormalize : bool
         Renormalise ``C`` to unit length after Eq. 1 (adopted True; unstated in the paper).
+    reversible : bool
+        The reversible step-size rule of Sec. 3.3: ``d`` grows when the Bad count exceeds ``T``.
+        With False, ``d`` only ever shrinks (the rule switched off, to show what it protects from).
     restart_on_good : bool
         A Good restarts EMMP (t = 0, new random ``C``) because ``d`` changed (Sec. 3: "the learning of
         the direction cosines starts afresh with every change in the step size").
@@ -79,6 +82,7 @@ class DUDCConfig:
     bad_counter_reset: str = "growth"
     return_after_bad: bool = True
     renormalize: bool = True
+    reversible: bool = True
     restart_on_good: bool = True
 
     def __post_init__(self) -> None:
@@ -91,7 +95,7 @@ class DUDCConfig:
         check_real("max_step_factor", self.max_step_factor, low=1.0)
         check_int("bad_threshold", self.bad_threshold, low=1)
         check_choice("bad_counter_reset", self.bad_counter_reset, BAD_COUNTER_RESETS)
-        for flag in ("return_after_bad", "renormalize", "restart_on_good"):
+        for flag in ("return_after_bad", "renormalize", "reversible", "restart_on_good"):
             if not isinstance(getattr(self, flag), bool):
                 raise TypeError(f"{flag} must be a bool")
 
@@ -182,7 +186,7 @@ class DUDC(BatchedLearner):
         if cfg.bad_counter_reset == "good":
             self.bad_count[good] = 0
         # Good takes precedence over growth within one step.
-        grow = bad & (self.bad_count > cfg.bad_threshold) & ~good
+        grow = bad & (self.bad_count > cfg.bad_threshold) & ~good & cfg.reversible
         self.d[good] *= cfg.shrink
         self.d[grow] = np.minimum(self.d[grow] * cfg.grow_factor, cfg.max_step_factor * cfg.d0)
         if cfg.bad_counter_reset != "never":

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from .validation import check_real
 
-__all__ = ["TAU", "maturity", "perturb", "random_unit_vectors", "angle_between"]
+__all__ = ["TAU", "maturity", "perturb", "random_unit_vectors", "angle_between", "perturbation_angles"]
 
 #: The paper's maturation constant τ [JW03, Eq. 2].
 TAU = 40.0
@@ -84,3 +84,14 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.atleast_2d(b)
     cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def perturbation_angles(dim: int, t: float, samples: int, rng: np.random.Generator,
+                        tau: float = TAU) -> np.ndarray:
+    """Angles (degrees) between random unit directions ``C`` and their perturbations ``C'`` at age ``t``.
+
+    How far EMMP strays from the learned direction as the learner matures [JW03, Sec. 3.2]; used by
+    ``notebooks/01_emmp_maturation.ipynb``.
+    """
+    c = random_unit_vectors(rng, samples, dim)
+    return angle_between(c, perturb(c, np.full(samples, float(t)), rng, tau))

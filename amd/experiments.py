@@ -26,7 +26,8 @@ from .validation import check_choice, check_int, check_real
 
 __all__ = ["TARGETS", "STARTS", "Task", "LEARNERS", "register_learner", "make_learner",
            "target_points", "start_points", "steps_to_converge", "table1", "trace_run",
-           "TABLE1_COLUMNS", "TABLE1_LEARNERS"]
+           "TABLE1_COLUMNS", "TABLE1_LEARNERS", "compare_table1",
+           "table1_summary", "run_cells"]
 
 TARGETS = ("center", "boundary", "random")
 STARTS = ("corner", "center", "random")
@@ -312,3 +313,49 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
     result["goal"] = np.asarray(goal)
     result["start_distance"] = np.asarray(goal * task.convergence_factor)
     return result
+
+
+def compare_table1(rows: Iterable[dict[str, Any]],
+                   paper: dict[tuple[int, float, str], float] | None = None) -> list[dict[str, Any]]:
+    """Add the paper's mean steps, the ratio ours/paper and whether it is within ×2 to Table 1 rows."""
+    if paper is None:
+        from .data import paper_table1
+
+        paper = paper_table1()
+    out = []
+    for r in rows:
+        ref = paper[(int(r["dim"]), float(r["error_rate"]), str(r["target"]))]
+        ratio = float(r["mean_steps"]) / ref
+        out.append({**r, "paper_mean_steps": ref, "ratio": ratio, "within_x2": 0.5 <= ratio <= 2.0})
+    return out
+
+
+def table1_summary(compared: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """The issue's acceptance figures for one learner's Table 1 (rows from :func:`compare_table1`).
+
+    Returns cells within ×2, the median ratio, mean |log(ours/paper)|, capped runs (count and
+    fraction), whether the boundary target is fastest in every (D, error) row, and whether steps rise
+    with D for every (target, error) pair.
+    """
+    rows = list(compared)
+    ratios = np.array([r["ratio"] for r in rows])
+    runs = sum(int(r["runs"]) for r in rows)
+    capped = sum(int(r["capped"]) for r in rows)
+    by_row: dict[tuple[int, float], dict[str, float]] = {}
+    by_col: dict[tuple[str, float], dict[int, float]] = {}
+    for r in rows:
+        by_row.setdefault((int(r["dim"]), float(r["error_rate"])), {})[str(r["target"])] = r["mean_steps"]
+        by_col.setdefault((str(r["target"]), float(r["error_rate"])), {})[int(r["dim"])] = r["mean_steps"]
+    boundary_fastest = all(v["boundary"] == min(v.values()) for v in by_row.values() if "boundary" in v)
+    rising = all(all(a < b for a, b in zip([v[d] for d in sorted(v)], [v[d] for d in sorted(v)][1:]))
+                 for v in by_col.values())
+    return {
+        "cells": len(rows),
+        "within_x2": int(sum(bool(r["within_x2"]) for r in rows)),
+        "median_ratio": float(np.median(ratios)),
+        "mean_abs_log_ratio": float(np.mean(np.abs(np.log(ratios)))),
+        "capped": capped,
+        "capped_fraction": capped / runs if runs else 0.0,
+        "boundary_fastest": bool(boundary_fastest),
+        "rising_with_dim": bool(rising),
+    }

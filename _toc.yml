@@ -1,0 +1,11 @@
+format: jb-book
+root: book/intro
+parts:
+  - caption: "DUDC: direct update on direction cosines"
+    chapters:
+      - file: notebooks/01_emmp_maturation
+      - file: notebooks/02_reversible_step_size_table1
+  - caption: Appendix
+    chapters:
+      - file: book/architecture
+      - file: book/bibliography

@@ -1,0 +1,55 @@
+"""Every notebook follows the book's skeleton and executes with FAST parameters (papermill).
+
+The executed copies land in ``artifacts/executed/``; ``make test`` then checks them with nbval and
+builds the book from them strictly.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+EXECUTED = ROOT / "artifacts" / "executed"
+SKELETON = ("## Overview", "## Prerequisites", "## Imports", "## Parameters", "## Summary", "## Exercises")
+
+
+def _cells(path: Path) -> list[dict]:
+    return json.loads(path.read_text(encoding="utf-8"))["cells"]
+
+
+def _source(cell: dict) -> str:
+    src = cell["source"]
+    return "".join(src) if isinstance(src, list) else src
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_skeleton_and_no_outputs(path: Path) -> None:
+    cells = _cells(path)
+    markdown = "\n".join(_source(c) for c in cells if c["cell_type"] == "markdown")
+    assert markdown.lstrip().startswith("# "), "the first cell must hold the single '# Title'"
+    positions = [markdown.find(h) for h in SKELETON]
+    assert all(p >= 0 for p in positions), f"missing skeleton headings: {[h for h, p in zip(SKELETON, positions) if p < 0]}"
+    assert positions == sorted(positions), "skeleton headings out of order"
+    tagged = [c for c in cells if "parameters" in c.get("metadata", {}).get("tags", [])]
+    assert len(tagged) == 1, "exactly one cell must be tagged 'parameters'"
+    assert "FAST" in _source(tagged[0])
+    dirty = [i for i, c in enumerate(cells) if c["cell_type"] == "code" and (c.get("outputs") or c.get("execution_count"))]
+    assert not dirty, f"committed outputs in cells {dirty}"
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_executes_fast(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    papermill = pytest.importorskip("papermill")
+    monkeypatch.setenv("AMD_FAST", "1")
+    EXECUTED.mkdir(parents=True, exist_ok=True)
+    out = EXECUTED / path.name
+    papermill.execute_notebook(str(path), str(out), parameters={"FAST": True}, kernel_name="python3",
+                               cwd=str(path.parent), progress_bar=False, execution_timeout=600)
+    errors = [o for c in _cells(out) if c["cell_type"] == "code" for o in c.get("outputs", [])
+              if o.get("output_type") == "error"]
+    assert not errors
