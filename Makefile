@@ -19,7 +19,7 @@ $(STAMP): requirements.txt pyproject.toml
 	touch $(STAMP)
 
 widget-js:
-	bash scripts/fetch_widget_js.sh
+	if [ -f scripts/fetch_widget_js.sh ]; then bash scripts/fetch_widget_js.sh; fi
 
 book: $(STAMP) widget-js
 	$(PY) scripts/build_book.py --full

@@ -26,7 +26,7 @@ def write_csv(rows: Sequence[dict[str, Any]], columns: Sequence[str], stream: An
 
 
 def _fmt(value: Any) -> Any:
-    return format(value, ".10g") if isinstance(value, float) else value
+    return repr(round(value, 6)) if isinstance(value, float) else value
 
 
 def _positive_int(text: str) -> int:

@@ -142,8 +142,9 @@ class BatchedLearner:
         if name != cls.name:
             raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
         config = cls.config_class(**json.loads(str(np.asarray(state["config"]))))
-        obj = cls(int(np.asarray(state["dim"])), int(np.asarray(state["runs"])), config,
-                  rng_from_state(str(np.asarray(state["rng"]))))
+        obj = cls(int(np.asarray(state["dim"])), int(np.asarray(state["runs"])), config, 0)
+        # The constructor draws from its generator: restore the saved one only afterwards.
+        obj.rng = rng_from_state(str(np.asarray(state["rng"])))
         for name in cls._run_arrays:
             ref = getattr(obj, name)
             arr = np.asarray(state[name])

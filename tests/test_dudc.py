@@ -1,0 +1,173 @@
+"""DUDC with the reversible step size [JW03, Sec. 3.1–3.3, Eq. 1; NOTES §3]."""
+
+import numpy as np
+import pytest
+
+from amd.dudc import DUDC, DUDCConfig
+
+
+def _centered(config=None, d=None, seed=0, dim=3):
+    """A one-run learner in the middle of the cube with a small step, so nothing is clipped."""
+    lrn = DUDC(dim, 1, config or DUDCConfig(d0=0.01), rng=seed, start=np.full(dim, 0.5))
+    if d is not None:
+        lrn.d[:] = d
+    return lrn
+
+
+def test_eq1_by_hand_on_bad():
+    cfg = DUDCConfig(d0=0.01, renormalize=False)
+    lrn = _centered(cfg)
+    c = lrn.c.copy()
+    attempt = lrn.propose()
+    c_prime = (attempt - 0.5) / 0.01
+    assert np.allclose(np.linalg.norm(c_prime), 1.0)
+    lrn.learn([-1])
+    assert np.allclose(lrn.c, c + 0.1 * -1 * (c_prime - c))
+
+
+def test_renormalised_after_eq1():
+    lrn = _centered()
+    c = lrn.c.copy()
+    c_prime = (lrn.propose() - 0.5) / 0.01
+    lrn.learn([-1])
+    expected = c - 0.1 * (c_prime - c)
+    assert np.allclose(lrn.c, expected / np.linalg.norm(expected))
+
+
+def test_no_reward_keeps_c_and_moves():
+    lrn = _centered()
+    c = lrn.c.copy()
+    attempt = lrn.propose()
+    lrn.learn([0])
+    assert np.allclose(lrn.c, c)
+    assert np.allclose(lrn.point, attempt)
+    assert lrn.t[0] == 1 and lrn.d[0] == pytest.approx(0.01)
+
+
+def test_good_shrinks_d_moves_and_restarts():
+    lrn = _centered()
+    lrn.propose(); lrn.learn([0])
+    c = lrn.c.copy()
+    attempt = lrn.propose()
+    lrn.learn([1])
+    assert lrn.d[0] == pytest.approx(0.01 * 0.95)
+    assert np.allclose(lrn.point, attempt)
+    assert lrn.t[0] == 0
+    assert not np.allclose(lrn.c, c)  # a new random direction
+    assert np.linalg.norm(lrn.c) == pytest.approx(1.0)
+
+
+def test_bad_returns_to_previous_point():
+    lrn = _centered()
+    lrn.propose(); lrn.learn([-1])
+    assert np.allclose(lrn.point, 0.5)
+    literal = _centered(DUDCConfig.literal(d0=0.01))
+    attempt = literal.propose(); literal.learn([-1])
+    assert np.allclose(literal.point, attempt)
+
+
+def test_bad_counter_grows_d_after_T_and_restarts_emmp():
+    T = 3
+    lrn = _centered(DUDCConfig(d0=0.01, bad_threshold=T))
+    for k in range(1, T + 1):
+        lrn.propose(); lrn.learn([-1])
+        assert lrn.bad_count[0] == k and lrn.d[0] == pytest.approx(0.01) and lrn.t[0] == k
+    c = lrn.c.copy()
+    lrn.propose(); lrn.learn([-1])  # count T + 1 exceeds T
+    assert lrn.d[0] == pytest.approx(0.01 / 0.95)
+    assert lrn.bad_count[0] == 0 and lrn.t[0] == 0
+    assert not np.allclose(lrn.c, c)
+
+
+def test_bad_counter_survives_good_unless_configured():
+    for reset, expected in (("growth", 1), ("good", 0)):
+        lrn = _centered(DUDCConfig(d0=0.01, bad_counter_reset=reset))
+        lrn.propose(); lrn.learn([-1])
+        lrn.propose(); lrn.learn([1])
+        assert lrn.bad_count[0] == expected
+
+
+def test_irreversible_never_grows():
+    lrn = _centered(DUDCConfig(d0=0.01, bad_threshold=1, reversible=False))
+    for _ in range(10):
+        lrn.propose(); lrn.learn([-1])
+    assert lrn.d[0] == pytest.approx(0.01)
+
+
+def test_step_never_above_cap():
+    lrn = _centered(DUDCConfig(d0=0.01, bad_threshold=1, max_step_factor=2.0))
+    for _ in range(200):
+        lrn.propose(); lrn.learn([-1])
+    assert lrn.d[0] == pytest.approx(0.02)
+
+
+def test_attempts_clipped_to_cube():
+    lrn = DUDC(4, 50, rng=1)  # d0 = 4 from the corner: almost every attempt leaves the cube
+    a = lrn.propose()
+    assert a.min() >= 0.0 and a.max() <= 1.0
+
+
+def test_out_of_order_calls_are_errors():
+    lrn = _centered()
+    with pytest.raises(RuntimeError, match="propose"):
+        lrn.learn([0])
+    lrn.propose()
+    with pytest.raises(RuntimeError, match="twice"):
+        lrn.propose()
+    lrn.learn([1])
+    with pytest.raises(RuntimeError):
+        lrn.learn([1])  # two rewards for one attempt
+
+
+@pytest.mark.parametrize("rewards", [[2], [0.5], [np.nan], [0, 0]])
+def test_bad_rewards(rewards):
+    lrn = _centered()
+    lrn.propose()
+    with pytest.raises(ValueError, match="rewards"):
+        lrn.learn(rewards)
+    lrn.learn([0])  # the pending attempt survived the bad call
+
+
+@pytest.mark.parametrize("field, value", [
+    ("d0", 0.0), ("d0", -1.0), ("shrink", 1.0), ("shrink", 0.0), ("bad_threshold", 0),
+    ("learning_rate", 0.0), ("tau", -1.0), ("d0", np.nan), ("d0", np.inf), ("max_step_factor", 0.5),
+    ("bad_counter_reset", "sometimes"), ("grow", 0.9),
+])
+def test_config_out_of_range(field, value):
+    with pytest.raises(ValueError, match=field):
+        DUDCConfig(**{field: value})
+
+
+@pytest.mark.parametrize("field, value", [("d0", "4"), ("bad_threshold", 2.5), ("renormalize", 1)])
+def test_config_wrong_type(field, value):
+    with pytest.raises(TypeError, match=field):
+        DUDCConfig(**{field: value})
+
+
+@pytest.mark.parametrize("kw", [{"dim": 0}, {"runs": 0}, {"start": [0.5, 2.0]}, {"start": [0.5]}])
+def test_learner_bad_arguments(kw):
+    args = {"dim": 2, "runs": 1, **kw}
+    with pytest.raises(ValueError):
+        DUDC(args.pop("dim"), args.pop("runs"), **args)
+
+
+def test_state_round_trip_is_exact():
+    a = DUDC(5, 4, rng=11)
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        a.propose(); a.learn(rng.integers(-1, 2, 4))
+    b = DUDC.from_state(a.state())
+    for _ in range(50):
+        xa, xb = a.propose(), b.propose()
+        assert np.array_equal(xa, xb)
+        r = rng.integers(-1, 2, 4)
+        a.learn(r); b.learn(r)
+    assert np.array_equal(a.d, b.d) and np.array_equal(a.c, b.c)
+
+
+def test_keep_drops_runs():
+    lrn = DUDC(3, 5, rng=0)
+    lrn.propose()
+    lrn.keep(np.array([True, False, True, False, False]))
+    assert lrn.runs == 2 and lrn.point.shape == (2, 3)
+    lrn.learn([0, 1])

@@ -1,0 +1,96 @@
+"""The batched Table 1 runner and the command line [JW03, Sec. 5.5; NOTES §3]."""
+
+import io
+from contextlib import redirect_stdout
+
+import numpy as np
+import pytest
+
+from amd.cli import main
+from amd.dudc import DUDC
+from amd.experiments import (TABLE1_COLUMNS, Task, compare_table1, run_cells, table1, table1_summary,
+                             trace_run)
+from amd.teacher import SyntheticTeacher
+
+
+@pytest.fixture(scope="module")
+def small_table():
+    return table1(runs=30, seed=3)
+
+
+def test_orderings_on_a_small_run(small_table):
+    s = table1_summary(compare_table1(small_table))
+    assert s["boundary_fastest"]
+    assert s["rising_with_dim"]
+    assert s["capped"] == 0
+
+
+def test_same_seed_same_numbers(small_table):
+    assert table1(runs=30, seed=3) == small_table
+    assert table1(runs=30, seed=4) != small_table
+
+
+def test_converged_runs_really_reach_the_goal():
+    """Replay one run step by step: its first attempt within the goal is the counted step."""
+    task = Task(dim=5, target="random", error_rate=0.25)
+    tr = trace_run(task, seed=2)
+    n = len(tr["attempt_distance"])
+    assert tr["attempt_distance"][-1] <= tr["goal"]
+    assert np.all(tr["attempt_distance"][:-1] > tr["goal"])
+    assert tr["goal"] == pytest.approx(tr["start_distance"] / 20)
+    assert n < task.cap
+
+
+def test_received_rewards_follow_the_error_model():
+    tr = trace_run(Task(dim=10, target="center", error_rate=0.25), seed=0, steps=4000)
+    wrong = np.mean(tr["reward"] != tr["true_reward"])
+    assert abs(wrong - 0.25) < 5 * np.sqrt(0.25 * 0.75 / 4000)
+
+
+def test_cap_is_counted_and_reported():
+    res = run_cells("dudc", [Task(dim=10, target="center", cap=50)], runs=10)
+    assert np.all(res[0].steps == 50) and np.all(res[0].capped)
+
+
+@pytest.mark.parametrize("kw", [{"dim": 0}, {"error_rate": 1.5}, {"target": "corner"}, {"cap": 0},
+                                {"convergence_factor": 1.0}, {"beta": -1.0}])
+def test_task_validation(kw):
+    with pytest.raises(ValueError):
+        Task(**{"dim": 2, **kw})
+
+
+def test_batch_of_one_is_the_same_algorithm():
+    """The batched runner with runs=1 and a hand-written loop over the protocol agree exactly."""
+    task = Task(dim=5, target="center")
+    tr = trace_run(task, seed=9)
+    rng = np.random.default_rng([9, 5])
+    lrn = DUDC(5, 1, rng=rng)
+    teacher = SyntheticTeacher(np.full(5, 0.5), rng=rng)
+    for n in range(1, 10_001):
+        point = lrn.point
+        a = lrn.propose()
+        lrn.learn(teacher(point, a, lrn.step_length))
+        if teacher.distance(a)[0] <= np.sqrt(5 * 0.25) / 20:
+            break
+    assert n == len(tr["distance"])
+
+
+def test_cli_prints_all_cells():
+    out = io.StringIO()
+    with redirect_stdout(out):
+        assert main(["reproduce", "table1", "--runs", "3", "--seed", "1"]) == 0
+    lines = out.getvalue().strip().splitlines()
+    assert lines[0] == ",".join(TABLE1_COLUMNS)
+    rows = [l.split(",") for l in lines[1:]]
+    assert len(rows) == 18
+    assert {r[0] for r in rows} == {"dudc"}
+    assert {r[3] for r in rows} == {"center", "boundary", "random"}
+    assert {r[2] for r in rows} == {"0.0", "0.25"}
+    assert {r[1] for r in rows} == {"2", "5", "10"}
+
+
+def test_cli_rejects_bad_arguments(capsys):
+    with pytest.raises(SystemExit):
+        main(["reproduce", "table1", "--runs", "0"])
+    with pytest.raises(SystemExit):
+        main(["reproduce", "table1", "--learner", "nope"])
