@@ -94,3 +94,12 @@ def test_cli_rejects_bad_arguments(capsys):
         main(["reproduce", "table1", "--runs", "0"])
     with pytest.raises(SystemExit):
         main(["reproduce", "table1", "--learner", "nope"])
+
+
+def test_table1_reproduction_criteria_at_paper_size():
+    """Issue 2's acceptance: the full Table 1 at 100 runs per cell against the paper's numbers."""
+    s = table1_summary(compare_table1(table1(runs=100, seed=0)))
+    assert s["within_x2"] >= 11
+    assert 0.7 <= s["median_ratio"] <= 1.5
+    assert s["boundary_fastest"] and s["rising_with_dim"]
+    assert s["capped_fraction"] <= 0.02
