@@ -1,0 +1,292 @@
+"""Linear prediction: autocorrelation LPC by Levinson–Durbin, and formants from the LPC roots.
+
+Shared by the ear (LPC cepstra, [JW03, Sec. 5.3]) and by the validation of the mouth
+(:mod:`amd.mouth`, [JW03, Sec. 5.1]). Notebook: ``notebooks/06_vowel_learning.ipynb``.
+
+A frame :math:`x_0 … x_{N-1}` is modelled as the output of the all-pole filter
+:math:`H(z) = G / A(z)` with the *prediction-error polynomial*
+
+.. math::
+
+    A(z) = \\sum_{k=0}^{p} a_k z^{-k}, \\qquad a_0 = 1,
+
+i.e. the prediction :math:`\\hat x_n = -\\sum_{k=1}^{p} a_k x_{n-k}`. The autocorrelation method
+minimises the error power over the (windowed) frame; its normal equations are the Toeplitz system
+
+.. math::
+
+    \\sum_{k=1}^{p} a_k\\, r_{|i-k|} = -r_i \\quad (i = 1 … p), \\qquad
+    r_k = \\sum_{n=k}^{N-1} x_n x_{n-k},
+
+solved in :math:`O(p^2)` by the Levinson–Durbin recursion (order :math:`m = 1 … p`)
+
+.. math::
+
+    k_m = -\\frac{r_m + \\sum_{j=1}^{m-1} a_j^{(m-1)} r_{m-j}}{E_{m-1}}, \\quad
+    a_j^{(m)} = a_j^{(m-1)} + k_m a_{m-j}^{(m-1)}, \\quad a_m^{(m)} = k_m, \\quad
+    E_m = E_{m-1}(1 - k_m^2),
+
+from :math:`E_0 = r_0`; :math:`E_p = G^2` is the final prediction-error power and
+:math:`|k_m| < 1` for every positive definite :math:`r` (then :math:`A` is minimum phase).
+
+Formants are read from the roots :math:`z_i = \\rho_i e^{j\\theta_i}` of :math:`A`: frequency
+:math:`F_i = \\theta_i f_s / 2\\pi` and 3 dB bandwidth :math:`B_i = -\\ln(\\rho_i) f_s / \\pi`
+(the pole of a second-order resonator with bandwidth :math:`B` lies at radius
+:math:`e^{-\\pi B / f_s}`).
+
+:func:`autocorrelation`, :func:`levinson` and :func:`lpc` are vectorised over leading axes (frames).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["WINDOWS", "DEFAULT_PREEMPHASIS", "autocorrelation", "levinson", "lpc", "default_order",
+           "poles_to_formants", "Formants", "lpc_formants"]
+
+#: Analysis windows accepted by :func:`lpc` and :func:`lpc_formants`.
+WINDOWS = ("hamming", "hann", "rectangular")
+#: Default pre-emphasis ``y_n = x_n - 0.97 x_{n-1}``: removes most of the −6 dB/octave slope of
+#: voiced speech so that the upper formants weigh in the fit (the usual value in speech analysis).
+DEFAULT_PREEMPHASIS = 0.97
+
+
+def autocorrelation(frame: Any, order: int) -> np.ndarray:
+    """Biased autocorrelation :math:`r_k = \\sum_{n=k}^{N-1} x_n x_{n-k}`, :math:`k = 0 … p`.
+
+    Parameters
+    ----------
+    frame : array_like, shape (..., N)
+        One frame or a stack of frames (last axis = time); already windowed if wanted.
+    order : int
+        Highest lag ``p`` (``0 <= p < N``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., p + 1)
+    """
+    x = check_array("frame", frame)
+    if x.ndim < 1 or x.shape[-1] < 1:
+        raise ValueError(f"frame must have shape (..., N) with N >= 1, got {x.shape}")
+    n = x.shape[-1]
+    order = check_int("order", order, low=0, high=n - 1)
+    r = np.empty(x.shape[:-1] + (order + 1,))
+    for k in range(order + 1):
+        r[..., k] = np.einsum("...n,...n->...", x[..., k:], x[..., :n - k])
+    return r
+
+
+def levinson(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the autocorrelation normal equations by the Levinson–Durbin recursion.
+
+    Parameters
+    ----------
+    r : array_like, shape (..., M)
+        Autocorrelation sequences ``r_0 … r_{M-1}`` (leading axes are independent frames).
+    order : int, optional
+        Predictor order ``p`` (``1 <= p <= M - 1``); default ``M - 1``.
+
+    Returns
+    -------
+    a : numpy.ndarray, shape (..., p + 1)
+        Prediction-error polynomial with ``a[..., 0] = 1``.
+    error : numpy.ndarray, shape (...)
+        Final prediction-error power :math:`E_p`.
+
+    Notes
+    -----
+    A frame with ``r_0 = 0`` (silence) gets the trivial predictor ``(1, 0, …, 0)`` and error 0.
+
+    Raises
+    ------
+    ValueError
+        If ``r_0 < 0``, or if some :math:`|k_m| \\ge 1` (``r`` is not positive definite, which a
+        biased autocorrelation of a non-zero frame never is in exact arithmetic).
+    """
+    r = check_array("r", r)
+    if r.ndim < 1 or r.shape[-1] < 2:
+        raise ValueError(f"r must have shape (..., M) with M >= 2, got {r.shape}")
+    order = r.shape[-1] - 1 if order is None else check_int("order", order, low=1, high=r.shape[-1] - 1)
+    if np.any(r[..., 0] < 0):
+        raise ValueError("r[..., 0] (the frame energy) must be >= 0")
+    silent = r[..., 0] == 0
+    if np.any(silent & np.any(r[..., 1:order + 1] != 0, axis=-1)):
+        raise ValueError("r is not an autocorrelation: r[..., 0] = 0 but another lag is non-zero")
+    a = np.zeros(r.shape[:-1] + (order + 1,))
+    a[..., 0] = 1.0
+    error = r[..., 0].copy()
+    safe_error = np.where(silent, 1.0, error)
+    for m in range(1, order + 1):
+        acc = r[..., m] + np.einsum("...j,...j->...", a[..., 1:m], r[..., m - 1:0:-1])
+        k = np.where(silent, 0.0, -acc / safe_error)
+        if np.any(np.abs(k) >= 1.0):
+            raise ValueError(f"r is not positive definite: reflection coefficient |k_{m}| >= 1")
+        a[..., 1:m] = a[..., 1:m] + k[..., None] * a[..., m - 1:0:-1]
+        a[..., m] = k
+        error = error * (1.0 - k * k)
+        safe_error = np.where(silent, 1.0, error)
+    return a, error
+
+
+def _window(name: str, n: int) -> np.ndarray:
+    if name == "hamming":
+        return np.hamming(n)
+    if name == "hann":
+        return np.hanning(n)
+    return np.ones(n)
+
+
+def lpc(frame: Any, order: int, window: str = "hamming",
+        preemphasis: float = DEFAULT_PREEMPHASIS) -> tuple[np.ndarray, np.ndarray]:
+    """Autocorrelation LPC of one frame or a stack of frames.
+
+    The frame is pre-emphasised (``y_0 = x_0``, ``y_n = x_n - α x_{n-1}``), tapered by the window,
+    and fitted by :func:`autocorrelation` + :func:`levinson`.
+
+    Parameters
+    ----------
+    frame : array_like, shape (..., N)
+        Raw samples (last axis = time).
+    order : int
+        Predictor order ``p`` (``1 <= p < N``). For formants, about 2 poles per kHz of bandwidth
+        plus 2 (see :func:`default_order`).
+    window : {"hamming", "hann", "rectangular"}
+        Taper applied after pre-emphasis (default Hamming: low leakage, the usual choice).
+    preemphasis : float
+        α in ``[0, 1)``; ``0`` disables it. Default :data:`DEFAULT_PREEMPHASIS`.
+
+    Returns
+    -------
+    a : numpy.ndarray, shape (..., p + 1)
+        ``a[..., 0] = 1``.
+    error : numpy.ndarray, shape (...)
+        Prediction-error power of the windowed frame.
+    """
+    x = check_array("frame", frame)
+    if x.ndim < 1 or x.shape[-1] < 2:
+        raise ValueError(f"frame must have shape (..., N) with N >= 2, got {x.shape}")
+    window = check_choice("window", window, WINDOWS)
+    alpha = check_real("preemphasis", preemphasis, low=0.0, high=1.0, high_open=True)
+    order = check_int("order", order, low=1, high=x.shape[-1] - 1)
+    if alpha:
+        x = np.concatenate((x[..., :1], x[..., 1:] - alpha * x[..., :-1]), axis=-1)
+    x = x * _window(window, x.shape[-1])
+    return levinson(autocorrelation(x, order), order)
+
+
+def default_order(fs: float) -> int:
+    """``2 + fs/1000`` rounded: two poles per kHz of the band (one resonance per kHz of a 17.5 cm
+    tract) plus two for the glottal source and radiation slope. 18 at 16 kHz."""
+    fs = check_real("fs", fs, low=0.0, low_open=True)
+    return int(round(2 + fs / 1000.0))
+
+
+def poles_to_formants(a: Any, fs: float, min_frequency: float = 90.0,
+                      max_bandwidth: float = 600.0) -> tuple[np.ndarray, np.ndarray]:
+    """Formant candidates of one polynomial ``A(z)``: frequencies and bandwidths, sorted by frequency.
+
+    Roots in the upper half plane give :math:`F = \\theta f_s / 2\\pi` and
+    :math:`B = -\\ln(\\rho) f_s / \\pi`; candidates below ``min_frequency`` (source/tilt poles
+    near DC), at or above ``0.99 fs/2`` or wider than ``max_bandwidth`` are dropped.
+    """
+    a = check_array("a", a, shape=(None,))
+    fs = check_real("fs", fs, low=0.0, low_open=True)
+    min_frequency = check_real("min_frequency", min_frequency, low=0.0)
+    max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
+    roots = np.roots(a)
+    roots = roots[np.imag(roots) > 0]
+    freq = np.angle(roots) * fs / (2 * np.pi)
+    radius = np.maximum(np.abs(roots), 1e-300)
+    bandwidth = -np.log(radius) * fs / np.pi
+    keep = (freq >= min_frequency) & (freq < 0.99 * fs / 2) & (bandwidth <= max_bandwidth)
+    order = np.argsort(freq[keep])
+    return freq[keep][order], bandwidth[keep][order]
+
+
+class Formants(NamedTuple):
+    """Formants measured by :func:`lpc_formants` (median over the analysed frames).
+
+    ``frequencies[i]`` and ``bandwidths[i]`` are NaN when no frame had an ``i``-th candidate;
+    ``tracks`` holds the per-frame frequencies, shape ``(n_frames, n_formants)``.
+    """
+
+    frequencies: np.ndarray
+    bandwidths: np.ndarray
+    tracks: np.ndarray
+
+
+def lpc_formants(signal: Any, fs: float, order: int | None = None, n_formants: int = 4,
+                 frame_duration: float = 0.04, hop_duration: float = 0.01,
+                 steady: tuple[float, float] = (0.25, 0.75), window: str = "hamming",
+                 preemphasis: float = DEFAULT_PREEMPHASIS, min_frequency: float = 90.0,
+                 max_bandwidth: float = 600.0) -> Formants:
+    """Formant frequencies and bandwidths over the steady part of a signal, from LPC roots.
+
+    The part ``steady`` (fractions of the duration; default the middle half) is cut into frames of
+    ``frame_duration`` every ``hop_duration``; each frame gets :func:`lpc` and
+    :func:`poles_to_formants`; the ``i``-th lowest candidate of each frame is the frame's ``F_{i+1}``
+    and the median over frames is returned.
+
+    Parameters
+    ----------
+    signal : array_like, shape (N,)
+        Samples (finite, not all zero in the steady part).
+    fs : float
+        Sampling rate in Hz.
+    order : int, optional
+        LPC order; default :func:`default_order` ``(fs)``.
+    n_formants : int
+        How many formants to report (``>= 1``).
+    frame_duration, hop_duration : float
+        Seconds; default 40 ms frames (over three periods down to f0 = 80 Hz) every 10 ms.
+    steady : (float, float)
+        Start and end of the analysed part as fractions of the duration.
+    window, preemphasis
+        As in :func:`lpc`.
+    min_frequency, max_bandwidth : float
+        Candidate filter of :func:`poles_to_formants` (Hz).
+
+    Returns
+    -------
+    Formants
+        ``(frequencies, bandwidths, tracks)``.
+    """
+    x = check_array("signal", signal, shape=(None,))
+    fs = check_real("fs", fs, low=0.0, low_open=True)
+    order = default_order(fs) if order is None else check_int("order", order, low=1)
+    n_formants = check_int("n_formants", n_formants, low=1)
+    frame_duration = check_real("frame_duration", frame_duration, low=0.0, low_open=True)
+    hop_duration = check_real("hop_duration", hop_duration, low=0.0, low_open=True)
+    if not (isinstance(steady, (tuple, list)) and len(steady) == 2):
+        raise TypeError("steady must be a pair (start, end) of fractions of the duration")
+    start = check_real("steady[0]", steady[0], low=0.0, high=1.0)
+    end = check_real("steady[1]", steady[1], low=start, high=1.0, low_open=True)
+    frame_length = int(round(frame_duration * fs))
+    hop = max(1, int(round(hop_duration * fs)))
+    part = x[int(start * len(x)):int(round(end * len(x)))]
+    if frame_length <= order or len(part) < frame_length:
+        raise ValueError(f"signal: the steady part ({len(part)} samples) must hold at least one frame "
+                         f"of {frame_length} samples longer than order {order}")
+    starts = np.arange(0, len(part) - frame_length + 1, hop)
+    frames = np.stack([part[s:s + frame_length] for s in starts])
+    frames = frames[np.any(frames != 0, axis=1)]
+    if len(frames) == 0:
+        raise ValueError("signal is silent in its steady part: no formants to measure")
+    a, _ = lpc(frames, order, window=window, preemphasis=preemphasis)
+    tracks = np.full((len(a), n_formants), np.nan)
+    widths = np.full((len(a), n_formants), np.nan)
+    for i, poly in enumerate(a):
+        freq, bw = poles_to_formants(poly, fs, min_frequency, max_bandwidth)
+        m = min(n_formants, len(freq))
+        tracks[i, :m] = freq[:m]
+        widths[i, :m] = bw[:m]
+    found = np.any(np.isfinite(tracks), axis=0)
+    frequencies = np.full(n_formants, np.nan)
+    bandwidths = np.full(n_formants, np.nan)
+    frequencies[found] = np.nanmedian(tracks[:, found], axis=0)
+    bandwidths[found] = np.nanmedian(widths[:, found], axis=0)
+    return Formants(frequencies, bandwidths, tracks)

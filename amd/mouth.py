@@ -1,0 +1,765 @@
+"""The mouth: a Klatt cascade formant synthesizer driven by 10 HLsyn-style high-level parameters.
+
+"The mouth is implemented with HL parameters obtained from the Klatt model" [JW03, Sec. 5.1]. The
+robot acts by choosing a point of the normalised action space :math:`[0, 1]^{10}`
+(:func:`from_normalized`); the ten **HL parameters** (Stevens & Bickley 1991, HLsyn) are
+
+=====  =================================  ==========  ==============
+name   meaning                            unit        bounds
+=====  =================================  ==========  ==============
+f0     fundamental frequency              Hz          80 – 200
+f1–f4  natural frequencies of the tract   Hz          200–900, 600–2600, 1500–3500, 3000–4500
+ag     glottal area                       mm²         0 – 20 (modal 4)
+al     lip opening area                   mm²         0 – 100
+ab     tongue-blade constriction area     mm²         0 – 100
+an     velopharyngeal (nasal) port area   mm²         0 – 30
+ue     rate of increase of tract volume   cm³/s       −100 – 100 (0 for vowels)
+=====  =================================  ==========  ==============
+
+with :math:`f_1 < f_2 < f_3 < f_4`, consecutive formants at least :data:`MIN_FORMANT_GAP` apart.
+
+**HL → Klatt mapping** (:func:`klatt_parameters`; facts of HLsyn 2.2 as collected in the project
+notes, the rest chosen here and marked *choice*):
+
+* formants: :math:`F_1 … F_4 = f_1 … f_4` for an open tract; a lip or blade area
+  :math:`a_c = \\min(a_l, a_b) < 30` mm² pulls :math:`F_1` down,
+  :math:`F_1 = 180 + (f_1 - 180)\\sqrt{a_c/30}` Hz (*choice*: a Helmholtz-like
+  :math:`\\sqrt{\\text{area}}` law, 180 Hz at closure); :math:`F_5 = \\max(4500, f_4 + 500)` Hz
+  (4500 fixed, raised only to stay above :math:`F_4`, *choice*);
+* bandwidths 80/90/150/350/500 Hz, :math:`B_1` and :math:`B_2` widening by 10 and 5 Hz per mm² of
+  :math:`a_g` above modal (glottal loss; slopes are a *choice*);
+* voicing amplitude :math:`AV = 30 \\log_{10} \\Delta p + 33` dB with the transglottal pressure
+  :math:`\\Delta p = p_s - p_m`, :math:`p_s = 8` cm H₂O, so relative to the open-tract level the
+  voicing gain is :math:`(\\Delta p / p_s)^{1.5}`; the oral pressure :math:`p_m` builds up behind a
+  constriction, :math:`p_m = \\min(p_s,\\, p_s\\, c\\,(1 - u_e/200))` with
+  :math:`c = \\max(0, 1 - a_c/30)` (*choice*: a quasi-static model in which expanding the tract,
+  :math:`u_e > 0`, relieves the pressure and sustains voicing; for a vowel :math:`c = 0` and
+  :math:`u_e` has no effect);
+* voicing stops when :math:`a_g < 1` or :math:`a_g > 15` mm² (fades over 1 mm² inside these
+  limits so that the sound is a continuous function of :math:`a_g`, *choice*);
+* open quotient :math:`OQ = 50 + 3.3 (a_g - 4)` % (clipped to 10–95 %), spectral tilt
+  :math:`TL = 5 + 1.5 (a_g - 4)` dB at 3 kHz (clipped to 0–40 dB);
+* aspiration amplitude grows with the glottal area, :math:`0.055\\,(a_g/20)^2` times the pressure
+  gain (*choice*; measured on /ɑ/: 32 dB below the voicing at modal :math:`a_g = 4`, 5 dB at
+  :math:`a_g = 12`; the voiceless :math:`a_g = 20` is 6 dB below the modal vowel);
+* :math:`a_n > 0` opens the nasal pole–zero pair: pole 270 Hz, zero
+  :math:`270 + 180\\,a_n/30` Hz, both 100 Hz wide (*choice*); at :math:`a_n = 0` they coincide and
+  cancel exactly.
+
+**Synthesis** (Klatt 1980; Klatt & Klatt 1990), 16 kHz, parameters updated every 5 ms:
+
+1. KLGLOTT88 voicing: glottal flow :math:`U(\\tau) = \\tfrac{27}{4} \\tau^2 (1 - \\tau)` over the
+   open phase :math:`0 \\le \\tau = t / (OQ\\,T_0) \\le 1` (flow derivative
+   :math:`\\propto 2\\tau - 3\\tau^2`), zero while closed; pitch-synchronous (period, OQ and amplitude
+   latched at the start of each period);
+2. spectral tilt: one-pole low-pass :math:`y_n = (1-p)x_n + p\\,y_{n-1}` attenuating ``TL`` dB at
+   3 kHz;
+3. aspiration: seeded Gaussian noise, low-passed by :math:`1/(1 - 0.9 z^{-1})` (so that it is about
+   flat after radiation, as Klatt low-passes his noise), halved during the closed phase of voicing;
+4. cascade: nasal zero, nasal pole, :math:`F_5 … F_1`. Resonator (Klatt 1980)
+   :math:`y_n = A x_n + B y_{n-1} + C y_{n-2}` with :math:`C = -e^{-2\\pi B_w T}`,
+   :math:`B = 2 e^{-\\pi B_w T}\\cos(2\\pi F T)`, :math:`A = 1 - B - C` (unit gain at DC);
+   antiresonator :math:`y_n = (x_n - B x_{n-1} - C x_{n-2}) / A`, its exact inverse;
+5. radiation at the lips: :math:`y_n = x_n - x_{n-1}`;
+6. output: a fixed gain (:data:`OUTPUT_GAIN`), 5 ms raised-cosine fades at both ends, and an
+   utterance whose peak would exceed :data:`PEAK_LIMIT` is scaled down as a whole, so that
+   :math:`|x| \\le 1` for every valid HL vector without clipping distortion.
+
+**Coefficient changes without clicks.** Every section keeps its own two past *inputs and outputs*
+(direct form I); when the coefficients change at a frame boundary the new difference equation
+continues from those samples — the classic Klatt resonator. (Carrying ``scipy``'s transposed-form
+state ``zi`` across a change instead mixes the old coefficients into the new state: about 1 %
+off on a formant glide.) :func:`tv_cascade` computes
+exactly this recursion, vectorised over frames (superposition of each frame's zero-state response
+and the response to the carried samples); :func:`tv_cascade_per_sample` is the plain per-sample loop
+that the tests use as the oracle.
+
+Notebook: ``notebooks/06_vowel_learning.ipynb``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import wave
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.fft as sfft
+from scipy.signal import lfilter
+
+from .validation import check_array, check_int, check_real
+
+__all__ = ["HL_NAMES", "HL_UNITS", "HL_BOUNDS", "FORMANT_NAMES", "MIN_FORMANT_GAP", "FRAME_SECONDS",
+           "DEFAULT_FS", "check_hl", "to_normalized", "from_normalized", "klatt_parameters",
+           "klglott88_flow", "klglott88_source", "resonator", "antiresonator", "tilt_pole",
+           "klatt_sections", "tv_cascade", "tv_cascade_per_sample", "Mouth", "FORMANT_VALIDATION_COLUMNS",
+           "formant_validation", "write_wav", "read_wav"]
+
+#: The ten HL parameters, in the order of the action vector [JW03, Sec. 5.1, 5.3].
+HL_NAMES: tuple[str, ...] = ("f0", "f1", "f2", "f3", "f4", "ag", "al", "ab", "an", "ue")
+#: Units of the HL parameters.
+HL_UNITS: dict[str, str] = {"f0": "Hz", "f1": "Hz", "f2": "Hz", "f3": "Hz", "f4": "Hz",
+                            "ag": "mm²", "al": "mm²", "ab": "mm²", "an": "mm²", "ue": "cm³/s"}
+#: Physical bounds ``(low, high)`` of each HL parameter (the action space maps onto them).
+HL_BOUNDS: dict[str, tuple[float, float]] = {
+    "f0": (80.0, 200.0), "f1": (200.0, 900.0), "f2": (600.0, 2600.0), "f3": (1500.0, 3500.0),
+    "f4": (3000.0, 4500.0), "ag": (0.0, 20.0), "al": (0.0, 100.0), "ab": (0.0, 100.0),
+    "an": (0.0, 30.0), "ue": (-100.0, 100.0)}
+#: The formant parameters, which must increase.
+FORMANT_NAMES: tuple[str, ...] = ("f1", "f2", "f3", "f4")
+#: Smallest allowed distance between consecutive formants (Hz).
+MIN_FORMANT_GAP = 50.0
+#: Parameter update interval (Klatt: 5 ms).
+FRAME_SECONDS = 0.005
+#: Sampling rate of the mouth (Hz).
+DEFAULT_FS = 16000
+
+_LOW = np.array([HL_BOUNDS[n][0] for n in HL_NAMES])
+_HIGH = np.array([HL_BOUNDS[n][1] for n in HL_NAMES])
+_FORMANTS = slice(1, 5)  # f1..f4 in the HL vector
+_AG, _AL, _AB, _AN, _UE = 5, 6, 7, 8, 9
+
+# -- HL -> Klatt constants (see the module docstring) ---------------------------------------------
+MODAL_AG = 4.0                      # mm²
+SUBGLOTTAL_PRESSURE = 8.0           # cm H2O
+VOICING_AG = (1.0, 15.0)            # voicing only between these glottal areas (mm²)
+OPEN_AREA = 30.0                    # lip/blade areas at or above this do not affect the sound (mm²)
+F1_CLOSED = 180.0                   # F1 at a complete closure (Hz)
+BANDWIDTHS = (80.0, 90.0, 150.0, 350.0, 500.0)       # B1..B5 at modal ag (Hz)
+BANDWIDTH_SLOPES = (10.0, 5.0, 0.0, 0.0, 0.0)        # Hz per mm² of ag above modal
+F5_DEFAULT, F5_ABOVE_F4 = 4500.0, 500.0              # Hz
+NASAL_POLE, NASAL_ZERO_SPAN, NASAL_BANDWIDTH = 270.0, 180.0, 100.0   # Hz
+TILT_FREQUENCY = 3000.0             # Hz at which TL is the attenuation
+ASPIRATION_LEVEL = 0.055            # aspiration RMS (flow units) at ag = 20, open tract
+NOISE_POLE = 0.9                    # low-pass of the noise source
+CLOSED_PHASE_NOISE = 0.5            # aspiration factor while the glottis is closed (voicing on)
+#: Output scale: the modal /ɑ/ of the men's table peaks near 0.4 (RMS about 0.14).
+OUTPUT_GAIN = 1.7
+#: Utterances that would exceed this peak are scaled down as a whole (a gain, not a clipper).
+PEAK_LIMIT = 0.99
+
+
+# -- HL vectors -------------------------------------------------------------------------------
+def _as_hl_array(hl: Any, name: str = "hl") -> np.ndarray:
+    """A mapping or array of HL values as a float array (..., 10), names and finiteness checked."""
+    if isinstance(hl, Mapping):
+        unknown = sorted(set(hl) - set(HL_NAMES))
+        if unknown:
+            raise ValueError(f"{name} has unknown parameters {unknown}; expected {HL_NAMES}")
+        missing = [n for n in HL_NAMES if n not in hl]
+        if missing:
+            raise ValueError(f"{name} is missing {missing}; expected all of {HL_NAMES}")
+        return np.array([check_real(f"{name}[{n!r}]", hl[n]) for n in HL_NAMES])
+    if isinstance(hl, (str, bytes)):
+        raise TypeError(f"{name} must be a mapping of HL names or an array of length 10")
+    try:
+        arr = np.asarray(hl, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a mapping of HL names or an array of real numbers") from exc
+    if arr.ndim == 0 or arr.shape[-1] != len(HL_NAMES):
+        raise ValueError(f"{name} must have length 10 (the HL parameters {HL_NAMES}), "
+                         f"got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if np.any(bad):
+        i = int(np.argwhere(bad)[0][-1])
+        raise ValueError(f"{name}[{HL_NAMES[i]!r}] must be finite, got {arr[bad].flat[0]}")
+    return arr
+
+
+def _frame_note(arr: np.ndarray, index: tuple[int, ...]) -> str:
+    return f" (row {index[0]})" if arr.ndim > 1 else ""
+
+
+def _check_bounds(arr: np.ndarray, name: str) -> None:
+    bad = (arr < _LOW) | (arr > _HIGH)
+    if np.any(bad):
+        idx = tuple(np.argwhere(bad)[0])
+        p = HL_NAMES[idx[-1]]
+        lo, hi = HL_BOUNDS[p]
+        raise ValueError(f"{name}[{p!r}] must be in [{lo:g}, {hi:g}] {HL_UNITS[p]}, "
+                         f"got {arr[idx]:g}{_frame_note(arr, idx)}")
+
+
+def check_hl(hl: Any, fs: float | None = None, name: str = "hl") -> np.ndarray:
+    """Validate HL values and return them as a float array, shape ``(10,)`` or ``(n, 10)``.
+
+    Parameters
+    ----------
+    hl : mapping or array_like
+        A mapping ``name -> value`` with exactly the names of :data:`HL_NAMES`, or an array whose
+        last axis has length 10 in that order (physical units).
+    fs : float, optional
+        Sampling rate; when given every formant must lie below the Nyquist frequency ``fs / 2``.
+    name : str
+        Name used in error messages.
+
+    Raises
+    ------
+    TypeError
+        Non-numeric values.
+    ValueError
+        Wrong length, unknown or missing names, NaN/inf, a value outside :data:`HL_BOUNDS`,
+        formants not increasing by at least :data:`MIN_FORMANT_GAP`, a formant above Nyquist.
+    """
+    arr = _as_hl_array(hl, name)
+    _check_bounds(arr, name)
+    f = arr[..., _FORMANTS]
+    gaps = np.diff(f, axis=-1)
+    if np.any(gaps < MIN_FORMANT_GAP):
+        idx = tuple(np.argwhere(gaps < MIN_FORMANT_GAP)[0])
+        k = idx[-1]
+        lo_name, hi_name = FORMANT_NAMES[k], FORMANT_NAMES[k + 1]
+        raise ValueError(f"{name}: formants must increase, f1 < f2 < f3 < f4, each at least "
+                         f"{MIN_FORMANT_GAP:g} Hz above the previous; got {lo_name} = {f[idx[:-1] + (k,)]:g}, "
+                         f"{hi_name} = {f[idx[:-1] + (k + 1,)]:g} Hz{_frame_note(arr, idx)}")
+    if fs is not None:
+        nyquist = 0.5 * float(fs)
+        above = f >= nyquist
+        if np.any(above):
+            idx = tuple(np.argwhere(above)[0])
+            raise ValueError(f"{name}[{FORMANT_NAMES[idx[-1]]!r}] = {f[idx]:g} Hz must be below the "
+                             f"Nyquist frequency {nyquist:g} Hz (fs = {fs:g}){_frame_note(arr, idx)}")
+    return arr
+
+
+def to_normalized(hl: Any) -> np.ndarray:
+    """Physical HL values → the action space: :math:`a_i = (x_i - low_i) / (high_i - low_i)`.
+
+    Accepts a mapping, a ``(10,)`` or an ``(n, 10)`` array; every value must lie in
+    :data:`HL_BOUNDS` (the order of the formants is not required here). On valid HL vectors it is
+    the inverse of :func:`from_normalized`.
+    """
+    arr = _as_hl_array(hl)
+    _check_bounds(arr, "hl")
+    return (arr - _LOW) / (_HIGH - _LOW)
+
+
+def from_normalized(a: Any) -> np.ndarray:
+    """A point of :math:`[0, 1]^{10}` → valid physical HL values (shape ``(10,)`` or ``(n, 10)``).
+
+    Each coordinate is scaled linearly onto its bounds. The four formants are then **sorted** and
+    each is raised, if needed, to :data:`MIN_FORMANT_GAP` above the previous one,
+    :math:`f_{k+1} \\leftarrow \\max(f_{k+1}, f_k + 50)`. Because the lower and the upper bounds both
+    increase from f1 to f4 (and the upper bounds are more than 50 Hz apart), the k-th smallest of
+    the four values lies within the k-th formant's bounds and the raise never leaves them: every
+    point of the cube maps to a valid HL vector. The map is continuous and piecewise linear, and is
+    the identity on points that are already valid (so ``from_normalized(to_normalized(hl)) == hl``).
+    """
+    arr = check_array("a", a, low=0.0, high=1.0)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != len(HL_NAMES):
+        raise ValueError(f"a must have shape (10,) or (n, 10), got {arr.shape}")
+    hl = _LOW + arr * (_HIGH - _LOW)
+    f = np.sort(hl[..., _FORMANTS], axis=-1)
+    for k in range(1, f.shape[-1]):
+        f[..., k] = np.maximum(f[..., k], f[..., k - 1] + MIN_FORMANT_GAP)
+    hl[..., _FORMANTS] = f
+    return hl
+
+
+# -- HL -> Klatt ------------------------------------------------------------------------------
+def klatt_parameters(hl_frames: Any) -> dict[str, np.ndarray]:
+    """Klatt synthesis parameters of each frame from its HL vector (the mapping of the module doc).
+
+    Parameters
+    ----------
+    hl_frames : array_like, shape (n_frames, 10) or (10,)
+        Valid HL vectors (:func:`check_hl`).
+
+    Returns
+    -------
+    dict of numpy.ndarray, each shape (n_frames,)
+        ``F0``, ``F1``–``F5``, ``B1``–``B5``, ``FNP``, ``BNP``, ``FNZ``, ``BNZ`` (Hz); ``OQ``
+        (fraction); ``TL`` (dB at 3 kHz); ``AV`` (dB, −inf when the pressure drop vanishes);
+        ``voicing`` and ``aspiration`` (linear amplitudes of the source, flow units);
+        ``pressure_drop`` (cm H₂O).
+    """
+    hl = np.atleast_2d(check_hl(hl_frames, name="hl_frames"))
+    f0, f1, f2, f3, f4 = (hl[:, i] for i in range(5))
+    ag, al, ab, an, ue = (hl[:, i] for i in (_AG, _AL, _AB, _AN, _UE))
+    area = np.minimum(al, ab)
+    closure = np.clip(1.0 - area / OPEN_AREA, 0.0, 1.0)
+    oral_pressure = np.minimum(SUBGLOTTAL_PRESSURE,
+                               SUBGLOTTAL_PRESSURE * closure * (1.0 - ue / 200.0))
+    drop = SUBGLOTTAL_PRESSURE - oral_pressure
+    pressure_gain = (drop / SUBGLOTTAL_PRESSURE) ** 1.5
+    with np.errstate(divide="ignore"):
+        av_db = 30.0 * np.log10(drop) + 33.0
+    lo, hi = VOICING_AG
+    voicing_window = np.clip(ag - lo, 0.0, 1.0) * np.clip(hi - ag, 0.0, 1.0)
+    extra = np.maximum(0.0, ag - MODAL_AG)
+    out: dict[str, np.ndarray] = {"F0": f0.copy()}
+    out["F1"] = F1_CLOSED + (f1 - F1_CLOSED) * np.sqrt(np.minimum(area, OPEN_AREA) / OPEN_AREA)
+    out["F2"], out["F3"], out["F4"] = f2.copy(), f3.copy(), f4.copy()
+    out["F5"] = np.maximum(F5_DEFAULT, f4 + F5_ABOVE_F4)
+    for k, (b, slope) in enumerate(zip(BANDWIDTHS, BANDWIDTH_SLOPES), start=1):
+        out[f"B{k}"] = b + slope * extra
+    out["FNP"] = np.full_like(f0, NASAL_POLE)
+    out["FNZ"] = NASAL_POLE + NASAL_ZERO_SPAN * an / HL_BOUNDS["an"][1]
+    out["BNP"] = np.full_like(f0, NASAL_BANDWIDTH)
+    out["BNZ"] = np.full_like(f0, NASAL_BANDWIDTH)
+    out["OQ"] = np.clip(0.50 + 0.033 * (ag - MODAL_AG), 0.10, 0.95)
+    out["TL"] = np.clip(5.0 + 1.5 * (ag - MODAL_AG), 0.0, 40.0)
+    out["AV"] = av_db
+    out["pressure_drop"] = drop
+    out["voicing"] = voicing_window * pressure_gain
+    out["aspiration"] = ASPIRATION_LEVEL * (ag / HL_BOUNDS["ag"][1]) ** 2 * pressure_gain
+    return out
+
+
+# -- sections ---------------------------------------------------------------------------------
+def resonator(frequency: Any, bandwidth: Any, fs: float) -> np.ndarray:
+    """Klatt resonator coefficients ``(b0, b1, b2, a1, a2)`` (shape (..., 5)).
+
+    :math:`H(z) = A / (1 - B z^{-1} - C z^{-2})`, poles at radius :math:`e^{-\\pi B_w / f_s}` and
+    angle :math:`2\\pi F / f_s`, unit gain at DC: ``b0 = A``, ``a1 = -B``, ``a2 = -C``.
+    """
+    f = np.asarray(frequency, dtype=float)
+    bw = np.asarray(bandwidth, dtype=float)
+    r = np.exp(-np.pi * bw / fs)
+    c = -r * r
+    b = 2.0 * r * np.cos(2.0 * np.pi * f / fs)
+    a = 1.0 - b - c
+    z = np.zeros(np.broadcast(f, bw).shape)
+    return np.stack([a + z, z, z, -b + z, -c + z], axis=-1)
+
+
+def antiresonator(frequency: Any, bandwidth: Any, fs: float) -> np.ndarray:
+    """Klatt antiresonator ``(b0, b1, b2, a1, a2)``: the inverse of :func:`resonator`,
+    :math:`H(z) = (1 - B z^{-1} - C z^{-2}) / A` (zeros where the resonator has its poles)."""
+    res = resonator(frequency, bandwidth, fs)
+    a = res[..., 0]
+    z = np.zeros_like(a)
+    return np.stack([1.0 / a, res[..., 3] / a, res[..., 4] / a, z, z], axis=-1)
+
+
+def tilt_pole(tilt_db: Any, fs: float, frequency: float = TILT_FREQUENCY) -> np.ndarray:
+    """Pole ``p`` of the one-pole low-pass :math:`(1 - p)/(1 - p z^{-1})` that attenuates
+    ``tilt_db`` dB at ``frequency`` relative to DC.
+
+    With :math:`g = 10^{-TL/10}` and :math:`c = \\cos(2\\pi f / f_s)`, :math:`|H|^2 = g` gives
+    :math:`(1-g)p^2 - 2(1 - g c)p + (1 - g) = 0`, whose root in :math:`[0, 1)` is returned.
+    """
+    tl = np.asarray(tilt_db, dtype=float)
+    g = 10.0 ** (-tl / 10.0)
+    c = math.cos(2.0 * math.pi * frequency / fs)
+    one_minus_g = 1.0 - g
+    half_b = 1.0 - g * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = (half_b - np.sqrt(np.maximum(half_b ** 2 - one_minus_g ** 2, 0.0))) / one_minus_g
+    return np.where(tl > 0, p, 0.0)
+
+
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def klatt_sections(klatt: Mapping[str, np.ndarray], fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame coefficients of the source tilt and of the tract cascade.
+
+    Returns
+    -------
+    tilt : numpy.ndarray, shape (n_frames, 1, 5)
+        The one-pole spectral-tilt low-pass.
+    tract : numpy.ndarray, shape (n_frames, 8, 5)
+        Nasal zero, nasal pole, F5, F4, F3, F2, F1, radiation (``b0, b1, b2, a1, a2`` each).
+        Derived resonators (F5, nasal pair) at or above ``0.95 fs/2`` are left out (identity).
+    """
+    nyquist = 0.5 * fs
+    p = tilt_pole(klatt["TL"], fs)
+    n = len(p)
+    tilt = np.stack([1.0 - p, 0 * p, 0 * p, -p, 0 * p], axis=-1)[:, None, :]
+    sections = [antiresonator(klatt["FNZ"], klatt["BNZ"], fs), resonator(klatt["FNP"], klatt["BNP"], fs)]
+    sections += [resonator(klatt[f"F{k}"], klatt[f"B{k}"], fs) for k in (5, 4, 3, 2, 1)]
+    for i, key in ((0, "FNZ"), (1, "FNP"), (2, "F5")):
+        high = klatt[key] >= 0.95 * nyquist
+        sections[i][high] = _IDENTITY
+    sections.append(np.tile([1.0, -1.0, 0.0, 0.0, 0.0], (n, 1)))
+    return tilt, np.stack(sections, axis=1)
+
+
+# -- the time-varying cascade -----------------------------------------------------------------
+def _check_cascade(x: Any, sections: Any, frame_length: int) -> tuple[np.ndarray, np.ndarray, int]:
+    x = check_array("x", x, shape=(None,))
+    sections = check_array("sections", sections, shape=(None, None, 5))
+    frame_length = check_int("frame_length", frame_length, low=3)
+    n_frames = -(-len(x) // frame_length)
+    if len(sections) != n_frames:
+        raise ValueError(f"sections must have one row per frame: ceil({len(x)}/{frame_length}) = "
+                         f"{n_frames}, got {len(sections)}")
+    return x, sections, frame_length
+
+
+def tv_cascade(x: Any, sections: Any, frame_length: int) -> np.ndarray:
+    """Cascade of second-order sections whose coefficients change every frame, each section
+    carrying its own past inputs and outputs (direct form I), vectorised over frames.
+
+    Section ``s`` in frame ``f`` computes
+    :math:`y_n = b_0 x_n + b_1 x_{n-1} + b_2 x_{n-2} - a_1 y_{n-1} - a_2 y_{n-2}` with the actual
+    previous samples, whichever frame they belong to. A section whose coefficients never change is
+    one ``scipy.signal.lfilter`` call (the same recursion). Otherwise the FIR part is computed for
+    all samples at once, and the output of frame :math:`f` of the recursive part is the frame's
+    zero-state response (its truncated impulse response :math:`g_f` convolved with the input, by
+    FFT) plus the response to the carried outputs :math:`(y_{-1}, y_{-2})`, which equals the
+    response to the extra input :math:`e_0 \\delta_n + e_1 \\delta_{n-1}` with
+    :math:`e_0 = -a_1 y_{-1} - a_2 y_{-2}`, :math:`e_1 = -a_2 y_{-1}`; only these two numbers
+    pass from frame to frame (a short loop over frames).
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        Input signal.
+    sections : array_like, shape (n_frames, n_sections, 5)
+        ``(b0, b1, b2, a1, a2)`` of every section in every frame; ``n_frames = ceil(N / L)``.
+    frame_length : int
+        ``L`` samples per frame (``>= 3``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N,)
+        Equal to :func:`tv_cascade_per_sample` up to rounding.
+    """
+    x, sections, length = _check_cascade(x, sections, frame_length)
+    n = len(x)
+    n_frames = len(sections)
+    constant = np.all(sections == sections[:1], axis=(0, 2))
+    varying_pole = ~constant & np.any(sections[:, :, 3:] != 0, axis=(0, 2))
+    a1 = sections[:, varying_pole, 3].T
+    a2 = sections[:, varying_pole, 4].T
+    g = _impulse_responses(a1, a2, length)
+    g_spectra = sfft.rfft(g, 2 * length, axis=-1)
+    signal = x
+    j = 0
+    for s in range(sections.shape[1]):
+        b0, b1, b2, c1, c2 = sections[0, s]
+        if constant[s]:
+            if (b0, b1, b2, c1, c2) != (1.0, 0.0, 0.0, 0.0, 0.0):
+                signal = lfilter([b0, b1, b2], [1.0, c1, c2], signal)
+            continue
+        b = sections[:, s, :3]
+        if np.any(b[:, 1:] != 0):
+            padded = np.zeros(n_frames * length + 2)
+            padded[2:n + 2] = signal
+            v = (b[:, :1] * padded[2:].reshape(n_frames, length)
+                 + b[:, 1:2] * padded[1:-1].reshape(n_frames, length)
+                 + b[:, 2:3] * padded[:-2].reshape(n_frames, length))
+        else:
+            padded = np.zeros(n_frames * length)
+            padded[:n] = signal
+            v = b[:, :1] * padded.reshape(n_frames, length)
+        if varying_pole[s]:
+            v = _all_pole(v, a1[j], a2[j], g[j], g_spectra[j])
+            j += 1
+        else:
+            v = _all_pole_constant(v, c1, c2)
+        signal = v.ravel()[:n]
+    return np.array(signal, dtype=float)
+
+
+def _all_pole_constant(v: np.ndarray, a1: float, a2: float) -> np.ndarray:
+    if a1 == 0 and a2 == 0:
+        return v
+    return lfilter([1.0], [1.0, a1, a2], v.ravel())
+
+
+def _impulse_responses(a1: np.ndarray, a2: np.ndarray, length: int) -> np.ndarray:
+    """``g[..., n]``, ``n < length``: impulse responses of ``1 / (1 + a1 z^-1 + a2 z^-2)``.
+
+    Built by doubling with :math:`g_{m+n} = g_m g_n - a_2 g_{m-1} g_{n-1}` (``g_{-1} = 0``), the
+    ``[0, 0]`` entry of :math:`M^{m} M^{n}` for the companion matrix ``M`` of the recursion.
+    """
+    g = np.empty((length,) + a1.shape)  # time first: each step works on contiguous blocks
+    g[0] = 1.0
+    g[1] = -a1
+    known = 2  # g[0 .. known-1] are filled
+    while known < length:
+        m = known - 1
+        count = min(m, length - known)  # fill g[m+1 .. m+count]
+        g[known:known + count] = g[m] * g[1:count + 1] - (a2 * g[m - 1]) * g[:count]
+        known += count
+    return np.moveaxis(g, 0, -1).copy()
+
+
+def _all_pole(v: np.ndarray, a1: np.ndarray, a2: np.ndarray, g: np.ndarray,
+              g_spectrum: np.ndarray) -> np.ndarray:
+    n_frames, length = v.shape
+    out = sfft.irfft(sfft.rfft(v, 2 * length, axis=-1) * g_spectrum, 2 * length,
+                     axis=-1)[:, :length]
+    # State (y_{L-1}, y_{L-2}) at the end of frame f: u_f + M_f @ (state at the end of frame f-1)
+    gl1, gl2, gl3 = g[:, -1], g[:, -2], g[:, -3]
+    m00 = (-a1 * gl1 - a2 * gl2).tolist()
+    m01 = (-a2 * gl1).tolist()
+    m10 = (-a1 * gl2 - a2 * gl3).tolist()
+    m11 = (-a2 * gl2).tolist()
+    u0, u1 = out[:, -1].tolist(), out[:, -2].tolist()
+    prev0, prev1 = [0.0] * n_frames, [0.0] * n_frames
+    y1 = y2 = 0.0
+    for f in range(n_frames):
+        prev0[f] = y1
+        prev1[f] = y2
+        y1, y2 = u0[f] + m00[f] * y1 + m01[f] * y2, u1[f] + m10[f] * y1 + m11[f] * y2
+    c1, c2 = np.array(prev0), np.array(prev1)
+    e0 = (-a1 * c1 - a2 * c2)[:, None]
+    e1 = (-a2 * c1)[:, None]
+    out += e0 * g
+    out[:, 1:] += e1 * g[:, :-1]
+    return out
+
+
+def tv_cascade_per_sample(x: Any, sections: Any, frame_length: int) -> np.ndarray:
+    """Reference implementation of :func:`tv_cascade`: the direct-form-I recursion sample by sample
+    in plain Python (about 100 times slower; used by the tests and the benchmark)."""
+    x, sections, length = _check_cascade(x, sections, frame_length)
+    coeffs = sections.tolist()
+    state = [[0.0, 0.0, 0.0, 0.0] for _ in range(sections.shape[1])]  # x1, x2, y1, y2
+    out = np.empty(len(x))
+    for i, value in enumerate(x.tolist()):
+        frame = coeffs[i // length]
+        for (b0, b1, b2, a1, a2), st in zip(frame, state):
+            x1, x2, y1, y2 = st
+            y = b0 * value + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+            st[0], st[1], st[2], st[3] = value, x1, y, y1
+            value = y
+        out[i] = value
+    return out
+
+
+# -- voicing source ---------------------------------------------------------------------------
+def klglott88_flow(tau: Any) -> np.ndarray:
+    """KLGLOTT88 glottal flow over one period in normalised time :math:`\\tau = t / (OQ\\,T_0)`:
+    :math:`U = \\tfrac{27}{4}\\tau^2(1 - \\tau)` for :math:`0 \\le \\tau \\le 1` (peak 1 at
+    :math:`\\tau = 2/3`; derivative :math:`\\tfrac{27}{4}(2\\tau - 3\\tau^2)`), 0 otherwise."""
+    t = np.asarray(tau, dtype=float)
+    return np.where((t >= 0) & (t <= 1), 6.75 * t * t * (1.0 - t), 0.0)
+
+
+def klglott88_source(f0: Any, open_quotient: Any, amplitude: Any, fs: float, frame_length: int,
+                     n_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch-synchronous KLGLOTT88 flow from per-frame ``f0`` (Hz), ``OQ`` and amplitude.
+
+    Periods start at :math:`t_0 = 0`, :math:`t_{k+1} = t_k + f_s / F_0` (in samples, fractional),
+    with ``F0``, ``OQ`` and the amplitude of the frame in which the period starts.
+
+    Returns
+    -------
+    flow : numpy.ndarray, shape (n_samples,)
+    open_phase : numpy.ndarray of bool, shape (n_samples,)
+        True while the glottis is open (and the period voiced).
+    """
+    f0 = np.asarray(f0, dtype=float).tolist()
+    last = len(f0) - 1
+    starts = []
+    t = 0.0
+    while t < n_samples:
+        starts.append(t)
+        t += fs / f0[min(int(t) // frame_length, last)]
+    starts_arr = np.array(starts)
+    frame_of = np.minimum(starts_arr.astype(int) // frame_length, last)
+    periods = np.diff(np.append(starts_arr, t))
+    open_len = np.asarray(open_quotient, dtype=float)[frame_of] * periods
+    amp = np.asarray(amplitude, dtype=float)[frame_of]
+    n = np.arange(n_samples)
+    k = np.searchsorted(starts_arr, n, side="right") - 1
+    tau = (n - starts_arr[k]) / open_len[k]
+    open_phase = (tau < 1.0) & (amp[k] > 0)
+    return amp[k] * klglott88_flow(tau), open_phase
+
+
+# -- the mouth --------------------------------------------------------------------------------
+class Mouth:
+    """The robot's mouth: speaks HL parameters as a 16 kHz waveform [JW03, Sec. 5.1].
+
+    Parameters
+    ----------
+    fs : int
+        Sampling rate in Hz, 8000–48000 (default 16000). Every point of the action space is
+        speakable when ``fs > 9000`` (the top of the f4 range is 4500 Hz).
+    seed : int
+        Seed of the aspiration noise; every call starts a fresh generator from it (or from the
+        call's own ``seed``), so the same input always gives the same samples.
+
+    Attributes
+    ----------
+    frame_length : int
+        Samples per parameter frame, ``round(fs * 5 ms)`` (80 at 16 kHz).
+
+    Examples
+    --------
+    >>> from amd.data import vowel_targets
+    >>> mouth = Mouth()
+    >>> x = mouth.speak(vowel_targets()["a"], duration=0.5)
+    >>> x.shape, bool(abs(x).max() <= 1)
+    ((8000,), True)
+    """
+
+    def __init__(self, fs: int = DEFAULT_FS, seed: int = 0) -> None:
+        self.fs = check_int("fs", fs, low=8000, high=48000)
+        self.seed = check_int("seed", seed, low=0)
+        self.frame_length = int(round(self.fs * FRAME_SECONDS))
+
+    def __repr__(self) -> str:
+        return f"Mouth(fs={self.fs}, seed={self.seed})"
+
+    @property
+    def nyquist(self) -> float:
+        """Half the sampling rate (Hz)."""
+        return 0.5 * self.fs
+
+    def check(self, hl: Any) -> np.ndarray:
+        """:func:`check_hl` with this mouth's Nyquist limit."""
+        return check_hl(hl, fs=self.fs)
+
+    def speak(self, hl: Any, duration: float = 0.5, seed: int | None = None,
+              fade: float = 0.005) -> np.ndarray:
+        """Speak one HL vector held for ``duration`` seconds.
+
+        Parameters
+        ----------
+        hl : mapping or array_like, shape (10,)
+            Physical HL values (:data:`HL_NAMES`, units :data:`HL_UNITS`).
+        duration : float
+            Seconds, in (0, 60].
+        seed : int, optional
+            Aspiration-noise seed (default the mouth's).
+        fade : float
+            Raised-cosine fade-in and fade-out (seconds, at most half the duration) so the
+            utterance starts and ends without a click.
+
+        Returns
+        -------
+        numpy.ndarray, shape (round(duration * fs),)
+            Float samples with ``|x| <= 1``.
+        """
+        arr = _as_hl_array(hl)
+        if arr.ndim != 1:
+            raise ValueError(f"hl must have length 10 (one HL vector), got shape {arr.shape}; "
+                             "use speak_trajectory for one vector per frame")
+        arr = self.check(arr)
+        duration = check_real("duration", duration, low=0.0, high=60.0, low_open=True)
+        n = max(1, int(round(duration * self.fs)))
+        n_frames = -(-n // self.frame_length)
+        return self._synthesize(np.tile(arr, (n_frames, 1)), n, seed, fade)
+
+    def speak_normalized(self, a: Any, duration: float = 0.5, seed: int | None = None,
+                         fade: float = 0.005) -> np.ndarray:
+        """Speak a point of the action space :math:`[0, 1]^{10}` (:func:`from_normalized`)."""
+        point = check_array("a", a, shape=(len(HL_NAMES),), low=0.0, high=1.0)
+        return self.speak(from_normalized(point), duration=duration, seed=seed, fade=fade)
+
+    def speak_trajectory(self, hl_frames: Any, seed: int | None = None,
+                         fade: float = 0.005) -> np.ndarray:
+        """Speak one HL vector per 5 ms frame (shape ``(n_frames, 10)``); returns
+        ``n_frames * frame_length`` samples. Parameters change at the frame boundaries."""
+        arr = _as_hl_array(hl_frames, "hl_frames")
+        if arr.ndim != 2:
+            raise ValueError(f"hl_frames must have shape (n_frames, 10), got {arr.shape}")
+        arr = check_hl(arr, fs=self.fs, name="hl_frames")
+        return self._synthesize(arr, len(arr) * self.frame_length, seed, fade)
+
+    def _synthesize(self, hl_frames: np.ndarray, n: int, seed: int | None, fade: float) -> np.ndarray:
+        seed = self.seed if seed is None else check_int("seed", seed, low=0)
+        fade = check_real("fade", fade, low=0.0)
+        k = klatt_parameters(hl_frames)
+        tilt, tract = klatt_sections(k, self.fs)
+        length = self.frame_length
+        flow, open_phase = klglott88_source(k["F0"], k["OQ"], k["voicing"], self.fs, length, n)
+        excitation = tv_cascade(flow, tilt, length)
+        aspiration = k["aspiration"]
+        if np.any(aspiration > 0):
+            rng = np.random.default_rng(seed)
+            noise = lfilter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE],
+                            rng.standard_normal(n))
+            voiced = np.repeat(k["voicing"] > 0, length)[:n]
+            modulation = np.where(voiced & ~open_phase, CLOSED_PHASE_NOISE, 1.0)
+            excitation = excitation + np.repeat(aspiration, length)[:n] * modulation * noise
+        out = OUTPUT_GAIN * tv_cascade(excitation, tract, length)
+        ramp = min(int(round(fade * self.fs)), n // 2)
+        if ramp > 0:
+            window = 0.5 - 0.5 * np.cos(np.pi * (np.arange(ramp) + 0.5) / ramp)
+            out[:ramp] *= window
+            out[n - ramp:] *= window[::-1]
+        peak = float(np.max(np.abs(out))) if n else 0.0
+        if peak > PEAK_LIMIT:
+            out *= PEAK_LIMIT / peak
+        return out
+
+
+# -- validation -------------------------------------------------------------------------------
+#: Columns of :func:`formant_validation`.
+FORMANT_VALIDATION_COLUMNS = ("vowel", "formant", "requested", "measured", "error")
+
+
+def formant_validation(vowels: Mapping[str, Any], mouth: Mouth | None = None, duration: float = 0.5,
+                       n_formants: int = 3) -> list[dict[str, Any]]:
+    """Speak each vowel and measure its formants independently (:func:`amd.lpc.lpc_formants`,
+    LPC roots over the middle half, default analysis settings).
+
+    Parameters
+    ----------
+    vowels : mapping
+        ``name -> HL values`` (e.g. :func:`amd.data.vowel_targets`).
+    mouth : Mouth, optional
+        Default ``Mouth()``.
+    duration : float
+        Seconds per vowel.
+    n_formants : int
+        Compare F1 … F_n (1–4).
+
+    Returns
+    -------
+    list of dict
+        One row per vowel and formant with the columns :data:`FORMANT_VALIDATION_COLUMNS`
+        (Hz; ``error = measured - requested``).
+    """
+    from .lpc import lpc_formants
+
+    mouth = Mouth() if mouth is None else mouth
+    n_formants = check_int("n_formants", n_formants, low=1, high=4)
+    rows = []
+    for name, hl in vowels.items():
+        values = mouth.check(hl)
+        measured = lpc_formants(mouth.speak(values, duration=duration), mouth.fs,
+                                n_formants=n_formants).frequencies
+        for k in range(n_formants):
+            requested = float(values[1 + k])
+            rows.append({"vowel": name, "formant": f"F{k + 1}", "requested": requested,
+                         "measured": float(measured[k]), "error": float(measured[k] - requested)})
+    return rows
+
+
+# -- WAV files --------------------------------------------------------------------------------
+def write_wav(path: str | os.PathLike[str], signal: Any, fs: int = DEFAULT_FS) -> Path:
+    """Write a mono 16-bit PCM WAV file atomically (temporary file + rename).
+
+    ``signal`` must be finite with ``|x| <= 1``; samples are rounded to ``round(32767 x)``.
+    """
+    x = check_array("signal", signal, shape=(None,), low=-1.0, high=1.0)
+    fs = check_int("fs", fs, low=1, high=384000)
+    path = Path(path)
+    pcm = np.round(x * 32767.0).astype("<i2")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh, wave.open(fh, "wb") as wav:
+            wav.setnchannels(1)
+            wav.setsampwidth(2)
+            wav.setframerate(fs)
+            wav.writeframes(pcm.tobytes())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def read_wav(path: str | os.PathLike[str]) -> tuple[np.ndarray, int]:
+    """Read a mono 16-bit PCM WAV file as floats in [-1, 1] and its sampling rate."""
+    with wave.open(str(path), "rb") as wav:
+        if wav.getnchannels() != 1 or wav.getsampwidth() != 2:
+            raise ValueError(f"{path}: only mono 16-bit PCM is supported, got "
+                             f"{wav.getnchannels()} channel(s) of {8 * wav.getsampwidth()} bits")
+        fs = wav.getframerate()
+        data = np.frombuffer(wav.readframes(wav.getnframes()), dtype="<i2")
+    return data.astype(float) / 32767.0, fs

@@ -1,0 +1,126 @@
+"""Autocorrelation LPC (amd.lpc): Levinson–Durbin against a direct Toeplitz solve, a known AR
+process, and formants from the roots of a known all-pole filter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_toeplitz, toeplitz
+from scipy.signal import lfilter
+
+from amd import lpc
+
+
+def _ar_signal(a: np.ndarray, n: int, seed: int, sigma: float = 1.0) -> np.ndarray:
+    """White noise of variance sigma² through 1 / A(z)."""
+    e = np.random.default_rng(seed).normal(0.0, sigma, n + 1000)
+    return lfilter([1.0], a, e)[1000:]  # drop the start-up transient
+
+
+def _poles_polynomial(freqs: list[float], bws: list[float], fs: float) -> np.ndarray:
+    poly = np.array([1.0])
+    for f, b in zip(freqs, bws):
+        r = np.exp(-np.pi * b / fs)
+        poly = np.convolve(poly, [1.0, -2 * r * np.cos(2 * np.pi * f / fs), r * r])
+    return poly
+
+
+def test_autocorrelation_matches_numpy_correlate_and_is_batched():
+    x = np.random.default_rng(0).standard_normal((3, 50))
+    r = lpc.autocorrelation(x, 8)
+    for row, rr in zip(x, r):
+        full = np.correlate(row, row, mode="full")[49:49 + 9]
+        np.testing.assert_allclose(rr, full, rtol=1e-12)
+
+
+def test_levinson_solves_the_toeplitz_normal_equations():
+    rng = np.random.default_rng(1)
+    for order in (1, 2, 5, 12):
+        x = rng.standard_normal(400) * np.hamming(400)
+        r = lpc.autocorrelation(x, order)
+        a, err = lpc.levinson(r, order)
+        assert a[0] == 1.0
+        direct = solve_toeplitz(r[:order], -r[1:order + 1])
+        np.testing.assert_allclose(a[1:], direct, rtol=1e-9, atol=1e-12)
+        # E_p = r_0 + sum_k a_k r_k (the minimum of the quadratic form)
+        assert err == pytest.approx(r[0] + a[1:] @ r[1:order + 1], rel=1e-10)
+
+
+def test_levinson_is_batched_like_a_loop():
+    x = np.random.default_rng(2).standard_normal((4, 2, 160))
+    r = lpc.autocorrelation(x, 10)
+    a, err = lpc.levinson(r)
+    assert a.shape == (4, 2, 11) and err.shape == (4, 2)
+    a0, e0 = lpc.levinson(r[3, 1])
+    np.testing.assert_allclose(a[3, 1], a0, rtol=1e-13)
+    assert err[3, 1] == pytest.approx(float(e0), rel=1e-13)
+
+
+def test_lpc_recovers_a_known_ar_process_within_its_sampling_error():
+    # A stable AR(4): two resonances (500 Hz / 80 Hz wide, 1800 Hz / 150 Hz wide at 8 kHz).
+    a_true = _poles_polynomial([500.0, 1800.0], [80.0, 150.0], 8000.0)
+    n = 2 ** 16
+    x = _ar_signal(a_true, n, seed=3)
+    a_hat, err = lpc.lpc(x, 4, window="rectangular", preemphasis=0.0)
+    # Yule–Walker estimates are asymptotically normal with covariance sigma² R⁻¹ / N, where R is the
+    # p×p Toeplitz matrix of the true autocorrelation (estimated here from the long record).
+    r = lpc.autocorrelation(x, 4) / n
+    se = np.sqrt(np.diag(np.linalg.inv(toeplitz(r[:4]))) / n)
+    assert np.all(np.abs(a_hat[1:] - a_true[1:]) < 5 * se)
+    # Error power per sample estimates the innovation variance 1 (relative SE sqrt(2/N)).
+    assert err / n == pytest.approx(1.0, abs=5 * np.sqrt(2.0 / n))
+
+
+def test_lpc_formants_of_a_known_all_pole_filter():
+    # Four formant-like resonances spread over the band (a tract-like, not too peaky spectrum:
+    # the autocorrelation method needs a moderate spectral dynamic range).
+    fs = 8000.0
+    freqs, bws = [500.0, 1500.0, 2500.0, 3500.0], [60.0, 90.0, 120.0, 150.0]
+    x = _ar_signal(_poles_polynomial(freqs, bws, fs), 8000, seed=4)
+    found = lpc.lpc_formants(x, fs, order=8, n_formants=4, preemphasis=0.0)
+    # Each estimate lies within a quarter of its own bandwidth of the true frequency.
+    assert np.all(np.abs(found.frequencies - freqs) < 0.25 * np.array(bws))
+    assert np.all(np.abs(found.bandwidths - bws) < 0.5 * np.array(bws))
+    assert found.tracks.shape[1] == 4
+
+
+def test_poles_to_formants_reads_frequency_and_bandwidth_from_a_root():
+    fs = 10000.0
+    poly = _poles_polynomial([1234.0], [77.0], fs)
+    f, b = lpc.poles_to_formants(poly, fs)
+    assert f[0] == pytest.approx(1234.0, rel=1e-12)
+    assert b[0] == pytest.approx(77.0, rel=1e-10)
+    # too wide or too low candidates are dropped
+    assert len(lpc.poles_to_formants(poly, fs, max_bandwidth=50.0)[0]) == 0
+    assert len(lpc.poles_to_formants(poly, fs, min_frequency=2000.0)[0]) == 0
+
+
+def test_silent_frame_gets_the_trivial_predictor():
+    a, err = lpc.levinson(np.zeros(5))
+    np.testing.assert_array_equal(a, [1, 0, 0, 0, 0])
+    assert err == 0.0
+    a, err = lpc.lpc(np.zeros((2, 64)), 4)
+    np.testing.assert_array_equal(a[:, 1:], 0.0)
+
+
+def test_default_order_rule():
+    assert lpc.default_order(16000) == 18
+    assert lpc.default_order(10000) == 12
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: lpc.autocorrelation(np.ones(10), 10), "order"),
+    (lambda: lpc.autocorrelation([1.0, np.nan, 2.0], 1), "frame"),
+    (lambda: lpc.levinson([-1.0, 0.5]), r"r\[..., 0\]"),
+    (lambda: lpc.levinson([0.0, 0.5]), "not an autocorrelation"),
+    (lambda: lpc.levinson([1.0, 2.0]), "positive definite"),
+    (lambda: lpc.levinson([1.0]), "M >= 2"),
+    (lambda: lpc.lpc(np.ones(32), 4, window="kaiser"), "window"),
+    (lambda: lpc.lpc(np.ones(32), 4, preemphasis=1.0), "preemphasis"),
+    (lambda: lpc.lpc_formants(np.zeros(8000), 16000), "silent"),
+    (lambda: lpc.lpc_formants(np.ones(100), 16000), "steady part"),
+    (lambda: lpc.lpc_formants(np.ones(8000), 16000, steady=(0.8, 0.2)), r"steady\[1\]"),
+])
+def test_bad_input_is_reported(call, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        call()
