@@ -46,3 +46,8 @@ sphinx:
     nb_merge_streams: true
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_copyright: true
+    # ipywidgets drawn offline: require.js and the widget manager fetched from the npm registry
+    # by scripts/fetch_widget_js.sh (not committed); see notebooks/07_teach_it_yourself.
+    html_static_path: ["book/_static"]
+    nb_ipywidgets_js: {}
+    html_js_files: ["vendor/require.js", "vendor/html-manager/embed-amd.js"]

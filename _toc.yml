@@ -5,6 +5,9 @@ parts:
     chapters:
       - file: notebooks/01_emmp_maturation
       - file: notebooks/02_reversible_step_size_table1
+  - caption: Teaching
+    chapters:
+      - file: notebooks/07_teach_it_yourself
   - caption: Appendix
     chapters:
       - file: book/architecture

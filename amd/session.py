@@ -1,0 +1,554 @@
+"""Teaching sessions: a person (or a script) rewards a learner's vowel attempts [JW03, Sec. 3.4, 5.2].
+
+A :class:`Session` holds one learner of the ten normalised HL parameters (a batch of one, see
+:mod:`amd.learner`), the attempt it is waiting to have judged, and the full reward log. Each call
+
+.. math::
+
+    r_n = \\text{reward}(x_n) \\in \\{+1, 0, -1\\}, \\qquad
+    \\text{learn}(r_n), \\qquad x_{n+1} = \\text{propose}()
+
+applies exactly one reward to the attempt ``x_n`` it was shown for and makes the next attempt. The
+rewards mean what they mean for the synthetic teacher [JW03, Sec. 3.4]: **Good** (absolute) — close
+enough for the current step size, so the step may shrink; **Bad** (relative) — worse than before;
+**No reward** — unchanged or better, but not yet close enough. The learner never sees the target: a
+person may teach any sound, and ``target=None`` is allowed [JW03, Sec. 5.2: "the internal
+parameters are never controlled by the teacher"]. A known target only feeds the progress view
+(distance in the unit cube) and the optional synthetic-teacher hint (:class:`amd.teacher.SyntheticTeacher`,
+error-free).
+
+Sessions are saved to one file (a ZIP in the ``.npz`` layout): a ``session.json`` member (format name,
+version, target, learner name, seed, the learner's scalar state including the exact
+``numpy.random.Generator`` state) beside ``.npy`` members for the learner's arrays and the reward
+log. Files are written atomically and read with ``allow_pickle=False``; after :meth:`Session.load` the
+next attempts are bit-identical to those of the session that was never saved. Notebook:
+``notebooks/07_teach_it_yourself.ipynb``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+import zlib
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .dudc import DUDCConfig
+from .experiments import LEARNERS, make_learner
+from .learner import BatchedLearner
+from .rewards import Reward, parse_reward
+from .teacher import SyntheticTeacher
+from .validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["Session", "Step", "SessionFileError", "StaleAttemptError", "FORMAT_NAME",
+           "FORMAT_VERSION", "ACTION_DIM", "VOWELS", "VOICES", "vowel_point",
+           "default_config", "SESSION_DUDC_D0", "DEFAULT_DURATION"]
+
+#: Name and version written into every session file.
+FORMAT_NAME = "amd-session"
+FORMAT_VERSION = 1
+#: The mouth's ten HL parameters, normalised to the unit cube [JW03, Sec. 5.1].
+ACTION_DIM = 10
+#: Vowels a session can be taught towards (``amd.data.vowel_targets``).
+VOWELS = ("a", "e", "i", "o", "u")
+VOICES = ("male", "female")
+#: DUDC's initial step in a session: half the cube's side, so a person's first attempts stay near the
+#: neutral start (Table 1's adopted ``d0 = 4`` starts at a corner and makes the first ~40 attempts
+#: extreme sounds: every coordinate clipped to 0 or 1).
+SESSION_DUDC_D0 = 0.5
+#: The convergence radius convention of Table 1: initial distance / 20 (used by the hint for
+#: learners without a step length).
+_CONVERGENCE_FACTOR = 20.0
+#: Length of each attempt's sound in seconds (the paper's system works in steps of one second,
+#: [JW03, Sec. 5.1]; half a second keeps a lesson brisk).
+DEFAULT_DURATION = 0.5
+
+_JSON_MEMBER = "session.json"
+_LEARNER_PREFIX = "learner."
+_HISTORY_FIELDS = ("attempts", "points", "rewards", "step_lengths", "distances")
+
+
+class SessionFileError(ValueError):
+    """A session file that cannot be loaded (corrupt, truncated, wrong version, pickled, ...)."""
+
+
+class StaleAttemptError(RuntimeError):
+    """A reward for an attempt that has already been rewarded (e.g. a double click)."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One entry of the reward log.
+
+    Attributes
+    ----------
+    attempt_id : int
+        Index of the attempt (0 for the first one).
+    attempt : numpy.ndarray
+        The attempt, a point of ``[0, 1]^10``.
+    point : numpy.ndarray
+        The learner's reference point the attempt was judged against (:attr:`Session.point`).
+    reward : Reward
+        The reward it received.
+    step_length : float
+        The learner's step length when it made the attempt (NaN if it has none).
+    distance : float
+        Euclidean distance of the attempt to the target in the unit cube (NaN without a target).
+    """
+
+    attempt_id: int
+    attempt: np.ndarray
+    point: np.ndarray
+    reward: Reward
+    step_length: float
+    distance: float
+
+
+def vowel_point(vowel: str, voice: str = "male") -> np.ndarray:
+    """The target vowel as a point of ``[0, 1]^10`` (``mouth.to_normalized(vowel_targets()[v])``)."""
+    check_choice("vowel", vowel, VOWELS)
+    check_choice("voice", voice, VOICES)
+    from . import data, mouth
+
+    return np.asarray(mouth.to_normalized(data.vowel_targets(voice=voice)[vowel]), dtype=float)
+
+
+def default_config(learner: str) -> Any:
+    """The learner configuration a session uses when none is given.
+
+    DUDC gets the adopted specification with ``d0 =`` :data:`SESSION_DUDC_D0`; other learners
+    their own default (``None``).
+    """
+    return DUDCConfig(d0=SESSION_DUDC_D0) if learner == "dudc" else None
+
+
+class Session:
+    """A learner being taught, one reward at a time [JW03, Sec. 3.4, 5.2].
+
+    Parameters
+    ----------
+    target : {"a", "e", "i", "o", "u"}, array_like of shape (10,), or None
+        The vowel the teacher has in mind (only for the progress view, the hint and *Play target*;
+        the learner never sees it), a point of ``[0, 1]^10``, or ``None``.
+    learner : str
+        A registered learner (:data:`amd.experiments.LEARNERS`), default ``"dudc"``.
+    seed : int
+        Seed (≥ 0) of the learner's random generator: same seed, same attempts.
+    voice : {"male", "female"}
+        Voice of the target vowel.
+    start : array_like of shape (10,), optional
+        First reference point; default the centre of the cube (a neutral vowel).
+    config : optional
+        Learner configuration; default :func:`default_config`.
+    duration : float
+        Length of each attempt's sound in seconds, in (0, 5].
+
+    Examples
+    --------
+    >>> s = Session(target="a", seed=0)
+    >>> first = s.attempt
+    >>> s.reward("good")          # Good for the attempt just heard; a new attempt is made
+    1
+    >>> len(s.history), s.history[0].reward.label
+    (1, 'Good')
+    """
+
+    def __init__(self, target: Any = "a", learner: str = "dudc", seed: int = 0, *,
+                 voice: str = "male", start: Any = None, config: Any = None,
+                 duration: float = DEFAULT_DURATION) -> None:
+        self._voice = check_choice("voice", voice, VOICES)
+        self._target, self._target_point = _resolve_target(target, voice)
+        if not isinstance(learner, str):
+            raise TypeError(f"learner must be a string, one of {tuple(LEARNERS)}, got {type(learner).__name__}")
+        self._seed = check_int("seed", seed, low=0)
+        self._duration = check_real("duration", duration, low=0.0, high=5.0, low_open=True)
+        start_point = (np.full(ACTION_DIM, 0.5) if start is None
+                       else check_array("start", start, shape=(ACTION_DIM,), low=0.0, high=1.0))
+        config = default_config(learner) if config is None else config
+        lrn = make_learner(learner, ACTION_DIM, 1, np.random.default_rng(self._seed),
+                           start_point, config)
+        self._start_point = start_point
+        self._set_state(learner, lrn, _empty_history())
+        self._learner.propose()
+
+    # -- what the teacher sees ------------------------------------------------------------------
+    @property
+    def attempt(self) -> np.ndarray:
+        """The current attempt (awaiting a reward), a point of ``[0, 1]^10``."""
+        return self._learner.pending[0]
+
+    @property
+    def attempt_id(self) -> int:
+        """Index of the current attempt; equals the number of rewards given so far."""
+        return len(self._rewards)
+
+    @property
+    def iteration(self) -> int:
+        """Number of rewards given so far (the learner's iteration)."""
+        return len(self._rewards)
+
+    @property
+    def step_length(self) -> float | None:
+        """The learner's current step length, or ``None`` if it has none."""
+        step = self._learner.step_length
+        return None if step is None else float(step[0])
+
+    @property
+    def point(self) -> np.ndarray:
+        """The learner's reference point (the attempt is judged against it)."""
+        return self._learner.point[0]
+
+    @property
+    def target(self) -> str | None:
+        """The target vowel (or ``None``; ``"custom"`` for a target given as a point)."""
+        return self._target
+
+    @property
+    def target_point(self) -> np.ndarray | None:
+        """The target as a point of ``[0, 1]^10``, or ``None``."""
+        return None if self._target_point is None else self._target_point.copy()
+
+    @property
+    def learner_name(self) -> str:
+        """Registered name of the learner."""
+        return self._learner_name
+
+    @property
+    def seed(self) -> int:
+        """The seed the session was started with."""
+        return self._seed
+
+    @property
+    def voice(self) -> str:
+        """Voice of the target vowel."""
+        return self._voice
+
+    @property
+    def duration(self) -> float:
+        """Length of each attempt's sound in seconds."""
+        return self._duration
+
+    @property
+    def learner(self) -> BatchedLearner:
+        """The learner (a batch of one); read it, do not drive it directly."""
+        return self._learner
+
+    def distance(self, point: Any = None) -> float | None:
+        """Euclidean distance of ``point`` (default the current attempt) to the target in the cube."""
+        if self._target_point is None:
+            return None
+        p = self.attempt if point is None else check_array("point", point, shape=(ACTION_DIM,))
+        return float(np.linalg.norm(p - self._target_point))
+
+    @property
+    def rewards_given(self) -> dict[Reward, int]:
+        """How many of each reward have been given."""
+        counts = Counter(int(r) for r in self._rewards)
+        return {r: counts.get(int(r), 0) for r in (Reward.GOOD, Reward.NONE, Reward.BAD)}
+
+    @property
+    def history(self) -> tuple[Step, ...]:
+        """The reward log, one :class:`Step` per rewarded attempt."""
+        return tuple(Step(i, a.copy(), p.copy(), Reward(int(r)), float(s), float(d))
+                     for i, (a, p, r, s, d) in enumerate(zip(self._attempts, self._points, self._rewards,
+                                                             self._step_lengths, self._distances)))
+
+    def history_arrays(self) -> dict[str, np.ndarray]:
+        """The reward log as arrays: ``attempts`` and ``points`` ``(n, 10)``, ``rewards``,
+        ``step_lengths``, ``distances`` (of the attempts to the target) ``(n,)``."""
+        return {
+            "attempts": np.array(self._attempts, dtype=float).reshape(-1, ACTION_DIM),
+            "points": np.array(self._points, dtype=float).reshape(-1, ACTION_DIM),
+            "rewards": np.array(self._rewards, dtype=np.int64),
+            "step_lengths": np.array(self._step_lengths, dtype=float),
+            "distances": np.array(self._distances, dtype=float),
+        }
+
+    # -- sound ----------------------------------------------------------------------------------
+    def audio(self) -> np.ndarray:
+        """The current attempt's sound (``amd.mouth.Mouth.speak_normalized``; cached per attempt)."""
+        if self._audio_cache is None or self._audio_cache[0] != self.attempt_id:
+            self._audio_cache = (self.attempt_id, self._mouth().speak_normalized(
+                self.attempt, duration=self._duration))
+        return self._audio_cache[1]
+
+    def target_audio(self) -> np.ndarray | None:
+        """The teacher's example: the target vowel spoken by the same mouth (``None`` without target)."""
+        if self._target_point is None:
+            return None
+        return self._mouth().speak_normalized(self._target_point, duration=self._duration)
+
+    @property
+    def sample_rate(self) -> int:
+        """Sample rate of :meth:`audio` in Hz."""
+        return int(self._mouth().fs)
+
+    # -- teaching -------------------------------------------------------------------------------
+    def reward(self, r: Any, attempt_id: int | None = None) -> int:
+        """Apply reward ``r`` to the current attempt and make the next one.
+
+        Parameters
+        ----------
+        r : {"good", "none", "bad"}, Reward or {1, 0, -1}
+            The teacher's judgement of the attempt just heard.
+        attempt_id : int, optional
+            The attempt the reward was given for. If it is not the current attempt (a second click
+            on an attempt already rewarded) nothing changes and :class:`StaleAttemptError` is raised.
+
+        Returns
+        -------
+        int
+            The id of the new current attempt.
+        """
+        reward = parse_reward(r)
+        if attempt_id is not None:
+            check_int("attempt_id", attempt_id, low=0)
+            if attempt_id != self.attempt_id:
+                raise StaleAttemptError(f"attempt {attempt_id} was already rewarded; the current attempt "
+                                        f"is {self.attempt_id}")
+        attempt, point, step, dist = self.attempt, self.point, self.step_length, self.distance()
+        self._learner.learn(np.array([int(reward)]))
+        self._attempts.append(attempt)
+        self._points.append(point)
+        self._rewards.append(int(reward))
+        self._step_lengths.append(np.nan if step is None else step)
+        self._distances.append(np.nan if dist is None else dist)
+        self._learner.propose()
+        return self.attempt_id
+
+    def hint(self) -> Reward | None:
+        """What the error-free synthetic teacher would answer for the current attempt [JW03, Sec. 3.4].
+
+        ``None`` without a target. Good when the attempt is within the step length of the target,
+        Bad when it is not closer than the reference point, No reward otherwise.
+        """
+        if self._target_point is None:
+            return None
+        radius = np.linalg.norm(self._start_point - self._target_point) / _CONVERGENCE_FACTOR
+        teacher = SyntheticTeacher(self._target_point, 0.0, fallback_radius=radius)
+        r = teacher.true_reward(self._learner.point, self._learner.pending, self._learner.step_length)
+        return Reward(int(r[0]))
+
+    def follow_hint(self, steps: int) -> None:
+        """Give the hint as the reward ``steps`` times (a scripted synthetic teacher)."""
+        check_int("steps", steps, low=0)
+        if self._target_point is None:
+            raise ValueError("follow_hint needs a target: the session was started with target=None")
+        for _ in range(steps):
+            self.reward(self.hint())
+
+    # -- files ----------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the session to ``path`` atomically (JSON + ``.npy`` members in one ``.npz`` ZIP).
+
+        Returns the absolute path written. An existing file is replaced only once the new one is
+        complete, so a failed save leaves it intact.
+        """
+        path = Path(path).expanduser().absolute()
+        meta, arrays = self._to_file_parts()
+        _write_atomically(path, meta, arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> "Session":
+        """Read a session written by :meth:`save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            If there is no such file.
+        SessionFileError
+            If the file is not a session file, is corrupt or truncated, has another format version,
+            or contains pickled data. Nothing is changed in that case.
+        """
+        path = Path(path).expanduser()
+        if not path.is_file():
+            raise FileNotFoundError(f"no session file at {str(path)!r}")
+        try:
+            meta, arrays = _read_file(path)
+            return cls._from_file_parts(meta, arrays)
+        except SessionFileError as exc:
+            raise SessionFileError(f"cannot load session from {str(path)!r}: {exc}") from exc.__cause__
+
+    # -- internals ------------------------------------------------------------------------------
+    def _set_state(self, learner: str, lrn: BatchedLearner, history: dict[str, np.ndarray]) -> None:
+        self._learner_name = learner
+        self._learner = lrn
+        self._attempts = [np.array(a) for a in history["attempts"]]
+        self._points = [np.array(p) for p in history["points"]]
+        self._rewards = [int(r) for r in history["rewards"]]
+        self._step_lengths = [float(s) for s in history["step_lengths"]]
+        self._distances = [float(d) for d in history["distances"]]
+        self._audio_cache: tuple[int, np.ndarray] | None = None
+        self._mouth_obj: Any = None
+
+    def _mouth(self) -> Any:
+        if self._mouth_obj is None:
+            from .mouth import Mouth
+
+            self._mouth_obj = Mouth()
+        return self._mouth_obj
+
+    def _to_file_parts(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        state = self._learner.state()
+        arrays = {f"{_LEARNER_PREFIX}{k}": v for k, v in state.items() if isinstance(v, np.ndarray)}
+        scalars = {k: v for k, v in state.items() if not isinstance(v, np.ndarray)}
+        arrays.update({f"history.{k}": v for k, v in self.history_arrays().items()})
+        arrays["start_point"] = self._start_point.copy()
+        if self._target_point is not None:
+            arrays["target_point"] = self._target_point.copy()
+        meta = {
+            "format": FORMAT_NAME, "version": FORMAT_VERSION,
+            "target": self._target, "voice": self._voice, "learner": self._learner_name,
+            "seed": self._seed, "duration": self._duration, "attempt_id": self.attempt_id,
+            "learner_scalars": _jsonable(scalars),
+            "learner_arrays": sorted(k[len(_LEARNER_PREFIX):] for k in arrays if k.startswith(_LEARNER_PREFIX)),
+        }
+        return meta, arrays
+
+    @classmethod
+    def _from_file_parts(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> "Session":
+        _require(meta.get("format") == FORMAT_NAME, f"not an amd session file (format {meta.get('format')!r})")
+        version = meta.get("version")
+        _require(version == FORMAT_VERSION,
+                 f"format version {version!r} is not supported (this amd reads version {FORMAT_VERSION})")
+        for key, kind in (("target", (str, type(None))), ("voice", str), ("learner", str),
+                          ("seed", int), ("duration", (int, float)), ("attempt_id", int),
+                          ("learner_scalars", dict), ("learner_arrays", list)):
+            _require(key in meta and isinstance(meta[key], kind) and not isinstance(meta[key], bool),
+                     f"field {key!r} is missing or has the wrong type")
+        name = meta["learner"]
+        _require(name in LEARNERS and hasattr(LEARNERS[name], "from_state"),
+                 f"learner {name!r} is not available (known: {tuple(LEARNERS)})")
+        names = [str(n) for n in meta["learner_arrays"]]
+        missing = [k for k in (*(f"{_LEARNER_PREFIX}{n}" for n in names),
+                               *(f"history.{f}" for f in _HISTORY_FIELDS), "start_point") if k not in arrays]
+        _require(not missing, f"members missing: {missing}")
+        state: dict[str, Any] = dict(meta["learner_scalars"])
+        state.update({n: arrays[f"{_LEARNER_PREFIX}{n}"] for n in names})
+        _require("_pending" in state, "the learner has no pending attempt")
+        history = {f: arrays[f"history.{f}"] for f in _HISTORY_FIELDS}
+        n = meta["attempt_id"]
+        _check_history(history, n)
+        try:
+            lrn = LEARNERS[name].from_state(state)
+            obj = cls.__new__(cls)
+            obj._voice = check_choice("voice", meta["voice"], VOICES)
+            obj._seed = check_int("seed", meta["seed"], low=0)
+            obj._duration = check_real("duration", meta["duration"], low=0.0, high=5.0, low_open=True)
+            obj._start_point = check_array("start_point", arrays["start_point"], shape=(ACTION_DIM,),
+                                           low=0.0, high=1.0)
+            obj._target = meta["target"]
+            obj._target_point = (None if "target_point" not in arrays else
+                                 check_array("target_point", arrays["target_point"], shape=(ACTION_DIM,),
+                                             low=0.0, high=1.0))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise SessionFileError(f"inconsistent contents: {exc}") from exc
+        _require((obj._target is None) == (obj._target_point is None),
+                 "target and target_point disagree")
+        _require(lrn.dim == ACTION_DIM and lrn.runs == 1 and lrn.pending is not None,
+                 f"the learner must be one run of dimension {ACTION_DIM} with a pending attempt")
+        obj._set_state(name, lrn, history)
+        return obj
+
+
+def _resolve_target(target: Any, voice: str) -> tuple[str | None, np.ndarray | None]:
+    if target is None:
+        return None, None
+    if isinstance(target, str):
+        return check_choice("target", target, VOWELS), vowel_point(target, voice)
+    return "custom", check_array("target", target, shape=(ACTION_DIM,), low=0.0, high=1.0)
+
+
+def _empty_history() -> dict[str, np.ndarray]:
+    return {"attempts": np.zeros((0, ACTION_DIM)), "points": np.zeros((0, ACTION_DIM)),
+            "rewards": np.zeros(0, dtype=np.int64),
+            "step_lengths": np.zeros(0), "distances": np.zeros(0)}
+
+
+def _require(condition: bool, reason: str) -> None:
+    if not condition:
+        raise SessionFileError(reason)
+
+
+def _jsonable(values: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for key, value in values.items():
+        if isinstance(value, np.generic):
+            value = value.item()
+        if not isinstance(value, (str, int, float, bool, type(None))):
+            raise TypeError(f"learner state field {key!r} is neither an array nor a JSON scalar")
+        out[key] = value
+    return out
+
+
+def _check_history(history: dict[str, np.ndarray], n: int) -> None:
+    a, p, r, s, d = (history[f] for f in _HISTORY_FIELDS)
+    _require(n >= 0 and a.shape == p.shape == (n, ACTION_DIM) and r.shape == s.shape == d.shape == (n,),
+             f"the reward log does not hold {n} attempts")
+    _require(all(x.dtype.kind == "f" for x in (a, p, s, d)) and r.dtype.kind == "i",
+             "the reward log has the wrong dtypes")
+    _require(bool(np.all(np.isfinite(a)) and np.all((a >= 0) & (a <= 1)) and np.all(np.isfinite(p))
+                  and np.all((p >= 0) & (p <= 1))),
+             "the logged attempts and points must lie in [0, 1]^10")
+    _require(bool(np.all(np.isin(r, (-1, 0, 1)))), "the logged rewards must be -1, 0 or 1")
+
+
+def _write_atomically(path: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+    """Write the ZIP to a temporary file beside ``path``, fsync it, then rename it over ``path``."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+                zf.writestr(_JSON_MEMBER, json.dumps(meta, indent=1, sort_keys=True))
+                for key, value in arrays.items():
+                    with zf.open(f"{key}.npy", "w") as member:
+                        np.lib.format.write_array(member, np.asarray(value), allow_pickle=False)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+_PICKLE_MAGIC = b"\x80"
+_ZIP_MAGIC = b"PK\x03\x04"
+
+
+def _read_file(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read and decode every member; any failure becomes a :class:`SessionFileError`."""
+    with open(path, "rb") as fh:
+        head = fh.read(4)
+    if head[:1] == _PICKLE_MAGIC:
+        raise SessionFileError("the file contains pickled data (sessions never use pickle)")
+    if head != _ZIP_MAGIC:
+        raise SessionFileError("not a session file (expected a .npz ZIP written by Session.save)")
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as npz:
+            if _JSON_MEMBER not in npz.files:
+                raise SessionFileError(f"member {_JSON_MEMBER!r} is missing")
+            raw = npz[_JSON_MEMBER]
+            arrays = {k: npz[k] for k in npz.files if k != _JSON_MEMBER}
+        meta = json.loads(raw.decode("utf-8"))
+    except SessionFileError:
+        raise
+    except ValueError as exc:
+        if "pickle" in str(exc).lower():
+            raise SessionFileError("a member contains pickled data (sessions never use pickle)") from exc
+        raise SessionFileError(f"corrupt or truncated file ({exc})") from exc
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, UnicodeDecodeError, AttributeError) as exc:
+        raise SessionFileError(f"corrupt or truncated file ({type(exc).__name__}: {exc})") from exc
+    if not isinstance(meta, dict):
+        raise SessionFileError(f"{_JSON_MEMBER} must hold a JSON object")
+    bad = [k for k, v in arrays.items() if not isinstance(v, np.ndarray)]
+    if bad:
+        raise SessionFileError(f"unexpected non-array members: {bad}")
+    return meta, arrays

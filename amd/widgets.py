@@ -1,0 +1,310 @@
+"""The teaching panel: reward buttons over a :class:`amd.session.Session` [JW03, Sec. 3.4, 5.2].
+
+A person listens to the mouth's attempt and answers **Good**, **No reward** or **Bad**; the reward is
+applied to exactly the attempt that was heard, the next attempt is synthesised and played at once
+(``<audio autoplay>``). **Play** repeats the attempt, **Play target** the teacher's example vowel; a
+status line shows the iteration, the step size and the rewards given; the progress view shows the
+attempts in the F1–F2 plane and the distance to the chosen vowel (:mod:`amd.plots.teaching`);
+**Save** / **Load** write and read session files; an optional hint shows what the synthetic teacher
+(:class:`amd.teacher.SyntheticTeacher`) would answer.
+
+*One reward per attempt.* A button click carries no data, so the id of the attempt a button was
+shown for is bound into the button itself: every new attempt gets a fresh row of reward buttons. A
+second (double) click reaches the old button, whose attempt has already been rewarded, and
+:meth:`amd.session.Session.reward` refuses it (:class:`~amd.session.StaleAttemptError`); the panel
+notes it and changes nothing.
+
+Callbacks are plain functions of their arguments (:func:`give_reward`, :func:`play_attempt`,
+:func:`play_target`, :func:`save_session`, :func:`load_session`, :func:`show_hint`) bound with
+:func:`functools.partial`; nothing depends on notebook globals. Notebook:
+``notebooks/07_teach_it_yourself.ipynb``; app: ``app/teach.ipynb`` (:mod:`amd.app`).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import ipywidgets as widgets
+import numpy as np
+from IPython.display import Audio
+
+from .rewards import REWARD_LABELS, Reward, parse_reward
+from .session import VOWELS, Session, SessionFileError, StaleAttemptError, vowel_point
+
+__all__ = ["TeachingPanel", "give_reward", "play_attempt", "play_target", "save_session",
+           "load_session", "show_hint", "new_session", "audio_html", "status_text", "REWARD_BUTTON_STYLES",
+           "DEFAULT_SESSION_FILE"]
+
+#: Button styles of the three rewards.
+REWARD_BUTTON_STYLES = {Reward.GOOD: "success", Reward.NONE: "", Reward.BAD: "danger"}
+#: Where Save/Load look by default (relative to the working directory).
+DEFAULT_SESSION_FILE = "amd-session.npz"
+_REWARD_ORDER = (Reward.GOOD, Reward.NONE, Reward.BAD)
+
+
+def audio_html(samples: np.ndarray, rate: int, *, autoplay: bool, label: str, nonce: int = 0) -> str:
+    """An ``<audio controls>`` element with the sound embedded as a base64 WAV.
+
+    Samples within ``[-1, 1]`` are written as they are (so loudness differences stay audible);
+    louder ones are normalised. ``label`` goes into ``data-label``; ``nonce`` makes a repeated
+    sound a new value, so the browser plays it again.
+    """
+    samples = np.asarray(samples, dtype=float)
+    peak = float(np.max(np.abs(samples))) if samples.size else 0.0
+    wav = Audio(samples, rate=rate, normalize=peak > 1.0).data
+    src = "data:audio/wav;base64," + base64.b64encode(wav).decode("ascii")
+    play = " autoplay" if autoplay else ""
+    return (f'<audio controls{play} data-label="{html.escape(label)}" data-nonce="{nonce}" '
+            f'src="{src}"></audio>')
+
+
+def status_text(session: Session) -> str:
+    """The status line: attempt, iteration, step size, rewards given, distance to the target."""
+    counts = session.rewards_given
+    given = ", ".join(f"{n} {r.label}" for r, n in counts.items())
+    step = "none" if session.step_length is None else f"{session.step_length:.3g}"
+    parts = [f"Iteration {session.iteration}", f"step size {step}", f"rewards given: {given}"]
+    if session.target_point is not None:
+        name = session.target if session.target != "custom" else "target"
+        parts.append(f"distance to /{name}/: {session.distance():.3f}")
+    return " · ".join(parts)
+
+
+class TeachingPanel:
+    """Buttons, sound, status and progress over one :class:`~amd.session.Session`.
+
+    Parameters
+    ----------
+    session : Session, optional
+        The session to teach; default a new ``Session(target, learner, seed)``.
+    target, learner, seed :
+        Passed to :class:`~amd.session.Session` when ``session`` is not given.
+    hint : bool
+        Show the synthetic teacher's hint from the start.
+    path : str or os.PathLike
+        Initial content of the file field used by Save / Load.
+    progress : bool
+        Draw the live progress view (off: faster clicks, no matplotlib).
+
+    Attributes
+    ----------
+    widget : ipywidgets.VBox
+        The panel (a panel displays itself in a notebook).
+    buttons : dict of str to ipywidgets.Button
+        The current buttons by label: ``"Good"``, ``"No reward"``, ``"Bad"`` (bound to the current
+        attempt), ``"Play"``, ``"Play target"``, ``"Save"``, ``"Load"``, ``"New session"``.
+    """
+
+    def __init__(self, session: Session | None = None, *, target: Any = "a", learner: str = "dudc",
+                 seed: int = 0, hint: bool = False, path: str | os.PathLike[str] = DEFAULT_SESSION_FILE,
+                 progress: bool = True) -> None:
+        if session is not None and not isinstance(session, Session):
+            raise TypeError(f"session must be an amd.session.Session, got {type(session).__name__}")
+        self.session = Session(target, learner, seed) if session is None else session
+        self.draw_progress = bool(progress)
+        self.plays = 0
+        self.title = widgets.HTML()
+        self.audio = widgets.HTML(layout=widgets.Layout(min_height="40px"))
+        self.reward_row = widgets.HBox()
+        self._old_reward_buttons: list[widgets.Button] = []
+        self._shown_attempt = -1
+        self._view: Any = None
+        self._view_voice: str | None = None
+        self.play_button = widgets.Button(description="Play", tooltip="hear the attempt again")
+        self.target_button = widgets.Button(description="Play target",
+                                            tooltip="hear the teacher's example vowel")
+        self.status = widgets.HTML()
+        self.hint_box = widgets.Checkbox(value=bool(hint), description="Show the synthetic teacher's hint",
+                                         indent=False)
+        self.hint = widgets.HTML()
+        self.progress = widgets.Image(format="png", layout=widgets.Layout(max_width="640px"))
+        self.path = widgets.Text(value=str(path), description="File", layout=widgets.Layout(width="420px"))
+        self.save_button = widgets.Button(description="Save")
+        self.load_button = widgets.Button(description="Load")
+        self.message = widgets.HTML()
+        self.target_choice = widgets.Dropdown(options=[(f"/{v}/", v) for v in VOWELS] + [("none", None)],
+                                              value=self.session.target if self.session.target in VOWELS else None,
+                                              description="Target", layout=widgets.Layout(width="180px"))
+        self.learner_choice = widgets.Dropdown(options=_learner_names(), value=self.session.learner_name,
+                                               description="Learner", layout=widgets.Layout(width="220px"))
+        self.new_button = widgets.Button(description="New session",
+                                         tooltip="start again with the chosen target")
+        self.new_button.on_click(partial(new_session, self))
+        self.play_button.on_click(partial(play_attempt, self))
+        self.target_button.on_click(partial(play_target, self))
+        self.save_button.on_click(partial(save_session, self))
+        self.load_button.on_click(partial(load_session, self))
+        self.hint_box.observe(partial(show_hint, self), names="value")
+        self.widget = widgets.VBox([
+            self.title, self.audio, self.reward_row,
+            widgets.HBox([self.play_button, self.target_button]),
+            self.status, widgets.HBox([self.hint_box, self.hint]), self.progress,
+            widgets.HBox([self.path, self.save_button, self.load_button]),
+            widgets.HBox([self.target_choice, self.learner_choice, self.new_button]), self.message,
+        ])
+        self.widget.add_class("amd-teaching-panel")
+        self.refresh(autoplay=False)
+
+    @property
+    def buttons(self) -> dict[str, widgets.Button]:
+        """The current buttons by their labels."""
+        out = {b.description: b for b in self.reward_row.children}
+        for b in (self.play_button, self.target_button, self.save_button, self.load_button, self.new_button):
+            out[b.description] = b
+        return out
+
+    def refresh(self, autoplay: bool = True, new_buttons: bool = False) -> None:
+        """Show the session's current attempt: reward buttons, sound, status, hint, progress.
+
+        Reward buttons are made anew when the attempt changed (or ``new_buttons``, after a load).
+        """
+        s = self.session
+        label = "none" if s.target is None else f"/{s.target}/"
+        self.title.value = (f"<b>Teach the mouth</b> — target {html.escape(label)}, learner "
+                            f"{html.escape(s.learner_name)}, seed {s.seed}")
+        if new_buttons or self._shown_attempt != s.attempt_id:
+            self._new_reward_buttons(s.attempt_id)
+        self._play(s.audio(), f"attempt {s.attempt_id}", autoplay)
+        self.status.value = html.escape(status_text(s))
+        self.target_button.disabled = s.target_point is None
+        self.hint_box.disabled = s.target_point is None
+        self._update_hint()
+        if self.draw_progress:
+            self.progress.value = self._progress_view().png_of(s)
+
+    def _new_reward_buttons(self, attempt_id: int) -> None:
+        row = []
+        for reward in _REWARD_ORDER:
+            button = widgets.Button(description=REWARD_LABELS[reward], button_style=REWARD_BUTTON_STYLES[reward],
+                                    tooltip=f"{REWARD_LABELS[reward]} for attempt {attempt_id}")
+            button.on_click(partial(give_reward, self, reward, attempt_id, session=self.session))
+            row.append(button)
+        # Keep the previous row alive (a click on it in flight is refused by the session, visibly);
+        # close the one before it.
+        for old in self._old_reward_buttons:
+            old.close()
+        self._old_reward_buttons = list(self.reward_row.children)
+        self.reward_row.children = tuple(row)
+        self._shown_attempt = attempt_id
+
+    def _progress_view(self) -> Any:
+        voice = self.session.voice
+        if self._view is None or self._view_voice != voice:
+            from .plots.teaching import ProgressView, formants_hz
+
+            vowels = {v: formants_hz(vowel_point(v, voice))[0] for v in VOWELS}
+            self._view, self._view_voice = ProgressView(vowels=vowels), voice
+        return self._view
+
+    def _play(self, samples: np.ndarray, label: str, autoplay: bool) -> None:
+        self.plays += 1
+        self.audio.value = audio_html(samples, self.session.sample_rate, autoplay=autoplay, label=label,
+                                      nonce=self.plays)
+
+    def _update_hint(self) -> None:
+        hint = self.session.hint() if self.hint_box.value else None
+        self.hint.value = "" if hint is None else f"synthetic teacher says: <b>{hint.label}</b>"
+
+    def close(self) -> None:
+        """Close every widget of the panel (the kept previous reward buttons included)."""
+        for old in self._old_reward_buttons:
+            old.close()
+        _close_tree(self.widget)
+
+    def _repr_mimebundle_(self, **kwargs: Any) -> Any:
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def _close_tree(widget: widgets.Widget) -> None:
+    for child in getattr(widget, "children", ()):
+        _close_tree(child)
+    widget.close()
+
+
+def _learner_names() -> list[str]:
+    from .experiments import LEARNERS, _load_optional_learners
+
+    _load_optional_learners()
+    return list(LEARNERS)
+
+
+# -- callbacks: plain functions of their arguments ---------------------------------------------
+def give_reward(panel: TeachingPanel, reward: Any, attempt_id: int, button: Any = None, *,
+                session: Session | None = None) -> bool:
+    """Apply ``reward`` to attempt ``attempt_id`` of the panel's session and play the next attempt.
+
+    ``session`` (bound by the button) is the session the attempt was shown in. Returns ``False``
+    (and changes nothing but the message) when that attempt was already rewarded, e.g. by the first
+    click of a double click, or belongs to a session the panel no longer shows.
+    """
+    reward = parse_reward(reward)
+    if session is not None and session is not panel.session:
+        panel.message.value = f"Ignored {reward.label}: it was for an attempt of an earlier session."
+        return False
+    try:
+        panel.session.reward(reward, attempt_id=attempt_id)
+    except StaleAttemptError:
+        panel.message.value = (f"Ignored a second {reward.label} for attempt {attempt_id}: "
+                               "it already has its reward.")
+        return False
+    panel.message.value = f"{reward.label} for attempt {attempt_id}."
+    panel.refresh(autoplay=True)
+    return True
+
+
+def play_attempt(panel: TeachingPanel, button: Any = None) -> None:
+    """Play the current attempt again."""
+    panel._play(panel.session.audio(), f"attempt {panel.session.attempt_id}", autoplay=True)
+
+
+def play_target(panel: TeachingPanel, button: Any = None) -> None:
+    """Play the target vowel, the teacher's example (nothing without a target)."""
+    sound = panel.session.target_audio()
+    if sound is None:
+        panel.message.value = "This session has no target vowel."
+        return
+    panel._play(sound, f"target /{panel.session.target}/", autoplay=True)
+
+
+def save_session(panel: TeachingPanel, button: Any = None) -> Path | None:
+    """Save the panel's session to the file named in its file field."""
+    try:
+        path = panel.session.save(panel.path.value)
+    except (OSError, ValueError, TypeError) as exc:
+        panel.message.value = f"Could not save: {html.escape(str(exc))}"
+        return None
+    panel.message.value = f"Saved {panel.session.iteration} rewards to {html.escape(str(path))}."
+    return path
+
+
+def load_session(panel: TeachingPanel, button: Any = None) -> bool:
+    """Replace the panel's session by the one in the file field; on any error nothing changes."""
+    try:
+        session = Session.load(panel.path.value)
+    except (OSError, SessionFileError) as exc:
+        panel.message.value = f"Could not load: {html.escape(str(exc))}"
+        return False
+    panel.session = session
+    panel.message.value = f"Loaded {html.escape(panel.path.value)}: {session.iteration} rewards given."
+    panel.refresh(autoplay=True, new_buttons=True)
+    return True
+
+
+def show_hint(panel: TeachingPanel, change: Any = None) -> None:
+    """Show or hide the synthetic teacher's hint (observer of the hint checkbox)."""
+    panel._update_hint()
+
+
+def new_session(panel: TeachingPanel, button: Any = None) -> None:
+    """Start a new session with the target and learner chosen in the panel (same seed and voice)."""
+    old = panel.session
+    panel.session = Session(panel.target_choice.value, panel.learner_choice.value, old.seed, voice=old.voice,
+                            duration=old.duration)
+    target = "none" if panel.session.target is None else f"/{panel.session.target}/"
+    panel.message.value = f"New session: target {target}, learner {panel.session.learner_name}."
+    panel.refresh(autoplay=True, new_buttons=True)

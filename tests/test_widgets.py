@@ -1,0 +1,278 @@
+"""The teaching panel: programmatic clicks, one reward per attempt, sound, save/load (amd.widgets)."""
+
+from __future__ import annotations
+
+import base64
+import io
+import re
+import wave
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amd.dudc import DUDC
+from amd.rewards import Reward
+from amd.session import Session
+from amd.widgets import (TeachingPanel, audio_html, give_reward, load_session, play_attempt,
+                         save_session, status_text)
+
+LABELS = {"Good": Reward.GOOD, "No reward": Reward.NONE, "Bad": Reward.BAD}
+
+
+@pytest.fixture
+def panel() -> TeachingPanel:
+    p = TeachingPanel(target="a", seed=0, progress=False)
+    yield p
+    p.close()
+
+
+def _wav(audio_value: str) -> tuple[int, np.ndarray]:
+    """Decode the base64 WAV inside the panel's <audio> element."""
+    src = re.search(r'src="data:audio/wav;base64,([^"]+)"', audio_value).group(1)
+    with wave.open(io.BytesIO(base64.b64decode(src))) as w:
+        frames = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2")
+        return w.getframerate(), frames
+
+
+def test_exact_button_labels(panel: TeachingPanel) -> None:
+    assert {"Good", "No reward", "Bad", "Play", "Play target", "Save", "Load"} <= set(panel.buttons)
+    assert [b.description for b in panel.reward_row.children] == ["Good", "No reward", "Bad"]
+
+
+@pytest.mark.parametrize("label", list(LABELS))
+def test_click_changes_the_learner_exactly_as_the_reward_says(panel: TeachingPanel, label: str) -> None:
+    for warmup in ("No reward", "Bad"):
+        panel.buttons[warmup].click()
+    expected = DUDC.from_state(panel.session.learner.state())
+    shown = panel.session.attempt
+    panel.buttons[label].click()
+    expected.learn(np.array([int(LABELS[label])]))
+    np.testing.assert_array_equal(panel.session.attempt, expected.propose()[0])
+    got = panel.session.learner.state()
+    for key, value in expected.state().items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(got[key], value, err_msg=key)
+        else:
+            assert got[key] == value, key
+    last = panel.session.history[-1]
+    assert last.reward is LABELS[label] and last.attempt_id == 2
+    np.testing.assert_array_equal(last.attempt, shown)
+    assert panel.status.value.startswith("Iteration 3 ")
+
+
+@pytest.mark.parametrize("label", list(LABELS))
+def test_double_click_applies_one_reward(panel: TeachingPanel, label: str) -> None:
+    button = panel.buttons[label]
+    expected = DUDC.from_state(panel.session.learner.state())
+    button.click()
+    button.click()  # the second click of a double click reaches the same (old) button
+    expected.learn(np.array([int(LABELS[label])]))
+    np.testing.assert_array_equal(panel.session.attempt, expected.propose()[0])
+    assert panel.session.iteration == 1 and len(panel.session.history) == 1
+    assert "Ignored a second" in panel.message.value
+    assert panel.buttons[label] is not button  # the new attempt has its own buttons
+    panel.buttons[label].click()
+    assert panel.session.iteration == 2
+
+
+def test_callback_is_a_plain_function(panel: TeachingPanel) -> None:
+    assert give_reward(panel, "good", 0) is True
+    assert give_reward(panel, "bad", 0) is False  # attempt 0 already rewarded
+    assert give_reward(panel, Reward.BAD, 1) is True
+    assert [h.reward for h in panel.session.history] == [Reward.GOOD, Reward.BAD]
+
+
+def test_next_attempt_is_played(panel: TeachingPanel) -> None:
+    assert "autoplay" not in panel.audio.value  # nothing plays before the first click
+    panel.buttons["Good"].click()
+    value = panel.audio.value
+    assert "<audio" in value and " autoplay" in value and 'data-label="attempt 1"' in value
+    rate, frames = _wav(value)
+    sound = panel.session.audio()
+    assert rate == panel.session.sample_rate and len(frames) == len(sound)
+    scale = max(1.0, float(np.max(np.abs(sound))))
+    np.testing.assert_allclose(frames / 32767, sound / scale, rtol=0, atol=1.0 / 32767 + 1e-12)
+
+
+def test_play_repeats_the_attempt_and_play_target_the_vowel(panel: TeachingPanel) -> None:
+    first = panel.audio.value
+    panel.buttons["Play"].click()
+    again = panel.audio.value
+    assert again != first and 'data-label="attempt 0"' in again  # new nonce: the browser plays again
+    assert re.sub(r'data-nonce="\d+"', "", again.replace(" autoplay", "")) == re.sub(
+        r'data-nonce="\d+"', "", first)
+    panel.buttons["Play target"].click()
+    assert 'data-label="target /a/"' in panel.audio.value
+    _, frames = _wav(panel.audio.value)
+    assert len(frames) == len(panel.session.target_audio())
+    assert panel.session.iteration == 0  # playing never rewards
+
+
+def test_no_target_panel() -> None:
+    p = TeachingPanel(target=None, progress=False)
+    assert p.buttons["Play target"].disabled and p.hint_box.disabled
+    p.buttons["Play target"].click()
+    assert "no target" in p.message.value
+    p.buttons["Bad"].click()
+    assert "distance" not in p.status.value and p.session.iteration == 1
+    p.close()
+
+
+def test_status_line(panel: TeachingPanel) -> None:
+    panel.buttons["Good"].click()
+    panel.buttons["Bad"].click()
+    s = panel.session
+    text = status_text(s)
+    assert text == panel.status.value
+    assert f"step size {s.step_length:.3g}" in text
+    assert "1 Good, 0 No reward, 1 Bad" in text and "Iteration 2" in text
+    assert f"distance to /a/: {s.distance():.3f}" in text
+
+
+def test_hint(panel: TeachingPanel) -> None:
+    assert panel.hint.value == ""
+    panel.hint_box.value = True
+    assert panel.session.hint().label in panel.hint.value
+    panel.buttons[panel.session.hint().label].click()  # follow it
+    assert panel.session.hint().label in panel.hint.value
+
+
+def test_save_and_load_buttons(panel: TeachingPanel, tmp_path: Path) -> None:
+    panel.path.value = str(tmp_path / "panel.npz")
+    panel.buttons["Good"].click()
+    panel.buttons["Save"].click()
+    assert "Saved 1 rewards" in panel.message.value
+    saved_attempt = panel.session.attempt
+    old_good = panel.buttons["Good"]  # shown for attempt 1 of the running session
+    panel.buttons["Bad"].click()
+    panel.buttons["Load"].click()
+    assert "Loaded" in panel.message.value and panel.session.iteration == 1
+    np.testing.assert_array_equal(panel.session.attempt, saved_attempt)
+    assert panel.buttons["Good"] is not old_good
+    old_good.click()  # same attempt id, but from before the load: it does not reach the loaded session
+    assert panel.session.iteration == 1 and "earlier session" in panel.message.value
+    panel.buttons["Good"].click()
+    assert panel.session.iteration == 2
+
+
+def test_failed_load_changes_nothing(panel: TeachingPanel, tmp_path: Path) -> None:
+    panel.buttons["Good"].click()
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"PK\x03\x04 truncated")
+    session, attempt, buttons = panel.session, panel.session.attempt, panel.buttons["Good"]
+    for path in (bad, tmp_path / "missing.npz"):
+        panel.path.value = str(path)
+        assert load_session(panel) is False
+        assert "Could not load" in panel.message.value
+        assert panel.session is session and panel.buttons["Good"] is buttons
+        np.testing.assert_array_equal(panel.session.attempt, attempt)
+
+
+def test_failed_save_reports(panel: TeachingPanel, tmp_path: Path) -> None:
+    panel.path.value = str(tmp_path / "no-such-dir" / "s.npz")
+    assert save_session(panel) is None
+    assert "Could not save" in panel.message.value
+
+
+def test_new_session_button(panel: TeachingPanel) -> None:
+    panel.buttons["Good"].click()
+    panel.target_choice.value = None
+    panel.buttons["New session"].click()
+    assert panel.session.target is None and panel.session.iteration == 0
+    np.testing.assert_array_equal(panel.session.attempt, Session(target=None, seed=0).attempt)
+
+
+@pytest.mark.parametrize("learner", ["hcgs", "es"])
+def test_panel_over_another_learner(panel: TeachingPanel, learner: str) -> None:
+    if learner not in panel.learner_choice.options:
+        pytest.skip(f"learner {learner!r} is not registered")
+    panel.target_choice.value = "i"
+    panel.learner_choice.value = learner
+    panel.buttons["New session"].click()
+    s = panel.session
+    assert s.learner_name == learner and s.target == "i"
+    expected = type(s.learner).from_state(s.learner.state())
+    panel.buttons["Bad"].click()
+    expected.learn(np.array([-1]))
+    np.testing.assert_array_equal(s.attempt, expected.propose()[0])
+    assert s.iteration == 1 and s.history[0].reward is Reward.BAD
+    assert "Iteration 1 " in panel.status.value
+
+
+@pytest.mark.parametrize("target", ["o", None])
+def test_progress_view_is_a_png(target: str | None) -> None:
+    p = TeachingPanel(target=target, seed=1)
+    first = p.progress.value
+    p.buttons["Good"].click()
+    assert p.progress.value[:8] == b"\x89PNG\r\n\x1a\n" and p.progress.value != first
+    p.close()
+
+
+def test_session_progress_data() -> None:
+    from amd.plots.teaching import formants_hz, session_progress
+
+    s = Session(target="u", seed=2)
+    for r in ("good", "bad", "none"):
+        s.reward(r)
+    p = session_progress(s)
+    log = s.history_arrays()
+    np.testing.assert_array_equal(p["attempts_f12"], formants_hz(log["attempts"]))
+    np.testing.assert_array_equal(p["points_f12"][-1], formants_hz(s.point)[0])
+    np.testing.assert_allclose(p["point_distances"][:-1], np.linalg.norm(log["points"] - s.target_point, axis=1))
+    assert p["point_distances"][-1] == pytest.approx(s.distance(s.point))
+
+
+def test_audio_html_keeps_quiet_sounds_quiet() -> None:
+    t = np.arange(1600) / 16000
+    quiet = 0.1 * np.sin(2 * np.pi * 200 * t)
+    _, frames = _wav(audio_html(quiet, 16000, autoplay=False, label="x"))
+    assert np.max(np.abs(frames)) == pytest.approx(0.1 * 32767, abs=2)
+    _, frames = _wav(audio_html(np.zeros(100), 16000, autoplay=False, label="silence"))
+    assert np.all(frames == 0)
+
+
+def test_play_callback_without_click(panel: TeachingPanel) -> None:
+    plays = panel.plays
+    play_attempt(panel)
+    assert panel.plays == plays + 1
+
+
+def test_panel_rejects_a_non_session() -> None:
+    with pytest.raises(TypeError, match="session"):
+        TeachingPanel(session="a")
+
+
+# -- the app (amd.app): command line and port handling; the browser test drives the real server --
+def test_voila_command_binds_loopback_only() -> None:
+    from amd.app import APP_NOTEBOOK, voila_command
+
+    cmd = voila_command(8899)
+    assert cmd[1:4] == ["-m", "voila", str(APP_NOTEBOOK)]
+    assert {"--no-browser", "--Voila.ip=127.0.0.1", "--port=8899", "--Voila.port_retries=0"} <= set(cmd)
+    assert APP_NOTEBOOK.is_file() and "TeachingPanel" in APP_NOTEBOOK.read_text()
+
+
+@pytest.mark.parametrize("port, exc", [(0, ValueError), (70000, ValueError), ("8866", TypeError)])
+def test_bad_port(port: object, exc: type) -> None:
+    from amd.app import serve, voila_command
+
+    with pytest.raises(exc, match="port"):
+        voila_command(port)
+    with pytest.raises(exc, match="port"):
+        serve(port, open_browser=False)
+
+
+def test_wait_for_port_and_busy_port() -> None:
+    import socket
+
+    from amd.app import free_port, serve, wait_for_port
+
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        assert wait_for_port(port, timeout=5)
+        with pytest.raises(ValueError, match="port must be free"):
+            serve(port, open_browser=False)
+    assert not wait_for_port(free_port(), timeout=0.3)
