@@ -5,6 +5,10 @@ parts:
     chapters:
       - file: notebooks/01_emmp_maturation
       - file: notebooks/02_reversible_step_size_table1
+  - caption: "HCGS: high-dimensional conjugate-gradient search"
+    chapters:
+      - file: notebooks/03_amnesic_averaging
+      - file: notebooks/04_dski_cg_hcgs
   - caption: Teaching
     chapters:
       - file: notebooks/07_teach_it_yourself

@@ -15,7 +15,14 @@ and :math:`\\bar x_n = \\frac{n-1-\\mu(n)}{n}\\bar x_{n-1} + \\frac{1+\\mu(n)}{n
 (``n1 = 20, n2 = 500, m = 1000``), where the same schedule comes from. ``μ`` is clamped to
 ``n − 1`` so the weight on the old mean never turns negative (only matters for tiny ``n1``).
 
-Shared by the AVQ micro-clusters (HCGS) and the IHDR memory. Notebook: ``notebooks/03_amnesic_averaging.ipynb``.
+Unrolling the recursion, the sample ``i`` of ``n`` keeps the weight
+:math:`w_i \\prod_{j>i}(1 - w_j)` with :math:`w_j = (1 + \\mu(j))/j` (:func:`sample_weights`); the
+*effective memory window* is the Kish effective sample size :math:`1/\\sum_i w_i^2`
+(:func:`effective_window`): ``n`` for the plain mean; for the amnesic one it tends to about
+``2m − 1``, because the newest weight ``1/m + (3 − n2/m)/n`` (for ``n > n2``, ``c = 2``) tends to ``1/m``.
+
+Shared by the AVQ micro-clusters (HCGS) and the IHDR memory.
+Notebook: ``notebooks/03_amnesic_averaging.ipynb``.
 """
 
 from __future__ import annotations
@@ -25,9 +32,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .validation import check_array, check_real
+from .validation import check_array, check_int, check_real
 
-__all__ = ["AmnesicSchedule", "amnesic_mu", "AmnesicMean", "AmnesicCovariance"]
+__all__ = ["AmnesicSchedule", "amnesic_mu", "amnesic_update", "sample_weights", "effective_window",
+           "running_means", "AmnesicMean", "AmnesicCovariance"]
 
 
 @dataclass(frozen=True)
@@ -94,6 +102,79 @@ def amnesic_mu(n: ArrayLike, n1: float = 20.0, n2: float = 500.0, m: float = 100
     return np.minimum(mu, n - 1.0)
 
 
+def amnesic_update(mean: ArrayLike, sample: ArrayLike, count: ArrayLike,
+                   schedule: AmnesicSchedule) -> np.ndarray:
+    """One batched step of Eq. 6: ``x̄_n = (1 − w) x̄_{n−1} + w x_n`` with ``w = (1 + μ(n))/n``.
+
+    Parameters
+    ----------
+    mean : array_like, shape (..., D) or (...)
+        Current means ``x̄_{n−1}``.
+    sample : array_like, same shape as ``mean``
+        New samples ``x_n``.
+    count : array_like, shape (...)
+        The count ``n ≥ 1`` *including* the new sample (one per mean).
+    schedule : AmnesicSchedule
+        The μ(n) schedule.
+
+    Returns
+    -------
+    numpy.ndarray
+        The new means [JW03, Sec. 4.1, Eq. 6].
+    """
+    mean = np.asarray(mean, dtype=float)
+    sample = np.asarray(sample, dtype=float)
+    if mean.shape != sample.shape:
+        raise ValueError(f"sample must have the shape of mean {mean.shape}, got {sample.shape}")
+    w = schedule.new_weight(count)
+    if w.ndim < mean.ndim:  # one weight per vector: broadcast over its last axis
+        w = w.reshape(w.shape + (1,) * (mean.ndim - w.ndim))
+    return (1.0 - w) * mean + w * sample
+
+
+def sample_weights(n: int, schedule: AmnesicSchedule) -> np.ndarray:
+    """Weight of each of the samples ``1..n`` in the amnesic mean ``x̄_n`` (oldest first).
+
+    ``x̄_n = Σ_i a_i x_i`` with ``a_i = w_i ∏_{j=i+1}^{n} (1 − w_j)`` and ``w_j = (1 + μ(j))/j``
+    (Eq. 6 unrolled). The weights sum to 1; with μ ≡ 0 each is ``1/n``.
+    """
+    n = check_int("n", n, low=1)
+    w = schedule.new_weight(np.arange(1, n + 1))
+    # survival of sample i: product of (1 - w_j) over the later samples j > i
+    later = np.concatenate([np.cumprod((1.0 - w[1:])[::-1])[::-1], [1.0]])
+    return w * later
+
+
+def effective_window(n: ArrayLike, schedule: AmnesicSchedule) -> np.ndarray:
+    """Effective memory window ``1/Σ a_i²`` of the mean after ``n`` samples (Kish sample size).
+
+    It equals ``n`` for the plain mean; the amnesic mean forgets, so its window grows more slowly
+    and approaches ``(2 − w)/w ≈ 2m − 1`` as the newest weight ``w`` settles at ``1/m`` (from above
+    when ``n2 < (1 + c) m``, as with the defaults, so the window stays below ``2m − 1``).
+    """
+    n_arr = np.atleast_1d(np.asarray(n))
+    out = np.array([1.0 / np.sum(sample_weights(int(k), schedule) ** 2) for k in n_arr.ravel()])
+    return out.reshape(np.shape(n)) if np.ndim(n) else out[0]
+
+
+def running_means(samples: ArrayLike, schedule: AmnesicSchedule | None) -> np.ndarray:
+    """The mean after each of ``samples`` (first axis = time), amnesic or plain (``schedule=None``).
+
+    Returns an array of the shape of ``samples`` whose row ``n − 1`` is ``x̄_n`` (Eq. 6).
+    """
+    samples = check_array("samples", samples)
+    if samples.ndim < 1 or samples.shape[0] < 1:
+        raise ValueError("samples must have at least one sample along the first axis")
+    n = np.arange(1, samples.shape[0] + 1)
+    weights = 1.0 / n if schedule is None else schedule.new_weight(n)
+    out = np.empty_like(samples)
+    mean = np.zeros(samples.shape[1:])
+    for i, (w, x) in enumerate(zip(weights, samples)):
+        mean = mean + w * (x - mean)
+        out[i] = mean
+    return out
+
+
 class AmnesicMean:
     """Incremental amnesic mean of scalars or vectors [JW03, Sec. 4.1, Eq. 6].
 
@@ -123,8 +204,7 @@ class AmnesicMean:
         """Add one sample and return the new mean."""
         x = check_array("x", x, shape=self.shape)
         self.count += 1
-        w = float(self.schedule.new_weight(self.count))
-        self.mean = (1.0 - w) * self.mean + w * x
+        self.mean = amnesic_update(self.mean, x, self.count, self.schedule)
         return self.mean
 
 

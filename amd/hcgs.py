@@ -1,0 +1,550 @@
+"""HCGS: High-dimensional Conjugate Gradient Search [JW03, Sec. 4, 5.6, Eq. 6–13, Fig. 4, Fig. 10].
+
+For one context, HCGS keeps a bounded list of action micro-clusters (AVQ, :mod:`amd.avq`) with
+Q-values, interpolates Q over the action space with DSKI (:mod:`amd.dski`), climbs that surface with
+conjugate gradients without line minimisation (:mod:`amd.cg`), and mixes the CG action with random
+exploration by a Boltzmann choice. One iteration of :class:`HCGS`:
+
+1. **Propose** (Sec. 4.2, 4.4). With probability ``P_rand`` the action is uniform in the current
+   search box ``S``; otherwise CG starts at the current point, takes its initial step from the local
+   sparseness ``s`` there (Eq. 9: ``h_0 = step_factor · s``) and climbs ``G`` built from the ``n``
+   nearest of the top-ranked micro-clusters (default 3 of the top 11) for ``cg_iterations`` steps.
+   The Boltzmann choice gives the two options the values ``κ(t)·φ`` (exploit) and ``1`` (explore),
+   with ``φ`` the fill fraction of the list and ``κ(t) = ln(1 + t/τ)`` the maturity (Eq. 2):
+
+   .. math:: P_{rand} = \\frac{e^{1/T}}{e^{1/T} + e^{\\kappa(t)\\varphi/T}}
+             = \\frac{1}{1 + \\exp\\big((\\kappa(t)\\varphi - 1)/T\\big)} .
+
+   So a young or empty list explores (``P_rand ≈ 0.73`` at ``t = 0``) and a full, mature one mostly
+   exploits (``P_rand ≈ 0.09`` after 1000 iterations at ``T = 1``). An empty list always explores.
+2. **Learn** (Sec. 4.1, 4.3, 4.5). The action joins its micro-cluster (a new one beyond the
+   distance threshold ``new_cluster_distance × diagonal of S`` while the list has room, else the
+   nearest centre moves by the amnesic average). The Prototype Updating Queue (PUQ) holds the
+   clusters of the last ``queue_length`` actions, newest first; Eq. 11, whose reward term was lost in
+   the paper's extraction, is read as (NOTES §2)
+
+   .. math::
+
+       Q(a_0) \\leftarrow (1-\\alpha)Q(a_0) + \\alpha\\,(r + \\gamma V), \\quad
+       V = \\max_i Q(i) ;\\qquad
+       Q(a_j) \\leftarrow (1-\\alpha)Q(a_j) + \\alpha\\,\\gamma\\, Q(a_{j-1}),\\; j = 1, 2, \\dots
+
+   (``V`` of the currently retrieved state, here the same context after the action has been
+   assigned; the older entries back up the freshly updated value of the entry after them, without
+   the reward). The point moves to the action unless the reward is Bad (the DUDC specification of
+   NOTES §3).
+3. **Reorganise** (Sec. 4.5, optional, the paper's future work), every ``reorganize_every``
+   iterations of the context: ``"pull"`` applies Eq. 12–13, shrinks ``S`` to enclose the new
+   centres (:func:`amd.avq.enclosing_box`) and resets ``f = 0``, ``Q = 0``, the amnesic counts to 1
+   (a pulled centre counts as one sample), the PUQ and the maturity ``t``; ``"top_k"`` keeps the
+   ``keep_top`` clusters with the highest Q (their ``f`` and Q kept), frees the other slots and
+   shrinks ``S`` around the kept ones.
+
+HCGS has no step length (``step_length`` is ``None``), so the synthetic teacher gives Good within
+its fallback radius (the convergence radius) and Bad when an action is not closer than the point.
+
+**Fig. 10** (:func:`fig10`): the paper varies ``nm`` from 10 to 100 with "the testing framework
+similar to the one used in DUDC with the use of ST" and shows ``nm = 30`` and ``nm = 100``; the axes
+and the task are not printed. Our task: ``D = 10`` (like the 10 HL parameters), the unit cube, start
+at the corner 0, a random target ``U[0,1]^10`` per run, error-free rewards, the convergence radius
+(Good) = start distance / 20 as in Table 1; we record the mean distance of the learner's point to the
+target after every iteration over the runs. Notebook: ``notebooks/04_dski_cg_hcgs.ipynb``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+
+from .amnesic import AmnesicSchedule
+from .avq import assign, enclosing_box, pull_towards_centre, top_k_mask
+from .cg import CGResult, conjugate_gradient
+from .dski import dski_flat, top_ranked
+from .emmp import TAU, maturity
+from .experiments import Task, make_learner, register_learner, start_points, table1, target_points
+from .learner import BatchedLearner
+from .teacher import SyntheticTeacher
+from .validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["HCGSConfig", "HCGS", "REORGANIZE_MODES", "puq_backup", "boltzmann_exploration",
+           "fig10", "fig10_curve", "Fig10Curve", "FIG10_COLUMNS", "FIG10_TASK", "FIG10_RUNS",
+           "FIG10_ITERATIONS", "stagnation", "STAGNATION_COLUMNS", "compare_with_dudc",
+           "COMPARE_COLUMNS", "cost_per_step"]
+
+#: ``"pull"``: Eq. 12–13 and reset; ``"top_k"``: keep the best ``keep_top`` clusters [JW03, Sec. 4.5].
+REORGANIZE_MODES = ("pull", "top_k")
+
+
+@dataclass(frozen=True)
+class HCGSConfig:
+    """Parameters of :class:`HCGS`. The paper gives only ``nm ≈ 30``, top-11 and ``n = 3``; the
+    rest are our documented choices.
+
+    Parameters
+    ----------
+    n_clusters : int
+        ``nm``, the capacity of the micro-cluster list (≥ 1; paper ≈ 30, Fig. 10: 30 and 100).
+    new_cluster_distance : float
+        Distance threshold for a new cluster, as a fraction of the search box diagonal (≥ 0).
+    top_ranked : int
+        How many clusters with the highest Q form the DSKI sample set (≥ 1; paper 11).
+    n_neighbors : int
+        ``n`` of Eq. 8–10 (≥ 1; paper 3).
+    kernel_variance : float
+        ``k`` of Eq. 9 (> 0).
+    step_factor : float
+        CG initial step = ``step_factor · s`` at the start point (> 0).
+    cg_iterations : int
+        CG trial steps per action (≥ 0; 0 proposes the start point itself).
+    learning_rate : float
+        ``α`` of Eq. 11, in (0, 1].
+    discount : float
+        ``γ`` of Eq. 11, in [0, 1).
+    queue_length : int
+        Length of the PUQ (≥ 1).
+    temperature : float
+        Boltzmann temperature ``T`` (> 0).
+    tau : float
+        Maturation constant τ of ``κ(t) = ln(1 + t/τ)`` (> 0; the paper's 40).
+    reorganize : bool
+        Reorganise the list every ``reorganize_every`` iterations.
+    reorganize_every : int
+        Iterations of the context between reorganisations (≥ 1).
+    reorganize_mode : {"pull", "top_k"}
+        Eq. 12–13 with reset, or keep the top-``keep_top`` clusters.
+    pull_weight : float
+        ``k`` of Eq. 13, the weight of the visit-weighted centre ``L`` (> 0).
+    keep_top : int
+        Clusters kept by the ``"top_k"`` reorganisation (≥ 1; all of them if ``n_clusters`` is
+        smaller).
+    box_margin : float
+        The reduced box is widened by this fraction of the old width on each side (≥ 0).
+    amnesic_n1, amnesic_n2, amnesic_m, amnesic_c : float
+        The μ(n) schedule of the centres (Eq. 7), checked by :class:`~amd.amnesic.AmnesicSchedule`.
+    """
+
+    n_clusters: int = 30
+    new_cluster_distance: float = 0.1
+    top_ranked: int = 11
+    n_neighbors: int = 3
+    kernel_variance: float = 0.5
+    step_factor: float = 1.0
+    cg_iterations: int = 5
+    learning_rate: float = 0.5
+    discount: float = 0.5
+    queue_length: int = 5
+    temperature: float = 1.0
+    tau: float = TAU
+    reorganize: bool = False
+    reorganize_every: int = 200
+    reorganize_mode: str = "pull"
+    pull_weight: float = 1.0
+    keep_top: int = 10
+    box_margin: float = 0.1
+    amnesic_n1: float = 20.0
+    amnesic_n2: float = 500.0
+    amnesic_m: float = 1000.0
+    amnesic_c: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_int("n_clusters", self.n_clusters, low=1)
+        check_real("new_cluster_distance", self.new_cluster_distance, low=0.0)
+        check_int("top_ranked", self.top_ranked, low=1)
+        check_int("n_neighbors", self.n_neighbors, low=1)
+        check_real("kernel_variance", self.kernel_variance, low=0.0, low_open=True)
+        check_real("step_factor", self.step_factor, low=0.0, low_open=True)
+        check_int("cg_iterations", self.cg_iterations, low=0)
+        check_real("learning_rate", self.learning_rate, low=0.0, high=1.0, low_open=True)
+        check_real("discount", self.discount, low=0.0, high=1.0, high_open=True)
+        check_int("queue_length", self.queue_length, low=1)
+        check_real("temperature", self.temperature, low=0.0, low_open=True)
+        check_real("tau", self.tau, low=0.0, low_open=True)
+        if not isinstance(self.reorganize, bool):
+            raise TypeError("reorganize must be a bool")
+        check_int("reorganize_every", self.reorganize_every, low=1)
+        check_choice("reorganize_mode", self.reorganize_mode, REORGANIZE_MODES)
+        check_real("pull_weight", self.pull_weight, low=0.0, low_open=True)
+        check_int("keep_top", self.keep_top, low=1)
+        check_real("box_margin", self.box_margin, low=0.0)
+        _ = self.schedule  # AmnesicSchedule validates n1 < n2, m > 0, c ≥ 0
+
+    @property
+    def schedule(self) -> AmnesicSchedule:
+        """The amnesic schedule of the micro-cluster centres."""
+        return AmnesicSchedule(self.amnesic_n1, self.amnesic_n2, self.amnesic_m, self.amnesic_c)
+
+
+def boltzmann_exploration(fill: np.ndarray, t: np.ndarray, temperature: float = 1.0,
+                          tau: float = TAU) -> np.ndarray:
+    """Probability of the random action, ``1/(1 + exp((κ(t)·φ − 1)/T))`` [JW03, Sec. 4.4].
+
+    Parameters
+    ----------
+    fill : array_like
+        Fill fraction ``φ ∈ [0, 1]`` of the micro-cluster list (the list's status).
+    t : array_like
+        Iterations since the start or the last reorganisation (the maturation).
+    temperature : float
+        ``T > 0``.
+    tau : float
+        Maturation constant.
+    """
+    temperature = check_real("temperature", temperature, low=0.0, low_open=True)
+    fill = check_array("fill", fill, low=0.0, high=1.0)
+    exploit_value = maturity(t, tau) * fill
+    return 1.0 / (1.0 + np.exp((exploit_value - 1.0) / temperature))
+
+
+def puq_backup(q_values: np.ndarray, queue: np.ndarray, rewards: np.ndarray, value: np.ndarray,
+               learning_rate: float, discount: float) -> None:
+    """Q-learning over the Prototype Updating Queue, in place [JW03, Sec. 4.3, Eq. 11 as read in NOTES §2].
+
+    Parameters
+    ----------
+    q_values : numpy.ndarray, shape (runs, nm)
+        Q of every micro-cluster; updated in place.
+    queue : numpy.ndarray of int, shape (runs, L)
+        Cluster indices of the last ``L`` actions, newest first; ``-1`` marks an empty entry.
+    rewards : numpy.ndarray, shape (runs,)
+        The reward ``r`` of the newest action.
+    value : numpy.ndarray, shape (runs,)
+        ``V``, the maximum Q of the currently retrieved state.
+    learning_rate, discount : float
+        ``α`` and ``γ``.
+
+    Notes
+    -----
+    Entry 0: ``Q ← (1 − α)Q + α(r + γV)``. Entry ``j ≥ 1``: ``Q ← (1 − α)Q + αγ Q'_{j−1}`` where
+    ``Q'_{j−1}`` is the value entry ``j − 1`` has just received. The entries are processed newest
+    first, so a cluster that appears twice in the queue is updated twice. The backup stops at the
+    first empty entry.
+    """
+    runs = q_values.shape[0]
+    rows = np.arange(runs)
+    target = np.asarray(rewards, dtype=float) + discount * np.asarray(value, dtype=float)
+    alive = np.ones(runs, dtype=bool)
+    for j in range(queue.shape[1]):
+        alive &= queue[:, j] >= 0
+        if not alive.any():
+            break
+        r, c = rows[alive], queue[alive, j]
+        q_values[r, c] = (1.0 - learning_rate) * q_values[r, c] + learning_rate * target[alive]
+        target = np.zeros(runs)
+        target[alive] = discount * q_values[r, c]
+
+
+class HCGS(BatchedLearner):
+    """Batched HCGS learner for one context [JW03, Sec. 4, Fig. 4].
+
+    Parameters
+    ----------
+    dim : int
+        Dimension ``D`` of the action space (the unit cube ``[0, 1]^D``).
+    runs : int
+        Number of independent runs in the batch.
+    config : HCGSConfig, optional
+        Parameters (defaults documented in :class:`HCGSConfig`).
+    rng : numpy.random.Generator or int, optional
+        Random source (or a seed).
+    start : array_like, optional
+        Start point(s), shape ``(D,)`` or ``(runs, D)`` in the cube; default the corner 0.
+
+    Notes
+    -----
+    The state of run ``r`` is ``centres[r]`` (nm, D), ``q``, ``visits`` (f), ``counts`` (the amnesic
+    n), ``active`` (used slots), the search box ``lower``/``upper``, the point ``position``, the
+    maturity counter ``t``, the PUQ ``queue`` and the number of ``reorganizations`` so far.
+    """
+
+    name: ClassVar[str] = "hcgs"
+    config_class: ClassVar[type] = HCGSConfig
+    _run_arrays: ClassVar[tuple[str, ...]] = ("position", "centres", "q", "visits", "counts", "active",
+                                              "lower", "upper", "t", "queue", "reorganizations",
+                                              "explored")
+
+    def __init__(self, dim: int, runs: int = 1, config: HCGSConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None) -> None:
+        super().__init__(dim, runs, config, rng)
+        cfg = self.config
+        if start is None:
+            self.position = np.zeros((self.runs, self.dim))
+        else:
+            s = check_array("start", start, low=0.0, high=1.0)
+            if s.shape not in ((self.dim,), (self.runs, self.dim)):
+                raise ValueError(f"start must have shape ({self.dim},) or ({self.runs}, {self.dim}), "
+                                 f"got {s.shape}")
+            self.position = np.broadcast_to(s, (self.runs, self.dim)).copy()
+        nm = cfg.n_clusters
+        self.centres = np.zeros((self.runs, nm, self.dim))
+        self.q = np.zeros((self.runs, nm))
+        self.visits = np.zeros((self.runs, nm), dtype=np.int64)
+        self.counts = np.zeros((self.runs, nm), dtype=np.int64)
+        self.active = np.zeros((self.runs, nm), dtype=bool)
+        self.lower = np.zeros((self.runs, self.dim))
+        self.upper = np.ones((self.runs, self.dim))
+        self.t = np.zeros(self.runs)
+        self.queue = np.full((self.runs, cfg.queue_length), -1, dtype=np.int64)
+        self.reorganizations = np.zeros(self.runs, dtype=np.int64)
+        self.explored = np.zeros(self.runs, dtype=bool)
+        self._schedule = cfg.schedule
+
+    # -- protocol -------------------------------------------------------------------------------
+    @property
+    def point(self) -> np.ndarray:
+        return self.position.copy()
+
+    @property
+    def step_length(self) -> None:
+        """HCGS has no step length: the teacher's Good bound is its fallback radius."""
+        return None
+
+    def exploration_probability(self) -> np.ndarray:
+        """``P_rand`` of each run for the next action (Sec. 4.4); 1 for an empty list."""
+        cfg = self.config
+        fill = self.active.sum(axis=1) / cfg.n_clusters
+        p = boltzmann_exploration(fill, self.t, cfg.temperature, cfg.tau)
+        return np.where(self.active.any(axis=1), p, 1.0)
+
+    def _propose(self) -> np.ndarray:
+        explore = self.rng.random(self.runs) < self.exploration_probability()
+        attempts = self.lower + self.rng.random((self.runs, self.dim)) * (self.upper - self.lower)
+        exploit = np.flatnonzero(~explore)
+        if exploit.size:
+            attempts[exploit] = self.cg_action(exploit).x
+        self.explored = explore
+        return np.clip(attempts, 0.0, 1.0)
+
+    def cg_action(self, rows: np.ndarray | None = None) -> CGResult:
+        """CG ascent of the DSKI surface from the current point (the exploit action) for ``rows``.
+
+        Returns the :class:`~amd.cg.CGResult` (end point, ``G`` there, path, final step).
+        """
+        cfg = self.config
+        rows = np.arange(self.runs) if rows is None else np.asarray(rows)
+        idx, ok = top_ranked(self.q[rows], self.active[rows], cfg.top_ranked)
+        centres = np.take_along_axis(self.centres[rows], idx[:, :, None], axis=1)
+        values = np.take_along_axis(self.q[rows], idx, axis=1)
+        lower, upper = self.lower[rows], self.upper[rows]
+        start = np.clip(self.position[rows], lower, upper)
+
+        def surface(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            res = dski_flat(x, centres, values, ok, cfg.kernel_variance, cfg.n_neighbors)
+            return res.value, res.gradient
+
+        first = dski_flat(start, centres, values, ok, cfg.kernel_variance, cfg.n_neighbors)
+        return conjugate_gradient(surface, start, cfg.step_factor * np.sqrt(first.sparseness_sq),
+                                  cfg.cg_iterations, lower, upper, maximize=True,
+                                  initial=(first.value, first.gradient))
+
+    def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        cfg = self.config
+        threshold = cfg.new_cluster_distance * np.linalg.norm(self.upper - self.lower, axis=1)
+        placed = assign(self.centres, self.counts, self.visits, self.active, attempts, threshold,
+                        self._schedule)
+        value = np.max(np.where(self.active, self.q, -np.inf), axis=1)
+        self.queue = np.concatenate([placed.index[:, None], self.queue[:, :-1]], axis=1)
+        puq_backup(self.q, self.queue, rewards, value, cfg.learning_rate, cfg.discount)
+        moves = rewards != -1
+        self.position[moves] = attempts[moves]
+        self.t += 1.0
+        if cfg.reorganize:
+            due = self.t >= cfg.reorganize_every
+            if due.any():
+                self.reorganize(np.flatnonzero(due))
+
+    def reorganize(self, rows: np.ndarray | None = None) -> None:
+        """Reorganise the micro-clusters of ``rows`` now (Sec. 4.5; see the module docstring)."""
+        cfg = self.config
+        rows = np.arange(self.runs) if rows is None else np.asarray(rows)
+        active = self.active[rows]
+        if cfg.reorganize_mode == "pull":
+            centres = pull_towards_centre(self.centres[rows], self.visits[rows], active, cfg.pull_weight)
+            self.centres[rows] = centres
+            self.q[rows] = 0.0
+            self.visits[rows] = 0
+            self.counts[rows] = active.astype(np.int64)
+        else:
+            keep = top_k_mask(self.q[rows], self.visits[rows], active, cfg.keep_top)
+            dropped = active & ~keep
+            self.active[rows] = keep
+            self.q[rows] = np.where(dropped, 0.0, self.q[rows])
+            self.visits[rows] = np.where(dropped, 0, self.visits[rows])
+            self.counts[rows] = np.where(dropped, 0, self.counts[rows])
+            self.centres[rows] = np.where(dropped[:, :, None], 0.0, self.centres[rows])
+            active = keep
+        self.lower[rows], self.upper[rows] = enclosing_box(self.centres[rows], active, self.lower[rows],
+                                                           self.upper[rows], cfg.box_margin)
+        self.queue[rows] = -1
+        self.t[rows] = 0.0
+        self.reorganizations[rows] += 1
+
+
+register_learner("hcgs", HCGS, in_table1=False)
+
+
+# -- experiments --------------------------------------------------------------------------------
+
+#: The Fig. 10 task (see the module docstring).
+FIG10_TASK = Task(dim=10, target="random", error_rate=0.0, start="corner")
+#: Documented defaults of :func:`fig10`.
+FIG10_RUNS = 100
+FIG10_ITERATIONS = 2000
+FIG10_COLUMNS = ("nm", "reorganize", "iteration", "mean_distance", "runs")
+STAGNATION_COLUMNS = ("nm", "reorganize", "start_distance", "half_distance", "final_distance",
+                      "late_ratio", "converged_fraction", "runs")
+
+
+def fig10(runs: int | None = None, iterations: int | None = None, seed: int = 0,
+          n_clusters: tuple[int, ...] = (30, 100), reorganize: tuple[bool, ...] = (False, True),
+          config: HCGSConfig | None = None) -> list[dict[str, Any]]:
+    """Fig. 10 [JW03, Sec. 5.6]: HCGS convergence for ``nm = 30`` and ``nm = 100``, without and with
+    reorganisation, on :data:`FIG10_TASK` (see the module docstring).
+
+    Parameters
+    ----------
+    runs : int, optional
+        Runs per curve (default :data:`FIG10_RUNS` = 100).
+    iterations : int, optional
+        Iterations per run (default :data:`FIG10_ITERATIONS` = 2000; the paper's axis is not legible).
+    seed : int
+        Seed; every curve meets the same targets, and the same seed gives the same rows.
+    n_clusters, reorganize : tuples
+        The curves (default the paper's two ``nm`` and reorganisation off/on).
+    config : HCGSConfig, optional
+        Base config; ``n_clusters`` and ``reorganize`` are replaced per curve.
+
+    Returns
+    -------
+    list of dict
+        One row per curve and iteration ``0..iterations`` (0 = the start point) with
+        :data:`FIG10_COLUMNS` (``mean_distance``: mean over runs of the distance of the learner's
+        point to its target after that iteration) and, for the bands, ``sd_distance``,
+        ``q10_distance``, ``q90_distance`` (over runs), plus ``mean_attempt_distance`` (NaN at
+        iteration 0) and ``converged_fraction`` (runs that have had an attempt within the
+        convergence radius).
+    """
+    return [row for nm in n_clusters for reorg in reorganize
+            for row in fig10_curve(nm, reorg, runs, iterations, seed, config).rows]
+
+
+class Fig10Curve(NamedTuple):
+    """One curve of :func:`fig10`: its rows and the learner and teacher after the last iteration."""
+
+    rows: list[dict[str, Any]]
+    learner: HCGS
+    teacher: SyntheticTeacher
+
+
+def fig10_curve(n_clusters: int = 30, reorganize: bool = False, runs: int | None = None,
+                iterations: int | None = None, seed: int = 0,
+                config: HCGSConfig | None = None) -> Fig10Curve:
+    """One curve of :func:`fig10` (same rows), also returning the learner for inspection."""
+    runs = FIG10_RUNS if runs is None else check_int("runs", runs, low=1)
+    iterations = FIG10_ITERATIONS if iterations is None else check_int("iterations", iterations, low=1)
+    seed = check_int("seed", seed, low=0)
+    nm = check_int("n_clusters", n_clusters, low=1)
+    if not isinstance(reorganize, (bool, np.bool_)):
+        raise TypeError("reorganize must be a bool")
+    reorg = bool(reorganize)
+    base = HCGSConfig() if config is None else config
+    task = FIG10_TASK
+    place = np.random.default_rng([seed, task.dim, 1000])  # the same targets for every curve
+    target = target_points(task.target, task.dim, runs, place)
+    start = start_points(task.start, task.dim, runs, place)
+    goal = np.linalg.norm(target - start, axis=1) / task.convergence_factor
+    # The same stream for both settings of ``reorganize`` (and any config) with this nm: paired runs
+    # that only part at the first reorganisation.
+    rng = np.random.default_rng([seed, task.dim, nm])
+    learner = HCGS(task.dim, runs, replace(base, n_clusters=nm, reorganize=reorg), rng, start)
+    teacher = SyntheticTeacher(target, task.error_rate, fallback_radius=goal, rng=rng)
+    rows: list[dict[str, Any]] = []
+    converged = np.zeros(runs, dtype=bool)
+    attempt_distance = np.full(runs, np.nan)
+    for it in range(iterations + 1):
+        if it:
+            point = learner.point
+            attempt = learner.propose()
+            learner.learn(teacher(point, attempt, None))
+            attempt_distance = teacher.distance(attempt)
+            converged |= attempt_distance <= goal
+        dist = teacher.distance(learner.point)
+        q10, q90 = np.quantile(dist, (0.1, 0.9))
+        rows.append({"nm": nm, "reorganize": reorg, "iteration": it,
+                     "mean_distance": float(dist.mean()), "runs": runs,
+                     "sd_distance": float(dist.std()), "q10_distance": float(q10),
+                     "q90_distance": float(q90),
+                     "mean_attempt_distance": float(attempt_distance.mean()),
+                     "converged_fraction": float(converged.mean())})
+    return Fig10Curve(rows, learner, teacher)
+
+
+def stagnation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Summarise :func:`fig10` rows per curve: the distance at the start, half-way and at the end.
+
+    ``late_ratio = final_distance / half_distance`` measures the stagnation: 1 means no progress in
+    the second half of the run, smaller means the curve is still going down.
+    """
+    out = []
+    for nm, reorg in sorted({(r["nm"], r["reorganize"]) for r in rows}):
+        curve = {r["iteration"]: r for r in rows if r["nm"] == nm and r["reorganize"] == reorg}
+        last = max(curve)
+        half, final = curve[last // 2], curve[last]
+        out.append({"nm": nm, "reorganize": reorg, "start_distance": curve[min(curve)]["mean_distance"],
+                    "half_distance": half["mean_distance"], "final_distance": final["mean_distance"],
+                    "late_ratio": final["mean_distance"] / half["mean_distance"],
+                    "converged_fraction": final["converged_fraction"], "runs": final["runs"]})
+    return out
+
+
+COMPARE_COLUMNS = ("learner", "dim", "target", "runs", "cap", "mean_steps", "median_steps", "capped")
+
+
+def compare_with_dudc(dims: tuple[int, ...] = (2, 5, 10), runs: int = 100, cap: int = 10_000,
+                      seed: int = 0, targets: tuple[str, ...] = ("center", "boundary", "random"),
+                      config: HCGSConfig | None = None) -> list[dict[str, Any]]:
+    """Steps to converge of DUDC and HCGS on the same Table 1 tasks (error-free rewards).
+
+    Both learners meet the same targets (:func:`amd.experiments.table1` with the same seed); a run
+    still going at ``cap`` is counted at the cap and reported in ``capped``.
+    """
+    rows = []
+    for name, cfg in (("dudc", None), ("hcgs", config)):
+        for row in table1(runs=runs, seed=seed, learner=name, dims=dims, error_rates=(0.0,),
+                          targets=targets, config=cfg, cap=cap):
+            rows.append({**row, "cap": cap})
+    return rows
+
+
+def cost_per_step(learner: str, dim: int, runs: int = 1, steps: int = 200, seed: int = 0,
+                  config: Any = None, warmup: int = 10) -> float:
+    """Wall-clock cost of one learner iteration (``propose`` + ``learn``) in µs per run.
+
+    The learner runs ``warmup`` untimed and then ``steps`` timed iterations of the Table 1 *center*
+    task from the corner; only its own calls are timed (not the teacher's). With ``runs > 1`` the
+    batch cost is divided by ``runs``.
+    """
+    dim = check_int("dim", dim, low=1)
+    runs = check_int("runs", runs, low=1)
+    steps = check_int("steps", steps, low=1)
+    warmup = check_int("warmup", warmup, low=0)
+    rng = np.random.default_rng([seed, dim])
+    target = np.full((runs, dim), 0.5)
+    start = np.zeros((runs, dim))
+    goal = np.linalg.norm(target - start, axis=1) / 20.0
+    lrn = make_learner(learner, dim, runs, rng, start, config)
+    teacher = SyntheticTeacher(target, fallback_radius=goal, rng=rng)
+    spent = 0.0
+    for i in range(warmup + steps):
+        point, step = lrn.point, lrn.step_length
+        t0 = time.perf_counter()
+        attempt = lrn.propose()
+        t1 = time.perf_counter()
+        reward = teacher(point, attempt, step)
+        t2 = time.perf_counter()
+        lrn.learn(reward)
+        if i >= warmup:
+            spent += (t1 - t0) + (time.perf_counter() - t2)
+    return 1e6 * spent / (steps * runs)
