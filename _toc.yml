@@ -9,6 +9,9 @@ parts:
     chapters:
       - file: notebooks/03_amnesic_averaging
       - file: notebooks/04_dski_cg_hcgs
+  - caption: "Memory"
+    chapters:
+      - file: notebooks/05_memory_ihdr
   - caption: Teaching
     chapters:
       - file: notebooks/07_teach_it_yourself
