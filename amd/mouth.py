@@ -81,7 +81,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import wave
 from collections.abc import Mapping
 from pathlib import Path
@@ -91,6 +90,7 @@ import numpy as np
 import scipy.fft as sfft
 from scipy.signal import lfilter
 
+from .atomic import atomic_write
 from .validation import check_array, check_int, check_real
 
 __all__ = ["HL_NAMES", "HL_UNITS", "HL_BOUNDS", "FORMANT_NAMES", "MIN_FORMANT_GAP", "FRAME_SECONDS",
@@ -739,18 +739,11 @@ def write_wav(path: str | os.PathLike[str], signal: Any, fs: int = DEFAULT_FS) -
     fs = check_int("fs", fs, low=1, high=384000)
     path = Path(path)
     pcm = np.round(x * 32767.0).astype("<i2")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh, wave.open(fh, "wb") as wav:
-            wav.setnchannels(1)
-            wav.setsampwidth(2)
-            wav.setframerate(fs)
-            wav.writeframes(pcm.tobytes())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path, "wb") as fh, wave.open(fh, "wb") as wav:
+        wav.setnchannels(1)
+        wav.setsampwidth(2)
+        wav.setframerate(fs)
+        wav.writeframes(pcm.tobytes())
     return path
 
 

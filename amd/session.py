@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 import zlib
 from collections import Counter
@@ -39,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from .atomic import atomic_write
 from .dudc import DUDCConfig
 from .experiments import LEARNERS, make_learner
 from .learner import BatchedLearner
@@ -502,21 +502,12 @@ def _check_history(history: dict[str, np.ndarray], n: int) -> None:
 
 def _write_atomically(path: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
     """Write the ZIP to a temporary file beside ``path``, fsync it, then rename it over ``path``."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-                zf.writestr(_JSON_MEMBER, json.dumps(meta, indent=1, sort_keys=True))
-                for key, value in arrays.items():
-                    with zf.open(f"{key}.npy", "w") as member:
-                        np.lib.format.write_array(member, np.asarray(value), allow_pickle=False)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path, "wb") as fh:
+        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr(_JSON_MEMBER, json.dumps(meta, indent=1, sort_keys=True))
+            for key, value in arrays.items():
+                with zf.open(f"{key}.npy", "w") as member:
+                    np.lib.format.write_array(member, np.asarray(value), allow_pickle=False)
 
 
 _PICKLE_MAGIC = b"\x80"
