@@ -31,8 +31,10 @@ test: $(STAMP) widget-js
 	AMD_FAST=1 $(PY) -m pytest --nbval-lax --nbval-current-env -p no:cacheprovider artifacts/executed
 	$(PY) scripts/build_book.py --fast
 
+# Every benchmark prints its table; a missed target is reported at the end (machines are noisy).
 benchmarks: $(STAMP)
-	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+	@failed=""; for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || failed="$$failed $$b"; done; \
+	if [ -n "$$failed" ]; then echo "targets missed or errors in:$$failed"; exit 1; fi
 
 teach: $(STAMP)
 	$(PY) -m amd teach --port 8866
