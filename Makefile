@@ -8,7 +8,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test unit notebooks nbval book-fast benchmarks teach lab clean widget-js
+.PHONY: context-stats book test unit notebooks nbval book-fast benchmarks teach lab clean widget-js
 
 $(STAMP): requirements.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 1; }
@@ -35,6 +35,10 @@ test: $(STAMP) widget-js
 benchmarks: $(STAMP)
 	@failed=""; for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || failed="$$failed $$b"; done; \
 	if [ -n "$$failed" ]; then echo "targets missed or errors in:$$failed"; exit 1; fi
+
+# Regenerate data/context_stats.json (the context normalisation) after a change to the mouth or ear.
+context-stats: $(STAMP)
+	$(PY) scripts/make_context_stats.py
 
 teach: $(STAMP)
 	$(PY) -m amd teach --port 8866

@@ -12,6 +12,9 @@ parts:
   - caption: "Memory"
     chapters:
       - file: notebooks/05_memory_ihdr
+  - caption: Speech
+    chapters:
+      - file: notebooks/06_vowel_learning
   - caption: Teaching
     chapters:
       - file: notebooks/07_teach_it_yourself

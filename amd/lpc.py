@@ -45,7 +45,7 @@ import numpy as np
 
 from .validation import check_array, check_choice, check_int, check_real
 
-__all__ = ["WINDOWS", "DEFAULT_PREEMPHASIS", "autocorrelation", "levinson", "lpc", "default_order",
+__all__ = ["WINDOWS", "DEFAULT_PREEMPHASIS", "autocorrelation", "levinson", "lpc", "taper", "default_order",
            "poles_to_formants", "Formants", "lpc_formants"]
 
 #: Analysis windows accepted by :func:`lpc` and :func:`lpc_formants`.
@@ -132,7 +132,8 @@ def levinson(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     return a, error
 
 
-def _window(name: str, n: int) -> np.ndarray:
+def taper(name: str, n: int) -> np.ndarray:
+    """The analysis window ``name`` (one of :data:`WINDOWS`) of length ``n``."""
     if name == "hamming":
         return np.hamming(n)
     if name == "hann":
@@ -174,7 +175,7 @@ def lpc(frame: Any, order: int, window: str = "hamming",
     order = check_int("order", order, low=1, high=x.shape[-1] - 1)
     if alpha:
         x = np.concatenate((x[..., :1], x[..., 1:] - alpha * x[..., :-1]), axis=-1)
-    x = x * _window(window, x.shape[-1])
+    x = x * taper(window, x.shape[-1])
     return levinson(autocorrelation(x, order), order)
 
 

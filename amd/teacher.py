@@ -24,7 +24,20 @@ import numpy as np
 from .rewards import ERROR_MODELS, corrupt_rewards
 from .validation import check_array, check_choice, check_real
 
-__all__ = ["SyntheticTeacher"]
+__all__ = ["SyntheticTeacher", "rewards_from_distances"]
+
+
+def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: np.ndarray,
+                           not_better_is_bad: bool = True) -> np.ndarray:
+    """The reward rule of Sec. 3.4 on distances, whatever space they are measured in.
+
+    Good (+1) when the attempt is within ``radius`` (absolute); otherwise Bad (−1) when it is not
+    closer than the current point (``≥``, or ``>`` with ``not_better_is_bad=False``); otherwise No
+    reward (0). Shared by the synthetic (HL-space) and the acoustic teacher.
+    """
+    good = d_attempt <= radius
+    worse = d_attempt >= d_point if not_better_is_bad else d_attempt > d_point
+    return np.where(good, 1, np.where(worse, -1, 0)).astype(np.int64)
 
 
 class SyntheticTeacher:
@@ -90,9 +103,7 @@ class SyntheticTeacher:
             radius = self.fallback_radius
         else:
             raise ValueError("the learner has no step length: give the teacher a fallback_radius")
-        good = d_attempt <= radius
-        worse = d_attempt >= d_point if self.not_better_is_bad else d_attempt > d_point
-        return np.where(good, 1, np.where(worse, -1, 0)).astype(np.int64)
+        return rewards_from_distances(d_attempt, d_point, radius, self.not_better_is_bad)
 
     def __call__(self, point: np.ndarray, attempt: np.ndarray,
                  step_length: np.ndarray | None) -> np.ndarray:

@@ -1,0 +1,186 @@
+"""The acoustic teacher: rewards from what the robot's answer *sounds* like (beyond [JW03]).
+
+The paper's synthetic teacher reads the robot's internal HL parameters [JW03, Sec. 5.5]. A human
+teacher only hears the sound. :class:`AcousticTeacher` does what a listening human does: it hears
+the robot's utterance of an attempt through the ear (:mod:`amd.ear`), compares it with its own
+vowel, and applies the reward rules of Sec. 3.4 to that acoustic distance.
+
+The acoustic distance of an utterance ``s`` to the teacher's vowel ``s*`` is the distance between
+their mean cepstra over the last ``F`` frames, heard with :data:`amd.ear.LISTENING_EAR` (with LPC
+cepstra of Hamming frames it is not even monotonic in F1), expressed in units of the normalised HL
+space by the babbling statistics of :mod:`amd.context`:
+
+.. math::
+
+    \\delta(s) = \\lVert \\bar c(s) - \\bar c(s^*) \\rVert \\,
+                 \\sqrt{\\frac{\\sum_j \\sigma^2_{s,j}}{\\sum_k \\sigma^2_{e,k}}} ,
+
+so that over random babbling pairs the mean squared acoustic distance about equals the mean squared
+HL distance (both are twice the block's total variance; the frames of a held posture barely
+differ). Then, with the learner's step length ``d``: **Good** if :math:`\\delta(\\text{attempt}) \\le \\beta d`, else **Bad** if the attempt does not sound
+closer than the current point, else **No reward** — the rules of
+:class:`amd.teacher.SyntheticTeacher` with the HL distance replaced by δ.
+
+The ear barely hears some HL parameters of a vowel (the areas ``al``, ``ab`` above 30 mm² do not move
+the formants; f0 moves the cepstral envelope little), so the acoustic teacher cannot teach them:
+those coordinates stay wherever the search leaves them, and the HL distance stays large while the
+formants and the sound get closer (some vowels stall). :func:`compare_teachers` measures all three.
+Notebook: ``notebooks/06_vowel_learning.ipynb``.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+
+from .context import DEFAULT_FRAMES, ContextStats, load_context_stats
+from .ear import LISTENING_EAR, Ear
+from .mouth import Mouth
+from .rewards import ERROR_MODELS, corrupt_rewards
+from .teacher import rewards_from_distances
+from .validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["AcousticTeacher", "compare_teachers", "TEACHER_COLUMNS", "FORMANT_DIMS"]
+
+#: Coordinates of f1…f4 in the 10 HL parameters (``amd.mouth.HL_NAMES``).
+FORMANT_DIMS = (1, 2, 3, 4)
+TEACHER_COLUMNS = ("teacher", "vowel", "iteration", "distance", "formant_distance",
+                   "acoustic_distance", "runs")
+
+
+class AcousticTeacher:
+    """A teacher that listens to the robot [JW03, Sec. 3.4 rules on an acoustic distance].
+
+    Parameters
+    ----------
+    target_sound : array_like
+        The teacher's own utterance of the wanted vowel (1-D, at the ear's rate).
+    ear : Ear, optional
+        The teacher's ear (default ``Ear(LISTENING_EAR)``, the brain's).
+    stats : ContextStats, optional
+        Babbling statistics converting cepstral distance to HL units (default the stored ones).
+    mouth : amd.mouth.Mouth, optional
+        The robot's mouth, which the teacher hears speak each attempt.
+    duration : float
+        Seconds the robot speaks each attempt (> 0, long enough for ``frames`` frames).
+    frames : int
+        Frames averaged for the mean cepstrum (the last ``frames`` of each utterance, ≥ 1).
+    error_rate, beta, not_better_is_bad, error_model :
+        As in :class:`amd.teacher.SyntheticTeacher`.
+    rng : numpy.random.Generator or int, optional
+        Source of the reward errors.
+    cache : int
+        How many utterances' distances are remembered (≥ 1): the current point's sound is not
+        re-synthesised at every step.
+    """
+
+    def __init__(self, target_sound: Any, ear: Ear | None = None, stats: ContextStats | None = None,
+                 mouth: Any = None, duration: float = 0.3, frames: int = DEFAULT_FRAMES,
+                 error_rate: float = 0.0, beta: float = 1.0, not_better_is_bad: bool = True,
+                 error_model: str = "uniform", rng: np.random.Generator | int | None = None,
+                 cache: int = 64) -> None:
+        self.ear = Ear(LISTENING_EAR) if ear is None else ear
+        self.stats = load_context_stats(self.ear.config) if stats is None else stats
+        if self.stats.ear_config.n_ceps != self.ear.dim:
+            raise ValueError("stats were measured with another ear (n_ceps differs)")
+        self.mouth = Mouth(fs=self.ear.config.fs) if mouth is None else mouth
+        self.duration = check_real("duration", duration, low=0.0, low_open=True)
+        self.frames = check_int("frames", frames, low=1)
+        self.error_rate = check_real("error_rate", error_rate, low=0.0, high=1.0)
+        self.beta = check_real("beta", beta, low=0.0, low_open=True)
+        if not isinstance(not_better_is_bad, bool):
+            raise TypeError("not_better_is_bad must be a bool")
+        self.not_better_is_bad = not_better_is_bad
+        self.error_model = check_choice("error_model", error_model, ERROR_MODELS)
+        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.cache_size = check_int("cache", cache, low=1)
+        self._cache: OrderedDict[bytes, float] = OrderedDict()
+        self.template = self.mean_cepstrum(target_sound)
+        self.scale = float(np.sqrt(self.stats.somatic_var.sum() / self.stats.ear_var.sum()))
+
+    def mean_cepstrum(self, sound: Any) -> np.ndarray:
+        """Mean cepstrum over the last ``frames`` frames of ``sound``."""
+        feats = self.ear.features(sound)
+        if feats.shape[0] < self.frames:
+            raise ValueError(f"sound must give at least {self.frames} frames, got {feats.shape[0]}")
+        return feats[-self.frames:].mean(axis=0)
+
+    def sound_distance(self, sound: Any) -> float:
+        """Acoustic distance δ of an utterance to the teacher's vowel, in HL units."""
+        return float(np.linalg.norm(self.mean_cepstrum(sound) - self.template) * self.scale)
+
+    def distance(self, points: Any) -> np.ndarray:
+        """δ of the robot's utterance of each point (rows of ``[0, 1]^10``), shape ``(runs,)``."""
+        pts = np.atleast_2d(check_array("points", points, low=0.0, high=1.0))
+        out = np.empty(pts.shape[0])
+        for i, p in enumerate(pts):
+            key = p.tobytes()
+            if key in self._cache:
+                self._cache.move_to_end(key)
+                out[i] = self._cache[key]
+                continue
+            out[i] = self.sound_distance(self.mouth.speak_normalized(p, duration=self.duration))
+            self._cache[key] = out[i]
+            if len(self._cache) > self.cache_size:
+                self._cache.popitem(last=False)
+        return out
+
+    def true_reward(self, point: np.ndarray, attempt: np.ndarray,
+                    step_length: np.ndarray | None) -> np.ndarray:
+        """Error-free rewards: Good within ``β·d`` (acoustically), Bad if not closer, else None."""
+        if step_length is None:
+            raise ValueError("the acoustic teacher needs a learner with a step length")
+        return rewards_from_distances(self.distance(attempt), self.distance(point),
+                                      self.beta * np.asarray(step_length, dtype=float),
+                                      self.not_better_is_bad)
+
+    def __call__(self, point: np.ndarray, attempt: np.ndarray,
+                 step_length: np.ndarray | None) -> np.ndarray:
+        """The reward the learner receives (after the error model)."""
+        return corrupt_rewards(self.true_reward(point, attempt, step_length), self.error_rate,
+                               self.rng, self.error_model)
+
+
+def compare_teachers(iterations: int = 600, runs: int | None = None, seed: int = 0,
+                     vowels: tuple[str, ...] | None = None, every: int = 50) -> list[dict[str, Any]]:
+    """Vowel learning with the synthetic (HL) teacher and with the acoustic teacher, side by side.
+
+    Both run the brain of :func:`amd.brain.fig9` (``context="ear"``) with the same seeds; only the
+    judge differs. Every ``every`` iterations the brain's answers are measured three ways: distance
+    in normalised HL space over all 10 parameters (``distance``), over f1–f4 only
+    (``formant_distance``), and the acoustic distance δ of their sound to the vowel
+    (``acoustic_distance``, as the acoustic teacher hears it).
+
+    Returns
+    -------
+    list of dict
+        Rows with the keys of :data:`TEACHER_COLUMNS` (means over ``runs``, default 3).
+    """
+    from .brain import VOWELS, fig9_points
+
+    iterations = check_int("iterations", iterations, low=1)
+    runs = 3 if runs is None else check_int("runs", runs, low=1)
+    every = check_int("every", every, low=1)
+    vowels = VOWELS if vowels is None else tuple(vowels)
+    checkpoints = list(range(0, iterations + 1, every))
+    rows = []
+    listeners: dict[str, AcousticTeacher] = {}
+    for judge in ("hl", "acoustic"):
+        res = fig9_points(iterations, runs, seed, vowels=vowels, judge=judge)
+        for vowel in res["vowels"]:
+            pts, target = res[vowel][:, checkpoints], res[f"{vowel}/target"]
+            if vowel not in listeners:
+                mouth = Mouth()
+                listeners[vowel] = AcousticTeacher(mouth.speak_normalized(target, duration=0.3),
+                                                   mouth=mouth)
+            diff = pts - target
+            full = np.linalg.norm(diff, axis=-1).mean(axis=0)
+            formant = np.linalg.norm(diff[..., list(FORMANT_DIMS)], axis=-1).mean(axis=0)
+            heard = np.array([listeners[vowel].distance(pts[:, k]).mean() for k in range(len(checkpoints))])
+            rows.extend({"teacher": judge, "vowel": vowel, "iteration": n, "distance": float(full[k]),
+                         "formant_distance": float(formant[k]), "acoustic_distance": float(heard[k]),
+                         "runs": runs}
+                        for k, n in enumerate(checkpoints))
+    return rows
