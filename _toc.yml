@@ -18,6 +18,9 @@ parts:
   - caption: Teaching
     chapters:
       - file: notebooks/07_teach_it_yourself
+  - caption: "Beyond the paper"
+    chapters:
+      - file: notebooks/08_beyond_table1
   - caption: Appendix
     chapters:
       - file: book/architecture

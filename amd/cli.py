@@ -101,6 +101,11 @@ def _parser() -> argparse.ArgumentParser:
     ctx.set_defaults(func=_lazy("brain", "context_learning", "CONTEXT_COLUMNS",
                                 iterations="iterations", seed="seed"))
 
+    sens = targets.add_parser("sensitivity", help="Table 1's sensitivity to each unstated choice")
+    sens.add_argument("--runs", type=_positive_int, default=None)
+    sens.add_argument("--seed", type=_nonneg_int, default=0)
+    sens.set_defaults(func=_lazy("sensitivity", "sensitivity", "SENSITIVITY_COLUMNS", runs="runs", seed="seed"))
+
     teach = sub.add_parser("teach", help="serve the teaching app (Voila) on 127.0.0.1")
     teach.add_argument("--port", type=_positive_int, default=8866)
     teach.add_argument("--no-browser", action="store_true")

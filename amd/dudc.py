@@ -27,7 +27,7 @@ import numpy as np
 
 from .emmp import TAU, perturb, random_unit_vectors
 from .learner import BatchedLearner
-from .validation import check_array, check_choice, check_int, check_real
+from .validation import check_choice, check_int, check_real
 
 __all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS"]
 
@@ -140,14 +140,7 @@ class DUDC(BatchedLearner):
     def __init__(self, dim: int, runs: int = 1, config: DUDCConfig | None = None,
                  rng: np.random.Generator | int | None = None, start: Any = None) -> None:
         super().__init__(dim, runs, config, rng)
-        if start is None:
-            self.position = np.zeros((self.runs, self.dim))
-        else:
-            s = check_array("start", start, low=0.0, high=1.0)
-            if s.shape not in ((self.dim,), (self.runs, self.dim)):
-                raise ValueError(f"start must have shape ({self.dim},) or ({self.runs}, {self.dim}), "
-                                 f"got {s.shape}")
-            self.position = np.broadcast_to(s, (self.runs, self.dim)).copy()
+        self.position = self.start_points(start)
         self.c = random_unit_vectors(self.rng, self.runs, self.dim)
         self.d = np.full(self.runs, self.config.d0)
         self.t = np.zeros(self.runs)

@@ -13,12 +13,12 @@ together as numpy arrays, and finished runs are dropped from the batch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from .dudc import DUDC, DUDCConfig
+from .dudc import DUDC
 from .learner import BatchedLearner
 from .rewards import ERROR_MODELS
 from .teacher import SyntheticTeacher

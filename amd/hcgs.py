@@ -269,14 +269,7 @@ class HCGS(BatchedLearner):
                  rng: np.random.Generator | int | None = None, start: Any = None) -> None:
         super().__init__(dim, runs, config, rng)
         cfg = self.config
-        if start is None:
-            self.position = np.zeros((self.runs, self.dim))
-        else:
-            s = check_array("start", start, low=0.0, high=1.0)
-            if s.shape not in ((self.dim,), (self.runs, self.dim)):
-                raise ValueError(f"start must have shape ({self.dim},) or ({self.runs}, {self.dim}), "
-                                 f"got {s.shape}")
-            self.position = np.broadcast_to(s, (self.runs, self.dim)).copy()
+        self.position = self.start_points(start)
         nm = cfg.n_clusters
         self.centres = np.zeros((self.runs, nm, self.dim))
         self.q = np.zeros((self.runs, nm))

@@ -66,6 +66,16 @@ class BatchedLearner:
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self._pending: np.ndarray | None = None
 
+    def start_points(self, start: Any) -> np.ndarray:
+        """Start point of every run, shape ``(runs, dim)``: ``start`` of shape ``(dim,)`` or
+        ``(runs, dim)`` inside the unit cube, or ``None`` for the corner ``0`` (Table 1's start)."""
+        if start is None:
+            return np.zeros((self.runs, self.dim))
+        s = check_array("start", start, low=0.0, high=1.0)
+        if s.shape not in ((self.dim,), (self.runs, self.dim)):
+            raise ValueError(f"start must have shape ({self.dim},) or ({self.runs}, {self.dim}), got {s.shape}")
+        return np.broadcast_to(s, (self.runs, self.dim)).copy()
+
     # -- protocol -------------------------------------------------------------------------------
     def propose(self) -> np.ndarray:
         """Return the next attempt of every run, shape ``(runs, dim)``, inside ``[0, 1]^dim``."""

@@ -1,0 +1,522 @@
+"""Modern peers of DUDC on the same teacher: (1+1)-ES, ES with confirmation, CMA-ES by rankings.
+
+The paper's DUDC [JW03, Sec. 3] learns from the teacher's three answers only. These peers are
+classical comparison-based optimisers fitted to the same protocol (:mod:`amd.learner`): each attempt
+shown to the teacher is one step, and the only thing a learner ever receives is the (possibly wrong)
+answer Good / No reward / Bad [JW03, Sec. 3.4] about that attempt.
+
+The teacher's answers to these learners
+---------------------------------------
+None of the peers has a step length in the sense of DUDC, so the teacher's absolute answer Good
+means "within the convergence radius" (``SyntheticTeacher.fallback_radius``); before convergence every
+Good a peer receives is therefore a wrong answer. The relative answers carry the information:
+Bad means that the attempt is not closer to the target than the learner's reference ``point``, No
+reward that it is closer. All three peers read both Good and No reward as "not worse".
+
+(1+1)-ES with the 1/5th success rule (``"es"``)
+    The parent ``x`` is the reference; the offspring ``y = clip(x + σ z)``, ``z ~ N(0, I)``, is kept
+    unless the answer is Bad (a success), and after every offspring
+
+    .. math::
+
+        \\sigma \\leftarrow \\sigma \\exp\\left(\\frac{s - p_t}{d\\,(1 - p_t)}\\right),
+        \\qquad s \\in \\{0, 1\\},\\; p_t = 1/5,\\; d = 1 + D/2,
+
+    so that σ is stationary at a success rate of 1/5 (Rechenberg's rule in the smoothed form used by
+    Auger & Hansen). Under 25 % reward errors a worse offspring is kept with probability 1/4, which
+    alone exceeds the target success rate, so σ grows and the search diverges for ``D ≥ 5``.
+ES with confirmation (``"es-confirm"``)
+    The same, but every offspring is shown twice and kept only when neither answer is Bad: a worse
+    offspring survives with probability ``(p)²`` instead of ``p`` (for ``p = 0.25``: 1/16).
+CMA-ES by rankings (``"cma"``)
+    pycma's ``tell()`` uses only the ranking of the candidates it is given [Hansen 2016, the CMA-ES
+    tutorial]. A generation of λ candidates is ranked by binary insertion sort with the teacher as
+    the comparison: to compare candidate B with the already ranked candidate A, the learner's
+    ``point`` is A and its attempt is B; No reward (or Good) says B is closer than A, Bad that it is
+    not. Inserting candidate ``k`` costs ``⌈log₂(k + 1)⌉`` attempts, a generation about
+    ``λ log₂ λ`` (25 attempts for λ = 10). The first candidate of a generation is only ever a
+    reference, never an attempt. With a human teacher the reference would have to be played again
+    before each comparison; the synthetic teacher judges against ``point`` directly, so one
+    comparison is one step here.
+
+Every peer is batched over runs (the ES variants entirely in numpy; CMA-ES keeps one pycma
+object per run and sorts all runs' generations in lock step). This module also registers our own
+learner, :class:`amd.bisection.GaussianBisection`, as ``"bisect"`` (after the peers).
+Notebook: ``notebooks/08_beyond_table1.ipynb``.
+
+References
+----------
+.. [JW03] A. Joshi, J. Weng (2003), Neural Networks 16, 701-710.
+.. [Hansen 2016] N. Hansen, "The CMA Evolution Strategy: A Tutorial", arXiv:1604.00772.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import dataclass
+from typing import Any, ClassVar, Iterable
+
+import numpy as np
+
+from .bisection import GaussianBisection
+from .experiments import TARGETS, TABLE1_LEARNERS, Task, register_learner, run_cells
+from .learner import BatchedLearner, rng_from_state
+from .validation import check_array, check_choice, check_int, check_real
+
+__all__ = ["ESConfig", "ConfirmedESConfig", "OnePlusOneES", "ConfirmedES", "RankedCMAConfig",
+           "RankedCMA", "insertion_comparisons", "linquad_into_cube", "linquad_from_cube",
+           "CMA_BOUNDARIES", "compare_learners", "COMPARISON_COLUMNS", "SECONDS_PER_REWARD"]
+
+#: Numerical guard on the mutation strength of the ES variants (σ stays a finite positive number).
+SIGMA_RANGE = (1e-12, 1e6)
+
+
+# ---------------------------------------------------------------------------------------------
+# (1+1)-ES and ES with confirmation
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ESConfig:
+    """Parameters of the (1+1)-ES with the 1/5th success rule.
+
+    Parameters
+    ----------
+    sigma0 : float
+        Initial mutation strength σ per coordinate, > 0, in units of the cube's side (0.3).
+    success_target : float
+        Target success rate ``p_t`` in (0, 1) (1/5).
+    damping : float or None
+        Damping ``d`` > 0 of the σ update; ``None`` means ``1 + D/2``.
+    shows : int
+        How many times each offspring is shown (≥ 1); it is kept only if no answer is Bad.
+    """
+
+    sigma0: float = 0.3
+    success_target: float = 0.2
+    damping: float | None = None
+    shows: int = 1
+
+    def __post_init__(self) -> None:
+        check_real("sigma0", self.sigma0, low=0.0, low_open=True)
+        check_real("success_target", self.success_target, low=0.0, high=1.0, low_open=True,
+                   high_open=True)
+        if self.damping is not None:
+            check_real("damping", self.damping, low=0.0, low_open=True)
+        check_int("shows", self.shows, low=1)
+
+
+@dataclass(frozen=True)
+class ConfirmedESConfig(ESConfig):
+    """:class:`ESConfig` whose offspring are shown twice (``shows = 2``) by default."""
+
+    shows: int = 2
+
+
+class OnePlusOneES(BatchedLearner):
+    """Batched (1+1)-ES with the 1/5th success rule, driven by the teacher's answers only.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension ``D`` of the cube ``[0, 1]^D``.
+    runs : int
+        Independent runs in the batch.
+    config : ESConfig, optional
+        Parameters (default :class:`ESConfig`).
+    rng : numpy.random.Generator or int, optional
+        Random source or seed.
+    start : array_like, optional
+        Start point(s) ``(D,)`` or ``(runs, D)``; default the corner ``0``.
+
+    Notes
+    -----
+    ``point`` is the parent, the attempt its offspring ``clip(x + σ z)``. An offspring shown
+    ``shows`` times is kept when none of its answers is Bad; then σ follows the 1/5th rule with
+    ``s = 1`` for a kept and ``s = 0`` for a rejected offspring (see :mod:`amd.peers`).
+    """
+
+    name: ClassVar[str] = "es"
+    config_class: ClassVar[type] = ESConfig
+    _run_arrays: ClassVar[tuple[str, ...]] = ("parent", "sigma", "offspring", "times_shown",
+                                              "refused")
+
+    def __init__(self, dim: int, runs: int = 1, config: ESConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None) -> None:
+        super().__init__(dim, runs, config, rng)
+        self.parent = self.start_points(start)
+        self.sigma = np.full(self.runs, float(self.config.sigma0))
+        self.offspring = self.parent.copy()
+        self.times_shown = np.zeros(self.runs, dtype=np.int64)
+        self.refused = np.zeros(self.runs, dtype=bool)
+
+    @property
+    def point(self) -> np.ndarray:
+        return self.parent.copy()
+
+    @property
+    def damping(self) -> float:
+        """The damping ``d`` actually used (``1 + D/2`` unless configured)."""
+        d = self.config.damping
+        return 1.0 + self.dim / 2.0 if d is None else float(d)
+
+    def _propose(self) -> np.ndarray:
+        fresh = self.times_shown == 0
+        n_fresh = int(fresh.sum())
+        if n_fresh:
+            z = self.rng.standard_normal((n_fresh, self.dim))
+            self.offspring[fresh] = np.clip(self.parent[fresh] + self.sigma[fresh, None] * z,
+                                            0.0, 1.0)
+        return self.offspring.copy()
+
+    def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        cfg = self.config
+        self.times_shown += 1
+        self.refused |= rewards == -1
+        decided = self.times_shown >= cfg.shows
+        kept = decided & ~self.refused
+        self.parent[kept] = self.offspring[kept]
+        success = kept[decided].astype(float)
+        step = (success - cfg.success_target) / (self.damping * (1.0 - cfg.success_target))
+        self.sigma[decided] = np.clip(self.sigma[decided] * np.exp(step), *SIGMA_RANGE)
+        self.times_shown[decided] = 0
+        self.refused[decided] = False
+
+
+class ConfirmedES(OnePlusOneES):
+    """(1+1)-ES that shows each offspring twice and keeps it only when both answers are not Bad."""
+
+    name: ClassVar[str] = "es-confirm"
+    config_class: ClassVar[type] = ConfirmedESConfig
+
+
+# ---------------------------------------------------------------------------------------------
+# CMA-ES driven by rankings from pairwise comparisons
+# ---------------------------------------------------------------------------------------------
+#: Largest standard deviation pycma may reach in any coordinate with our own bound handling
+#: (a third of the cube's side, as pycma sets it for bounded problems).
+MAX_STD = 1.0 / 3.0
+#: Width of the quadratic zone of :func:`linquad_into_cube` at each face.
+LINQUAD_ZONE = 0.05
+#: Boundary handlings of :class:`RankedCMA`.
+CMA_BOUNDARIES = ("linquad", "pycma")
+
+
+def linquad_into_cube(x: np.ndarray, zone: float = LINQUAD_ZONE) -> np.ndarray:
+    """Map pycma's genotypes into ``[0, 1]`` per coordinate: linear inside, quadratic at the faces.
+
+    The construction of pycma's ``BoundTransform`` (N. Hansen), vectorised: with ``δ = zone``,
+    the line is folded periodically (period ``2(1 + 2δ)``) into ``[−δ, 1 + δ]``, which maps onto
+    ``[0, 1]`` by the identity on ``[δ, 1 − δ]`` and the parabolas
+    ``y = (x + δ)²/(4δ)`` on ``[−δ, δ)`` and ``y = 1 − (x − 1 − δ)²/(4δ)`` on ``(1 − δ, 1 + δ]``
+    (continuous with continuous slope; the faces are reached at the vertices ``−δ``, ``1 + δ``).
+    """
+    check_real("zone", zone, low=0.0, high=0.5, low_open=True)
+    length = 1.0 + 2.0 * zone
+    folded = length - np.abs(length - np.mod(np.asarray(x, dtype=float) + zone, 2.0 * length))
+    y = folded - zone
+    y = np.where(y < zone, (y + zone) ** 2 / (4.0 * zone), y)
+    return np.where(y > 1.0 - zone, 1.0 - (y - 1.0 - zone) ** 2 / (4.0 * zone), y)
+
+
+def linquad_from_cube(y: np.ndarray, zone: float = LINQUAD_ZONE) -> np.ndarray:
+    """The genotype in ``[−δ, 1 + δ]`` that :func:`linquad_into_cube` maps to ``y ∈ [0, 1]``."""
+    check_real("zone", zone, low=0.0, high=0.5, low_open=True)
+    y = check_array("y", y, low=0.0, high=1.0)
+    x = np.where(y < zone, -zone + 2.0 * np.sqrt(zone * y), y)
+    return np.where(y > 1.0 - zone, 1.0 + zone - 2.0 * np.sqrt(zone * (1.0 - y)), x)
+
+
+def insertion_comparisons(popsize: int) -> int:
+    """Comparisons (= attempts) that binary insertion sort needs for ``popsize`` candidates.
+
+    Inserting candidate ``k`` (0-based) into ``k`` ranked ones costs at most ``⌈log₂(k + 1)⌉``
+    comparisons; the sum is about ``λ log₂ λ``. Binary search may finish one comparison early, so
+    this is the maximum per generation.
+    """
+    check_int("popsize", popsize, low=1)
+    return int(sum(int(np.ceil(np.log2(k + 1))) for k in range(1, popsize)))
+
+
+@dataclass(frozen=True)
+class RankedCMAConfig:
+    """Parameters of CMA-ES by rankings.
+
+    Parameters
+    ----------
+    sigma0 : float
+        pycma's initial step size σ₀ > 0 (0.3 of the cube's side).
+    popsize : int or None
+        Population size λ ≥ 2; ``None`` means pycma's default ``4 + ⌊3 ln D⌋``.
+    boundary : {"linquad", "pycma"}
+        How pycma's candidates (genotypes) become the points of the cube that are shown
+        (phenotypes); pycma ranks genotypes by their phenotypes. ``linquad`` (adopted): the
+        construction of pycma's ``BoundTransform`` vectorised over a generation
+        (:func:`linquad_into_cube`, σ capped at :data:`MAX_STD` per coordinate); ``pycma``: the
+        ``BoundTransform`` itself (per candidate in Python, about twice as slow per generation).
+        Clipping instead of either makes candidates coincide on a face; their ties read as Bad
+        and the search stalls outside the cube.
+    """
+
+    sigma0: float = 0.3
+    popsize: int | None = None
+    boundary: str = "linquad"
+
+    def __post_init__(self) -> None:
+        check_real("sigma0", self.sigma0, low=0.0, low_open=True)
+        if self.popsize is not None:
+            check_int("popsize", self.popsize, low=2)
+        check_choice("boundary", self.boundary, CMA_BOUNDARIES)
+
+
+class _GeneratorNormals:
+    """``randn(*shape)`` for pycma drawn from a numpy Generator (pycma never touches np.random)."""
+
+    def __init__(self, generator: np.random.Generator) -> None:
+        self.generator = generator
+
+    def __call__(self, *shape: int) -> np.ndarray:
+        return self.generator.standard_normal(shape)
+
+
+class RankedCMA(BatchedLearner):
+    """CMA-ES (pycma) whose every generation is ranked by the teacher's pairwise comparisons.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension ``D`` of the cube ``[0, 1]^D``.
+    runs : int
+        Independent runs; each holds its own ``cma.CMAEvolutionStrategy``.
+    config : RankedCMAConfig, optional
+        Parameters (default :class:`RankedCMAConfig`).
+    rng : numpy.random.Generator or int, optional
+        Random source or seed; it draws one seed per run, and each run's pycma samples from a
+        generator seeded with it.
+    start : array_like, optional
+        The initial mean ``x₀`` of every run, ``(D,)`` or ``(runs, D)``; default the corner ``0``.
+    seeds : array_like of int, optional
+        The per-run seeds (used by :meth:`from_state`); drawn from ``rng`` when omitted.
+
+    Notes
+    -----
+    Binary insertion sort (see :mod:`amd.peers`): candidate ``k`` is compared with the middle of the
+    ranked range ``[low, high)``; No reward or Good (closer) narrows it to the left half, Bad to the
+    right. When the range is empty the candidate is inserted; after the last candidate the ranks
+    (0 = closest) go to ``tell()`` and ``ask()`` starts the next generation.
+
+    The state cannot be stored as pycma objects without pickle, so :meth:`state` records the per-run
+    seeds, the starts and the rewards received; :meth:`from_state` replays them, which rebuilds
+    every run exactly.
+    """
+
+    name: ClassVar[str] = "cma"
+    config_class: ClassVar[type] = RankedCMAConfig
+    _run_arrays: ClassVar[tuple[str, ...]] = ("start", "seeds", "candidates", "order",
+                                              "ranked", "low", "high")
+
+    def __init__(self, dim: int, runs: int = 1, config: RankedCMAConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None,
+                 seeds: Any = None) -> None:
+        import cma  # imported here: only this learner needs pycma
+
+        super().__init__(dim, runs, config, rng)
+        if self.dim < 2:
+            raise ValueError(f"dim must be in [2, inf) for CMA-ES (pycma does not support 1-D), "
+                             f"got {self.dim}")
+        self.start = self.start_points(start)
+        if seeds is None:
+            self.seeds = self.rng.integers(0, 2**63 - 1, size=self.runs, dtype=np.int64)
+        else:
+            self.seeds = np.asarray(seeds, dtype=np.int64).copy()
+            if self.seeds.shape != (self.runs,):
+                raise ValueError(f"seeds must have shape ({self.runs},), got {self.seeds.shape}")
+        cfg = self.config
+        options: dict[str, Any] = {"verbose": -9, "verb_log": 0, "verb_disp": 0, "seed": np.nan,
+                                   "randn": _GeneratorNormals(np.random.default_rng(0))}
+        if cfg.boundary == "pycma":
+            options["bounds"] = [0.0, 1.0]
+        else:
+            options["maxstd"] = MAX_STD
+        if cfg.popsize is not None:
+            options["popsize"] = cfg.popsize
+        # Parsing pycma's options dominates construction: build one strategy per distinct start
+        # and deep-copy it for every run that starts there (each copy gets its own generator).
+        templates: dict[bytes, Any] = {}
+        self._strategies = []
+        for r in range(self.runs):
+            key = self.start[r].tobytes()
+            if key not in templates:
+                x0 = self.start[r] if cfg.boundary == "pycma" else linquad_from_cube(self.start[r])
+                templates[key] = cma.CMAEvolutionStrategy(x0.copy(), cfg.sigma0, options)
+            es = copy.deepcopy(templates[key])
+            es.opts["randn"].generator = np.random.default_rng(int(self.seeds[r]))
+            self._strategies.append(es)
+        self.popsize = int(self._strategies[0].popsize)
+        self._asked: list[list[np.ndarray]] = [[] for _ in range(self.runs)]
+        self.candidates = np.zeros((self.runs, self.popsize, self.dim))
+        self.order = np.zeros((self.runs, self.popsize), dtype=np.int64)
+        self.ranked = np.ones(self.runs, dtype=np.int64)
+        self.low = np.zeros(self.runs, dtype=np.int64)
+        self.high = np.ones(self.runs, dtype=np.int64)
+        self._history = np.zeros((self.runs, 64), dtype=np.int8)
+        self._steps = 0
+        for r in range(self.runs):
+            self._new_generation(r)
+
+    # -- the ranking state machine ---------------------------------------------------------------
+    def _new_generation(self, r: int) -> None:
+        asked = self._strategies[r].ask()
+        self._asked[r] = asked
+        genotypes = np.asarray(asked, dtype=float)
+        if self.config.boundary == "linquad":
+            self.candidates[r] = linquad_into_cube(genotypes)
+        else:  # pycma's BoundTransform already returns points of the cube
+            self.candidates[r] = genotypes
+        self.order[r] = 0
+        self.ranked[r] = 1
+        self.low[r] = 0
+        self.high[r] = 1
+
+    @property
+    def point(self) -> np.ndarray:
+        rows = np.arange(self.runs)
+        mid = (self.low + self.high) // 2
+        return self.candidates[rows, self.order[rows, mid]].copy()
+
+    def _propose(self) -> np.ndarray:
+        return self.candidates[np.arange(self.runs), self.ranked].copy()
+
+    def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        self._record(rewards)
+        mid = (self.low + self.high) // 2
+        closer = rewards != -1
+        self.high = np.where(closer, mid, self.high)
+        self.low = np.where(closer, self.low, mid + 1)
+        placed = self.low == self.high
+        if placed.any():
+            slot = np.arange(self.popsize)[None, :]
+            pos, k = self.low[:, None], self.ranked[:, None]
+            shifted = np.where((slot > pos) & (slot <= k), np.roll(self.order, 1, axis=1),
+                               self.order)
+            shifted = np.where(slot == pos, k, shifted)
+            self.order = np.where(placed[:, None], shifted, self.order)
+            self.ranked = self.ranked + placed
+            self.low = np.where(placed, 0, self.low)
+            self.high = np.where(placed, self.ranked, self.high)
+        for r in np.flatnonzero(self.ranked >= self.popsize):
+            ranks = np.empty(self.popsize)
+            ranks[self.order[r]] = np.arange(self.popsize)
+            self._strategies[r].tell(self._asked[r], list(ranks))
+            self._new_generation(int(r))
+
+    # -- batching and exact state ----------------------------------------------------------------
+    def _record(self, rewards: np.ndarray) -> None:
+        if self._steps == self._history.shape[1]:
+            self._history = np.concatenate([self._history, np.zeros_like(self._history)], axis=1)
+        self._history[:, self._steps] = rewards
+        self._steps += 1
+
+    def keep(self, mask: np.ndarray) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        super().keep(mask)
+        self._strategies = [es for es, k in zip(self._strategies, mask) if k]
+        self._asked = [a for a, k in zip(self._asked, mask) if k]
+        self._history = self._history[mask]
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """Current pycma step size σ of every run."""
+        return np.array([es.sigma for es in self._strategies])
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"history": self._history[:, :self._steps].copy()}
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> "RankedCMA":
+        """Rebuild the learner by replaying the recorded rewards from the saved seeds and starts."""
+        name = str(np.asarray(state["learner"]))
+        if name != cls.name:
+            raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
+        config = cls.config_class(**json.loads(str(np.asarray(state["config"]))))
+        dim, runs = int(np.asarray(state["dim"])), int(np.asarray(state["runs"]))
+        history = np.asarray(state["history"], dtype=np.int64)
+        if history.ndim != 2 or history.shape[0] != runs:
+            raise ValueError(f"state field 'history' must have shape ({runs}, steps), "
+                             f"got {history.shape}")
+        obj = cls(dim, runs, config, None, start=state["start"], seeds=state["seeds"])
+        for rewards in history.T:
+            obj.propose()
+            obj.learn(rewards)
+        for field in cls._run_arrays:
+            if not np.array_equal(getattr(obj, field), np.asarray(state[field])):
+                raise ValueError(f"state field {field!r} does not match the replayed history")
+        obj.rng = rng_from_state(str(np.asarray(state["rng"])))
+        if "_pending" in state:
+            pending = obj.propose()
+            if not np.allclose(pending, np.asarray(state["_pending"])):
+                raise ValueError("state field '_pending' does not match the replayed history")
+        return obj
+
+
+# ---------------------------------------------------------------------------------------------
+# Table 1 for every learner, with confidence intervals and the teacher's time
+# ---------------------------------------------------------------------------------------------
+#: The paper's teacher answers once per tick of 1 s [JW03, Sec. 5].
+SECONDS_PER_REWARD = 1.0
+#: Columns of :func:`compare_learners`.
+COMPARISON_COLUMNS = ("learner", "dim", "error_rate", "target", "runs", "mean_steps", "ci_low",
+                      "ci_high", "median_steps", "capped", "teacher_minutes", "paper_mean_steps")
+
+
+def compare_learners(learners: Iterable[str] | None = None, runs: int = 100, seed: int = 0,
+                     dims: Iterable[int] = (2, 5, 10), error_rates: Iterable[float] = (0.0, 0.25),
+                     targets: Iterable[str] = TARGETS, **task_options: Any) -> list[dict[str, Any]]:
+    """Table 1 [JW03, Sec. 5.5] for several learners on the same teacher, targets and step cap.
+
+    Parameters
+    ----------
+    learners : iterable of str, optional
+        Registered learner names; default every learner of ``--learner all``.
+    runs, seed, dims, error_rates, targets, **task_options
+        As in :func:`amd.experiments.table1` (every learner meets the same targets).
+
+    Returns
+    -------
+    list of dict
+        One row per learner and cell, keys :data:`COMPARISON_COLUMNS`: the mean steps with its 95 %
+        confidence interval (Student t over the runs; capped runs count at the cap), the median, the
+        capped runs, the teacher's time ``mean_steps · 1 s`` in minutes and the paper's mean.
+    """
+    from scipy import stats
+
+    from .data import paper_table1
+
+    paper = paper_table1()
+    names = list(TABLE1_LEARNERS) if learners is None else list(learners)
+    check_int("runs", runs, low=1)
+    t_quantile = float(stats.t.ppf(0.975, runs - 1)) if runs > 1 else float("nan")
+    rows = []
+    for name in names:
+        for dim in dims:
+            tasks = [Task(dim=dim, target=tg, error_rate=float(p), **task_options)
+                     for p in error_rates for tg in targets]
+            for task, res in zip(tasks, run_cells(name, tasks, runs, seed)):
+                steps = res.steps.astype(float)
+                mean = float(steps.mean())
+                half = (t_quantile * float(steps.std(ddof=1)) / float(np.sqrt(runs)) if runs > 1
+                        else float("nan"))
+                rows.append({
+                    "learner": name, "dim": dim, "error_rate": task.error_rate,
+                    "target": task.target, "runs": runs, "mean_steps": mean,
+                    "ci_low": mean - half, "ci_high": mean + half,
+                    "median_steps": float(np.median(steps)), "capped": int(res.capped.sum()),
+                    "teacher_minutes": mean * SECONDS_PER_REWARD / 60.0,
+                    "paper_mean_steps": paper.get((dim, task.error_rate, task.target), np.nan),
+                })
+    return rows
+
+
+register_learner("es", OnePlusOneES)
+register_learner("es-confirm", ConfirmedES)
+register_learner("cma", RankedCMA)
+register_learner("bisect", GaussianBisection)

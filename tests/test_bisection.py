@@ -1,0 +1,184 @@
+"""Our own learner: Gaussian bisection from the teacher's ternary answers (amd.bisection)."""
+
+import numpy as np
+import pytest
+from scipy import integrate
+from scipy.special import ndtr
+
+from amd.bisection import (GaussianBisection, GaussianBisectionConfig, answer_probabilities,
+                           bisector, expected_variance_reduction, side_moments, trace_belief)
+from amd.experiments import Task, run_cells
+
+
+def _inside(dim=3, runs=1, seed=0, **cfg):
+    """A learner in the middle of the cube with a small prior (the mean clip never acts)."""
+    config = GaussianBisectionConfig(prior_scale=0.05, **cfg)
+    return GaussianBisection(dim, runs, config, rng=seed, start=np.full(dim, 0.5))
+
+
+def test_bisector_is_the_closer_halfspace():
+    rng = np.random.default_rng(0)
+    x, a, t = rng.random((3, 500, 4))
+    n, c = bisector(x, a)
+    closer = np.linalg.norm(a - t, axis=1) < np.linalg.norm(x - t, axis=1)
+    assert np.array_equal(np.einsum("ri,ri->r", n, t) > c, closer)
+
+
+@pytest.mark.parametrize("alpha", [-4.0, -1.0, 0.0, 0.7, 3.0])
+@pytest.mark.parametrize("eps", [0.01, 1 / 6, 0.5])
+def test_side_moments_match_quadrature(alpha, eps):
+    def density(y):
+        return np.exp(-0.5 * y * y) / np.sqrt(2 * np.pi) * (eps + (1 - eps) * (y > -alpha))
+
+    z = integrate.quad(density, -12, 12, points=[-alpha])[0]
+    m1 = integrate.quad(lambda y: y * density(y), -12, 12, points=[-alpha])[0] / z
+    m2 = integrate.quad(lambda y: y * y * density(y), -12, 12, points=[-alpha])[0] / z
+    mean, var, evidence = side_moments(np.array(alpha), np.array(eps))
+    assert evidence == pytest.approx(z, rel=1e-7)
+    assert mean == pytest.approx(m1, abs=1e-7)
+    assert var == pytest.approx(m2 - m1**2, abs=1e-7)
+
+
+def test_answer_probabilities():
+    q, p = np.linspace(0, 1, 11), 0.25
+    none, bad, good = answer_probabilities(q, p)
+    assert np.allclose(none + bad + good, 1.0)
+    assert np.allclose(good, p / 2)
+    none0, bad0, _ = answer_probabilities(q, 0.0)
+    assert np.allclose(none0, q) and np.allclose(bad0, 1 - q)
+
+
+def _belief_after(learner, attempt, reward):
+    """Mean and covariance of a copy of ``learner`` after answering ``attempt`` with ``reward``."""
+    copy = GaussianBisection.from_state(learner.state())
+    copy._pending = np.atleast_2d(attempt).copy()
+    copy.learn([reward])
+    return copy.mean[0], copy.cov[0]
+
+
+def test_update_matches_monte_carlo_posterior():
+    lrn = _inside(dim=2)
+    lrn.cov[0] = np.array([[0.0025, 0.0012], [0.0012, 0.0016]])
+    attempt = np.array([0.53, 0.47])
+    p = lrn.error_rate_estimate[0]
+    rng = np.random.default_rng(1)
+    t = rng.multivariate_normal(lrn.mean[0], lrn.cov[0], size=400_000)
+    closer = np.linalg.norm(t - attempt, axis=1) < np.linalg.norm(t - 0.5, axis=1)
+    for reward, likelihood in ((0, np.where(closer, 1 - p, p / 2)),
+                               (-1, np.where(closer, p / 2, 1 - p))):
+        w = likelihood / likelihood.sum()
+        mc_mean = w @ t
+        mc_cov = (t - mc_mean).T @ ((t - mc_mean) * w[:, None])
+        mean, cov = _belief_after(lrn, attempt, reward)
+        se = np.sqrt(np.diag(lrn.cov[0]) / 400_000) * 3
+        assert np.all(np.abs(mean - mc_mean) < 4 * se)
+        assert np.allclose(cov, mc_cov, atol=4e-5)
+
+
+def test_expected_reduction_is_law_of_total_variance():
+    lrn = _inside(dim=3)
+    lrn.cov[0] = np.diag([0.003, 0.002, 0.001])
+    attempt = np.array([0.55, 0.48, 0.51])
+    p = lrn.error_rate_estimate[0]
+    n, c = bisector(lrn.reference[0], attempt)
+    v = n @ lrn.cov[0] @ n
+    q = ndtr((n @ lrn.mean[0] - c) / np.sqrt(v))
+    probs = dict(zip((0, -1, 1), answer_probabilities(q, p)))
+    after = {r: _belief_after(lrn, attempt, r) for r in probs}
+    expected_trace = sum(probs[r] * np.trace(after[r][1]) for r in probs)
+    expected_shift = sum(probs[r] * np.sum((after[r][0] - lrn.mean[0]) ** 2) for r in probs)
+    predicted = expected_variance_reduction(n @ lrn.mean[0], v, c,
+                                            np.sum((lrn.cov[0] @ n) ** 2), p)
+    assert predicted == pytest.approx(np.trace(lrn.cov[0]) - expected_trace, rel=1e-6)
+    assert predicted == pytest.approx(expected_shift, rel=1e-6)
+
+
+def test_good_is_only_counted():
+    lrn = _inside()
+    mean, cov = lrn.mean.copy(), lrn.cov.copy()
+    attempt = lrn.propose()
+    lrn.learn([1])
+    assert np.allclose(lrn.mean, mean) and np.allclose(lrn.cov, cov)
+    assert np.allclose(lrn.point, attempt)
+    assert lrn.goods[0] == 1 and lrn.answers[0] == 1
+
+
+def test_error_rate_estimate_from_goods():
+    cfg = GaussianBisectionConfig()
+    lrn = GaussianBisection(2, 1, cfg, rng=0)
+    assert lrn.error_rate_estimate[0] == pytest.approx(cfg.error_prior)
+    lrn.goods[:], lrn.answers[:] = 6, 30
+    w = cfg.error_prior_weight
+    expected = 2 * (6 + w * cfg.error_prior / 2) / (30 + w)
+    assert lrn.error_rate_estimate[0] == pytest.approx(expected)
+    lrn.goods[:], lrn.answers[:] = 0, 10_000
+    assert lrn.error_rate_estimate[0] == pytest.approx(cfg.error_floor)
+    lrn.goods[:] = 10_000
+    assert lrn.error_rate_estimate[0] == pytest.approx(0.5)
+
+
+def test_attempts_in_cube_and_reference_is_previous_attempt():
+    lrn = GaussianBisection(4, 6, rng=3)
+    assert np.allclose(lrn.point, 0) and lrn.step_length is None
+    for r in ([0] * 6, [-1] * 6, [1, 0, -1, 0, 1, -1]):
+        a = lrn.propose()
+        assert a.shape == (6, 4) and a.min() >= 0 and a.max() <= 1
+        lrn.learn(r)
+        assert np.allclose(lrn.point, a)
+
+
+def test_mean_kept_near_the_cube():
+    lrn = GaussianBisection(2, 50, GaussianBisectionConfig(mean_margin=0.5), rng=4)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        lrn.propose()
+        lrn.learn(rng.integers(-1, 2, size=50))
+        sd = np.sqrt(np.einsum("rii->ri", lrn.cov))
+        assert np.all(lrn.mean >= -0.5 * sd - 1e-12) and np.all(lrn.mean <= 1 + 0.5 * sd + 1e-12)
+
+
+def test_belief_widened_below_resolution():
+    lrn = _inside(dim=2, resolution=0.01, widen=10.0)
+    lrn.cov[0] = np.eye(2) * 0.005**2
+    lrn.propose()
+    assert np.allclose(lrn.cov[0], np.eye(2) * 0.05**2)
+    lrn.learn([1])
+    lrn.cov[0] = np.eye(2) * 0.02**2
+    lrn.propose()
+    assert np.allclose(lrn.cov[0], np.eye(2) * 0.02**2)
+
+
+def test_state_round_trip_and_keep():
+    lrn = GaussianBisection(3, 4, rng=9)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        lrn.propose(); lrn.learn(rng.integers(-1, 2, size=4))
+    lrn.keep(np.array([True, True, False, True]))
+    lrn.propose()
+    again = GaussianBisection.from_state(lrn.state())
+    assert np.allclose(again.pending, lrn.pending)
+    lrn.learn([0, -1, 1]); again.learn([0, -1, 1])
+    assert np.allclose(lrn.propose(), again.propose())
+
+
+@pytest.mark.parametrize("kwargs, name", [({"prior_scale": 0}, "prior_scale"),
+                                          ({"candidates": 0}, "candidates"),
+                                          ({"error_prior": 0.6}, "error_prior"),
+                                          ({"error_floor": 0.0}, "error_floor"),
+                                          ({"widen": 1.0}, "widen"),
+                                          ({"mean_bonus": -1.0}, "mean_bonus")])
+def test_config_rejects_bad_values(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        GaussianBisectionConfig(**kwargs)
+
+
+def test_converges_in_every_run_without_errors():
+    res = run_cells("bisect", [Task(dim=5, target="random", cap=1000)], runs=20)[0]
+    assert not res.capped.any()
+
+
+def test_trace_belief_ends_within_goal():
+    tr = trace_belief(Task(dim=3, target="center", error_rate=0.25), seed=1)
+    assert tr["attempt_distance"][-1] <= tr["goal"] < tr["attempt_distance"][:-1].min()
+    assert np.all((tr["error_rate_estimate"] >= 0.02) & (tr["error_rate_estimate"] <= 0.5))
+    assert tr["mean_distance"].shape == tr["spread"].shape == tr["reward"].shape

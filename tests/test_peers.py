@@ -1,0 +1,262 @@
+"""Peers on the same teacher: (1+1)-ES, ES with confirmation, CMA-ES by rankings (amd.peers)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from amd.experiments import LEARNERS, TABLE1_LEARNERS, Task, make_learner, run_cells
+from amd.peers import (ConfirmedES, ConfirmedESConfig, ESConfig, OnePlusOneES, RankedCMA,
+                       RankedCMAConfig, compare_learners, insertion_comparisons,
+                       linquad_from_cube, linquad_into_cube)
+
+
+def _centered_es(cls=OnePlusOneES, config=None, dim=3, sigma0=1e-3):
+    """One run in the middle of the cube with a tiny σ, so nothing is clipped."""
+    cfg = config or cls.config_class(sigma0=sigma0)
+    return cls(dim, 1, cfg, rng=0, start=np.full(dim, 0.5))
+
+
+# -- (1+1)-ES ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("reward, kept", [(0, True), (1, True), (-1, False)])
+def test_es_keeps_offspring_unless_bad(reward, kept):
+    es = _centered_es()
+    parent = es.point
+    child = es.propose()
+    es.learn([reward])
+    assert np.allclose(es.point, child if kept else parent)
+
+
+@pytest.mark.parametrize("reward, success", [(0, 1.0), (-1, 0.0)])
+def test_es_one_fifth_rule(reward, success):
+    es = _centered_es(dim=4)
+    d = 1 + 4 / 2
+    es.propose()
+    es.learn([reward])
+    assert es.sigma[0] == pytest.approx(1e-3 * np.exp((success - 0.2) / (d * 0.8)))
+
+
+def test_es_sigma_stationary_at_one_fifth_success():
+    es = _centered_es(dim=2)
+    sigma = es.sigma[0]
+    for reward in (0, -1, -1, -1, -1):  # one success in five
+        es.propose()
+        es.learn([reward])
+    assert es.sigma[0] == pytest.approx(sigma)
+
+
+def test_es_offspring_is_gaussian_around_parent():
+    es = OnePlusOneES(2, 4000, ESConfig(sigma0=0.01), rng=1, start=np.full(2, 0.5))
+    steps = (es.propose() - 0.5) / 0.01
+    assert np.abs(steps.mean(axis=0)).max() < 4 / np.sqrt(4000)
+    assert np.allclose(steps.std(axis=0), 1.0, atol=0.05)
+
+
+def test_confirmed_es_shows_each_offspring_twice():
+    es = _centered_es(ConfirmedES)
+    first = es.propose()
+    es.learn([0])
+    assert np.allclose(es.point, 0.5)  # not decided yet, σ unchanged
+    assert es.sigma[0] == pytest.approx(1e-3)
+    second = es.propose()
+    assert np.allclose(first, second)
+    es.learn([1])
+    assert np.allclose(es.point, second)
+
+
+@pytest.mark.parametrize("answers", [(-1, 0), (0, -1), (-1, -1)])
+def test_confirmed_es_rejects_unless_both_not_bad(answers):
+    es = _centered_es(ConfirmedES, dim=2)
+    for a in answers:
+        es.propose()
+        es.learn([a])
+    assert np.allclose(es.point, 0.5)
+    assert es.sigma[0] == pytest.approx(1e-3 * np.exp(-0.2 / (2 * 0.8)))
+
+
+def test_es_batched_runs_are_independent_of_each_other():
+    es = OnePlusOneES(2, 3, ESConfig(sigma0=0.01), rng=2, start=np.full(2, 0.5))
+    kids = es.propose()
+    es.learn([0, -1, 1])
+    assert np.allclose(es.point[0], kids[0]) and np.allclose(es.point[1], 0.5)
+    assert np.allclose(es.point[2], kids[2])
+    es.keep(np.array([False, True, True]))
+    assert es.runs == 2 and es.sigma.shape == (2,)
+
+
+def test_es_attempts_in_cube_and_protocol_order():
+    es = OnePlusOneES(3, 5, ESConfig(sigma0=5.0), rng=0)
+    a = es.propose()
+    assert a.min() >= 0 and a.max() <= 1
+    with pytest.raises(RuntimeError):
+        es.propose()
+    es.learn(np.zeros(5, dtype=int))
+    with pytest.raises(RuntimeError):
+        es.learn(np.zeros(5, dtype=int))
+
+
+@pytest.mark.parametrize("cls", [OnePlusOneES, ConfirmedES])
+def test_es_state_round_trip(cls):
+    es = cls(3, 4, rng=5)
+    for r in ([0, -1, 1, 0], [-1, -1, 0, 0], [0, 0, 0, -1]):
+        es.propose()
+        es.learn(r)
+    es.propose()
+    state = {k: (v if not isinstance(v, np.ndarray) else v.copy()) for k, v in es.state().items()}
+    again = cls.from_state(state)
+    assert np.allclose(again.pending, es.pending)
+    es.learn([0, 0, -1, 1]); again.learn([0, 0, -1, 1])
+    assert np.allclose(es.propose(), again.propose())
+
+
+@pytest.mark.parametrize("kwargs, name", [({"sigma0": 0.0}, "sigma0"), ({"success_target": 1.0},
+                                           "success_target"), ({"damping": -1.0}, "damping"),
+                                          ({"shows": 0}, "shows")])
+def test_es_config_rejects_bad_values(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ESConfig(**kwargs)
+
+
+def test_confirmed_config_defaults_to_two_shows():
+    assert ConfirmedESConfig().shows == 2 and ESConfig().shows == 1
+    with pytest.raises(TypeError, match="ConfirmedESConfig"):
+        ConfirmedES(2, 1, ESConfig())
+
+
+def test_es_converges_without_errors():
+    res = run_cells("es", [Task(dim=2, target="random", cap=2000)], runs=10)[0]
+    assert not res.capped.any()
+
+
+# -- CMA-ES by rankings --------------------------------------------------------------------------
+@pytest.mark.parametrize("popsize, expected", [(2, 1), (6, 1 + 2 + 2 + 3 + 3),
+                                               (10, 1 + 2 + 2 + 3 + 3 + 3 + 3 + 4 + 4)])
+def test_insertion_comparisons(popsize, expected):
+    assert insertion_comparisons(popsize) == expected
+
+
+def _rank_one_generation(cma, target):
+    """Answer the comparisons of one generation without errors; return told ranks and attempts."""
+    told = []
+    original = cma._strategies[0].tell
+
+    def spy(solutions, values):
+        told.append((np.array(solutions), np.array(values)))
+        return original(solutions, values)
+
+    cma._strategies[0].tell = spy
+    candidates = cma.candidates[0].copy()
+    attempts = 0
+    while not told:
+        ref = cma.point
+        a = cma.propose()
+        closer = np.linalg.norm(a - target, axis=1) < np.linalg.norm(ref - target, axis=1)
+        cma.learn([0 if closer[0] else -1])
+        attempts += 1
+    return candidates, told[0][1], attempts
+
+
+def test_cma_ranks_generation_by_true_distance():
+    cma = RankedCMA(4, 1, rng=3, start=np.full(4, 0.5))
+    target = np.array([[0.2, 0.7, 0.4, 0.9]])
+    candidates, ranks, attempts = _rank_one_generation(cma, target)
+    truth = np.argsort(np.argsort(np.linalg.norm(candidates - target, axis=1)))
+    assert np.array_equal(ranks, truth)
+    assert attempts <= insertion_comparisons(cma.popsize)
+    assert attempts >= cma.popsize - 1  # every candidate but the first is compared at least once
+
+
+def test_cma_compares_against_ranked_candidate():
+    cma = RankedCMA(3, 2, rng=0)
+    ref, a = cma.point, cma.propose()
+    assert np.allclose(ref, cma.candidates[:, 0]) and np.allclose(a, cma.candidates[:, 1])
+    assert cma.step_length is None
+    assert a.min() >= 0 and a.max() <= 1
+
+
+def test_cma_state_round_trip_replays_exactly():
+    cma = RankedCMA(3, 3, rng=7)
+    rng = np.random.default_rng(0)
+    for _ in range(23):  # more than one generation of λ = 7 (12 comparisons)
+        cma.propose()
+        cma.learn(rng.integers(-1, 2, size=3))
+    cma.keep(np.array([True, False, True]))
+    cma.propose()
+    state = json.loads(json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                                   for k, v in cma.state().items()}))
+    again = RankedCMA.from_state(state)
+    assert np.allclose(again.pending, cma.pending)
+    cma.learn([0, -1]); again.learn([0, -1])
+    assert np.allclose(cma.propose(), again.propose())
+    assert np.allclose(cma.sigma, again.sigma)
+
+
+def test_cma_rejects_corrupt_state():
+    cma = RankedCMA(2, 1, rng=1)
+    cma.propose(); cma.learn([0])
+    state = cma.state()
+    state["history"] = np.array([[-1]])
+    with pytest.raises(ValueError, match="replayed"):
+        RankedCMA.from_state(state)
+
+
+def test_cma_needs_two_dimensions_and_valid_config():
+    with pytest.raises(ValueError, match="dim"):
+        RankedCMA(1, 1)
+    with pytest.raises(ValueError, match="popsize"):
+        RankedCMAConfig(popsize=1)
+    with pytest.raises(ValueError, match="boundary"):
+        RankedCMAConfig(boundary="clip")
+
+
+def test_cma_draws_nothing_from_global_numpy_random():
+    np.random.seed(123)
+    before = np.random.get_state()[1].copy()
+    cma = RankedCMA(3, 2, rng=0)
+    for _ in range(20):
+        cma.propose(); cma.learn([0, -1])
+    assert np.array_equal(np.random.get_state()[1], before)
+
+
+def test_linquad_maps_into_cube_identity_inside():
+    x = np.linspace(-5, 5, 20001)
+    y = linquad_into_cube(x)
+    assert y.min() >= 0 and y.max() <= 1
+    inside = (x >= 0.05) & (x <= 0.95)
+    assert np.allclose(y[inside], x[inside])
+    assert np.max(np.abs(np.diff(y))) <= np.diff(x)[0] * (1 + 1e-9)  # continuous, slope ≤ 1
+    assert np.allclose(linquad_into_cube(x + 2 * 1.1), y)  # period 2(1 + 2δ)
+    assert linquad_into_cube(np.array([-0.05, 1.05])).tolist() == [0.0, 1.0]
+
+
+def test_linquad_inverse():
+    y = np.linspace(0, 1, 101)
+    assert np.allclose(linquad_into_cube(linquad_from_cube(y)), y)
+
+
+def test_cma_linquad_matches_pycma_bound_transform():
+    a = compare_learners(["cma"], runs=3, dims=(3,), error_rates=(0.0,), targets=("random",))
+    import amd.peers as peers
+    b = run_cells("cma", [Task(dim=3, target="random")], runs=3,
+                  config=RankedCMAConfig(boundary="pycma"))[0]
+    assert a[0]["mean_steps"] == pytest.approx(b.steps.mean())
+    assert peers.MAX_STD == pytest.approx(1 / 3)
+
+
+# -- registry and the comparison table ------------------------------------------------------------
+def test_learners_registered_for_table1():
+    for name in ("dudc", "es", "es-confirm", "cma", "bisect"):
+        assert name in LEARNERS and name in TABLE1_LEARNERS
+    assert isinstance(make_learner("es-confirm", 2, 1, np.random.default_rng(0)), ConfirmedES)
+
+
+def test_compare_learners_rows():
+    rows = compare_learners(["dudc", "es"], runs=6, dims=(2,), error_rates=(0.25,),
+                            targets=("center",), cap=3000)
+    assert [r["learner"] for r in rows] == ["dudc", "es"]
+    for r in rows:
+        assert r["ci_low"] <= r["mean_steps"] <= r["ci_high"]
+        assert r["teacher_minutes"] == pytest.approx(r["mean_steps"] / 60)
+        assert r["paper_mean_steps"] == pytest.approx(35.24)
+    single = run_cells("dudc", [Task(dim=2, target="center", error_rate=0.25, cap=3000)], runs=6)[0]
+    assert rows[0]["mean_steps"] == pytest.approx(single.steps.mean())
