@@ -51,3 +51,5 @@ sphinx:
     html_static_path: ["book/_static"]
     nb_ipywidgets_js: {}
     html_js_files: ["vendor/require.js", "vendor/html-manager/embed-amd.js"]
+    # Equations typeset offline by the MathJax fetched beside them (relative to _static).
+    mathjax_path: "vendor/mathjax/tex-chtml.js"

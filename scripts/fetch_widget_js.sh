@@ -1,20 +1,23 @@
 #!/usr/bin/env bash
-# Fetch the JavaScript that draws ipywidgets in the static HTML book without a network at reading
-# time (NOTES §8): require.js and @jupyter-widgets/html-manager's embed-amd.js (with the fonts it
-# loads from its own folder), taken from the npm registry with `npm pack` into book/_static/vendor/.
+# Fetch the JavaScript the static HTML book needs to work without a network at reading time
+# (NOTES §8): require.js and @jupyter-widgets/html-manager's embed-amd.js (with the fonts it loads
+# from its own folder) to draw the ipywidgets, and MathJax 3 to typeset the equations, taken from the
+# npm registry with `npm pack` into book/_static/vendor/.
 # That folder is not committed; the Makefile calls this script before building the book.
 # Usage: scripts/fetch_widget_js.sh [DEST]   (default: book/_static/vendor; a second run is a no-op)
 set -euo pipefail
 
 HTML_MANAGER_VERSION="1.0.15"   # the html-manager of ipywidgets 8 (widget protocol 2)
 REQUIREJS_VERSION="2.3.8"
+MATHJAX_VERSION="3.2.2"
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 dest="${1:-$root/book/_static/vendor}"
-stamp="html-manager@$HTML_MANAGER_VERSION requirejs@$REQUIREJS_VERSION"
+stamp="html-manager@$HTML_MANAGER_VERSION requirejs@$REQUIREJS_VERSION mathjax@$MATHJAX_VERSION"
 
 if [[ -f "$dest/VERSIONS" && "$(cat "$dest/VERSIONS")" == "$stamp" \
-      && -s "$dest/require.js" && -s "$dest/html-manager/embed-amd.js" ]]; then
+      && -s "$dest/require.js" && -s "$dest/html-manager/embed-amd.js" \
+      && -s "$dest/mathjax/tex-chtml.js" ]]; then
     echo "fetch_widget_js: $stamp already in $dest"
     exit 0
 fi
@@ -23,10 +26,11 @@ command -v npm >/dev/null || { echo "fetch_widget_js: npm is needed (apt-get ins
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 (cd "$work" && npm pack --silent "@jupyter-widgets/html-manager@$HTML_MANAGER_VERSION" \
-                                   "requirejs@$REQUIREJS_VERSION" >/dev/null)
-mkdir -p "$work/hm" "$work/rq"
+                                   "requirejs@$REQUIREJS_VERSION" "mathjax@$MATHJAX_VERSION" >/dev/null)
+mkdir -p "$work/hm" "$work/rq" "$work/mj"
 tar -xzf "$work/jupyter-widgets-html-manager-$HTML_MANAGER_VERSION.tgz" -C "$work/hm"
 tar -xzf "$work/requirejs-$REQUIREJS_VERSION.tgz" -C "$work/rq"
+tar -xzf "$work/mathjax-$MATHJAX_VERSION.tgz" -C "$work/mj"
 
 rm -rf "$dest/html-manager"
 mkdir -p "$dest/html-manager"
@@ -38,5 +42,9 @@ find "$work/hm/package/dist" -maxdepth 1 -type f \
      -exec cp {} "$dest/html-manager/" \;
 cp "$work/hm/package/LICENSE"* "$dest/html-manager/" 2>/dev/null || true
 cp "$work/rq/package/README.md" "$dest/require.README.md"
+# MathJax's combined TeX + CHTML component and what it loads on demand (fonts, TeX extensions).
+rm -rf "$dest/mathjax"
+cp -r "$work/mj/package/es5" "$dest/mathjax"
+cp "$work/mj/package/LICENSE" "$dest/mathjax/"
 echo "$stamp" > "$dest/VERSIONS"
 echo "fetch_widget_js: $stamp -> $dest"
