@@ -33,9 +33,13 @@ Choices the paper leaves open (parameters of :class:`Brain`; the notebook measur
   labels move while the learners learn, and later contexts of a known situation are routed to
   leaves that do not hold it). Its merge radius ``novelty_radius`` = 0.3 (normalised context
   units) lies between the spread of one vowel's tokens around their mean and the distance to the
-  other vowels. The default memory is the exact nearest-prototype memory (:data:`BRAIN_MEMORY`);
-  with IHDR (``memory="ihdr"``, the paper's) some contexts of /o/ and /u/ still reach a leaf that
-  does not hold their situation and create spurious states (measured in the notebook).
+  other vowels. The memory is the paper's IHDR (:data:`BRAIN_MEMORY`) with nodes frozen at their
+  split (``freeze_depth=0``, :data:`BRAIN_IHDR_PARAMS`): its routing then never moves under stored
+  contexts, every prototype stays in the leaf its own context reaches, and a state is found again
+  wherever the tree has grown since (:class:`amd.memory.IHDR`, *Stable routing*). With nodes that
+  keep learning, contexts of a known situation reach leaves that do not hold it and create spurious
+  states (``memory="ihdr_plastic"``: IHDR's default ``freeze_depth=2``; measured in the notebook).
+  ``memory="brute"`` is the exact nearest-prototype memory.
 * **New states** start their learner from the current answer of the most similar known situation
   (``inherit=True``; the first state starts at the rest posture): a generic generalisation, not a
   task rule. A token that falls just outside the radius then does not restart from scratch.
@@ -74,7 +78,7 @@ __all__ = ["VOWELS", "CONTEXT_MODES", "BRAIN_DUDC_D0", "REST_POSTURE", "DEFAULT_
            "Tick", "Brain", "VowelTeacher", "vowel_point", "vowel_tokens", "JUDGES", "fig9",
            "fig9_points", "fig9_rows", "FIG9_COLUMNS", "context_trace", "context_rows",
            "context_learning", "CONTEXT_COLUMNS", "NOVELTY_RADIUS",
-           "MEMORIES", "BRAIN_MEMORY", "vowel_contexts", "separation"]
+           "MEMORIES", "BRAIN_MEMORY", "BRAIN_IHDR_PARAMS", "vowel_contexts", "separation"]
 
 #: The vowels of Fig. 9.
 VOWELS = ("a", "e", "i", "o", "u")
@@ -90,8 +94,11 @@ REST_POSTURE = np.full(SOMATIC_DIM, 0.5)
 #: The context task of Sec. 5.2: imitate /a e i u/, answer /e/ to /o/.
 DEFAULT_MAPPING = {"a": "a", "e": "e", "i": "i", "o": "e", "u": "u"}
 #: The associative memories the brain can use, and its default (see the module docstring).
-MEMORIES = ("brute", "ihdr")
-BRAIN_MEMORY = "brute"
+MEMORIES = ("ihdr", "brute", "ihdr_plastic")
+BRAIN_MEMORY = "ihdr"
+#: IHDR's parameters in the brain besides ``delta_x``: nodes frozen at birth, so that prototype ids
+#: (the states) are stable (see the module docstring).
+BRAIN_IHDR_PARAMS: dict[str, Any] = {"freeze_depth": 0}
 #: Default memory merge radius per context mode (normalised context units). For the ear context it
 #: lies between the largest distance of a teacher's token to its vowel's mean and the smallest to
 #: another vowel's mean (:func:`separation`, measured in the notebook).
@@ -282,15 +289,17 @@ class Brain:
         A registered learner (``"dudc"``; ``"hcgs"`` where available).
     learner_config : optional
         Its configuration; DUDC defaults to ``DUDCConfig(d0=BRAIN_DUDC_D0)``.
-    memory : {"brute", "ihdr"}
-        The associative memory (default :data:`BRAIN_MEMORY`): the exact nearest-prototype memory,
-        or IHDR (the paper's; see the module docstring).
+    memory : {"ihdr", "brute", "ihdr_plastic"}
+        The associative memory (default :data:`BRAIN_MEMORY`): IHDR (the paper's, with
+        :data:`BRAIN_IHDR_PARAMS`; see the module docstring), the exact nearest-prototype memory,
+        or IHDR with its default, still-learning nodes (for comparison).
     novelty_radius : float, optional
         The memory's merge radius ``delta_x`` (≥ 0): a context farther than this from the nearest
         micro-cluster of its leaf is a new situation and creates a new state. Default
         :data:`NOVELTY_RADIUS` of the mode.
     beam : int
-        Beam width ``k`` of the memory's retrieval (≥ 1).
+        Beam width ``k`` of the memory's retrieval (≥ 1; default 1, the greedy route that updates
+        follow, so that :meth:`answer` finds the state the context was stored in).
     inherit : bool
         A new state's learner starts from the answer of the most similar known situation (default)
         instead of the rest posture.
@@ -307,7 +316,7 @@ class Brain:
     """
 
     def __init__(self, context: str = "ear", learner: str = "dudc", learner_config: Any = None,
-                 memory: str | None = None, novelty_radius: float | None = None, beam: int = 4,
+                 memory: str | None = None, novelty_radius: float | None = None, beam: int = 1,
                  inherit: bool = True, ear: Ear | None = None,
                  context_builder: Context | None = None, rest_posture: Any = None, mouth: Any = None,
                  rng: np.random.Generator | int | None = None) -> None:
@@ -330,12 +339,13 @@ class Brain:
         dim = self.context.dim if self.context_mode == "ear" else SOMATIC_DIM
         kind = check_choice("memory", BRAIN_MEMORY if memory is None else memory, MEMORIES)
         self.memory_kind = kind
-        factory: Callable[..., Any] = IHDR if kind == "ihdr" else BruteForceMemory
+        factory: Callable[..., Any] = BruteForceMemory if kind == "brute" else IHDR
         self.beam = check_int("beam", beam, low=1)
         if not isinstance(inherit, bool):
             raise TypeError("inherit must be a bool")
         self.inherit = inherit
-        self.memory = factory(dim, dim, delta_x=self.novelty_radius)
+        params = BRAIN_IHDR_PARAMS if kind == "ihdr" else {}
+        self.memory = factory(dim, dim, delta_x=self.novelty_radius, **params)
         #: One learner per state; ``state_of`` maps each memory prototype to its state.
         self.learners: list[BatchedLearner] = []
         self.state_of: dict[int, int] = {}

@@ -50,8 +50,21 @@ weighted k-means (deterministic farthest-point start; if the outputs do not sepa
 are clustered instead), the node's statistics are built from the labelled micro-clusters, and each
 micro-cluster is handed down by the same SDNLL routing that later samples follow. Leaves at
 ``max_depth`` never split, so the memory holds at most ``leaf_capacity · q**max_depth`` prototypes.
-An internal node stops learning (*freezes*) once a leaf ``freeze_depth`` levels below it splits,
-so old samples stay where routing will look for them.
+
+**Stable routing** (``freeze_depth=0``). A node is built at its split from the
+micro-clusters of the leaf it replaces and is *frozen* from then on: its routing never changes
+again. A frozen node routes updates exactly as retrieval does (children with no micro-cluster are
+skipped), and a micro-cluster whose mean moves when a sample is merged into it is moved to the
+leaf its new mean routes to. Together with the split handing every micro-cluster down by the new
+node's routing, this keeps an invariant: *every prototype lies in the leaf that greedy retrieval
+of its own x-mean reaches*, after any number of later updates and splits (unless that leaf is
+full). Retrieval of a stored prototype's mean therefore returns that prototype, the property the
+brain needs of a state. With ``freeze_depth ≥ 1`` (default 2) a node keeps learning,
+incrementally (double clustering, amnesic statistics, SDNLL weights that follow its count), until a
+leaf ``freeze_depth`` levels below it splits: its routing keeps moving after samples were stored
+under it, so an older context may reach a neighbouring leaf and retrieve a neighbouring prototype.
+That buys accuracy (the root, learning from the whole stream, finds the relevant directions
+better) at the price of unstable ids; the notebook measures both.
 
 **Retrieval** is a coarse-to-fine beam search: every candidate node scores its children by the
 within-node posterior ``softmax(−L_i)``; path scores (sums of log posteriors) keep the ``k`` best
@@ -71,7 +84,8 @@ Cost per query: ``O(depth · k · q · D · d)`` for the descent plus one leaf o
 ``leaf_capacity`` prototypes: logarithmic in the number stored.
 
 Prototype ids are integers handed out in creation order; a micro-cluster keeps its id when samples
-are merged into it and when its leaf splits, so the id can serve as the brain's discrete state.
+are merged into it, when its leaf splits and when it moves to another leaf, so the id can serve as
+the brain's discrete state.
 
 Notebook: ``notebooks/05_memory_ihdr.ipynb``.
 
@@ -313,6 +327,15 @@ class _Leaf:
         self.y[j] += w * (y - self.y[j])
         self._refresh(j)
 
+    def remove(self, j: int) -> None:
+        """Drop micro-cluster ``j`` (the last one takes its row)."""
+        last = self.size - 1
+        for a in (self.x, self.y, self.count, self.ids, self.sqnorm, self.frozen_proj):
+            if a is not None:
+                a[j] = a[last]
+        self.size = last
+        self.n_protos = last
+
     def extend_frozen(self, maps: np.ndarray, n_frozen: int) -> None:
         """Add the metric maps of newly frozen ancestors to the cached projections."""
         proj = self.x @ maps.T
@@ -421,9 +444,11 @@ class IHDR:
         Portion ``p`` of the nearest y-clusters pulled towards each sample, in (0, 1] (default 0.2,
         the value quoted from Weng & Hwang 2007; at least one cluster is pulled).
     freeze_depth : int or None
-        An internal node stops learning (its clusters and basis freeze, routing stays) once a leaf
-        ``freeze_depth`` levels below it splits, ≥ 1; ``None`` never freezes (default 2). Freezing
-        keeps the routing of old samples consistent with where they are stored.
+        ``≥ 1`` (default 2): an internal node keeps learning from the samples that pass through it
+        and stops (its clusters and basis freeze, routing stays) once a leaf ``freeze_depth`` levels
+        below it splits; ``None`` never freezes. ``0``: every internal node is frozen when it is
+        created, which guarantees stable prototype ids (module docstring, *Stable routing*; the
+        brain's setting).
     max_depth : int
         Leaves at this depth never split, ≥ 0 (default 16). With ``leaf_capacity`` it bounds the
         memory: at most ``leaf_capacity · q**max_depth`` prototypes.
@@ -447,10 +472,12 @@ class IHDR:
     its discrete state; to let similar contexts share a state, set ``delta_x`` to the context
     resolution (or lower ``leaf_capacity``), otherwise every new context becomes a new prototype.
     Right after ``pid = update(x, y)`` created a prototype, ``retrieve(x, return_id=True)``
-    returns ``pid`` at distance 0 (retrieval routes exactly as the update did). Later, while the
-    nodes above it still learn, a stored context may route to a neighbouring leaf and retrieve a
-    neighbouring prototype; nodes that freeze earlier (``freeze_depth=1``) keep more contexts on
-    their own prototype at a small cost in accuracy (measured in the notebook).
+    returns ``pid`` at distance 0 (retrieval routes exactly as the update did). With
+    ``freeze_depth=0`` this stays true for good: ``retrieve(prototype(pid)[0], return_id=True)``
+    returns ``pid`` after any number of later updates, merges and splits (with ``k=1``; the
+    exception is a leaf at ``leaf_capacity`` that cannot take a moving micro-cluster). With
+    ``freeze_depth ≥ 1``, while the nodes above it still learn, a stored context may route to a
+    neighbouring leaf and retrieve a neighbouring prototype (measured in the notebook).
 
     Everything is deterministic: there is no random draw.
 
@@ -482,7 +509,7 @@ class IHDR:
         self.delta_y = check_real("delta_y", delta_y, low=0.0)
         self.pull_portion = check_real("pull_portion", pull_portion, low=0.0, high=1.0, low_open=True)
         self.freeze_depth = None if freeze_depth is None else check_int("freeze_depth", freeze_depth,
-                                                                        low=1)
+                                                                        low=0)
         self.max_depth = check_int("max_depth", max_depth, low=0)
         self.leaf_neighbors = check_int("leaf_neighbors", leaf_neighbors, low=1)
         self.leaf_metric = check_choice("leaf_metric", leaf_metric, LEAF_METRICS)
@@ -673,7 +700,13 @@ class IHDR:
         return rho2 if rho2 > 0.0 else 1.0
 
     def _route(self, node: _Node, x: np.ndarray) -> int:
-        return int(np.argmin(self._sdnll(node, x[None, :])[0]))
+        """Child of ``node`` that ``x`` goes to: the smallest SDNLL among the children that hold a
+        micro-cluster (all children while the node learns, so that a cluster it has just opened can
+        receive its sample; only the non-empty ones once frozen, exactly as retrieval routes)."""
+        cost = self._sdnll(node, x[None, :])[0]
+        if node.frozen:
+            cost[[child.n_protos == 0 for child in node.children]] = np.inf
+        return int(np.argmin(cost))
 
     def _rebasis(self, node: _Node) -> None:
         """Recompute centre, MDF basis, projected means; rotate the covariances into the new basis."""
@@ -784,12 +817,37 @@ class IHDR:
                 if not close:
                     j = int(self._nearest_in_leaf(leaf, path, x)[0])
                 leaf.merge(j, x, y, self.schedule)
-                return int(leaf.ids[j]), False
+                pid = int(leaf.ids[j])
+                self._keep_reachable(pid, leaf, path)
+                return pid, False
         pid = self._next_id
         self._next_id += 1
         leaf.append(x, y, 1.0, pid, self.leaf_capacity)
         self._leaf_of[pid] = leaf
         return pid, True
+
+    def _keep_reachable(self, pid: int, leaf: _Leaf, path: list[_Node]) -> None:
+        """Move micro-cluster ``pid`` of ``leaf`` to the leaf its (just moved) x-mean routes to.
+
+        Greedy retrieval of the mean must reach the leaf that holds it (module docstring, *Stable
+        routing*). The move keeps the id; it is skipped if the target leaf is full. Emptying
+        ``leaf`` changes no other route: retrieval skips empty children, and no other route went
+        into ``leaf``'s subtree without ending at one of its micro-clusters.
+        """
+        j = int(np.flatnonzero(leaf.ids[: leaf.size] == pid)[0])
+        target, target_path = self._descend(leaf.x[j], 1)
+        if target is leaf or target.size >= self.leaf_capacity:
+            return
+        x, y, count = leaf.x[j].copy(), leaf.y[j].copy(), float(leaf.count[j])
+        leaf.remove(j)
+        for node in path:
+            node.n_protos -= 1
+        if self.leaf_metric == "path":
+            self._sync_frozen(target, target_path)
+        target.append(x, y, count, pid, self.leaf_capacity)
+        for node in target_path:
+            node.n_protos += 1
+        self._leaf_of[pid] = target
 
     def _split(self, leaf: _Leaf, path: list[_Node]) -> None:
         """Turn ``leaf`` into an internal node with up to ``q`` leaf children."""
@@ -824,6 +882,7 @@ class IHDR:
             child.n += int(round(cnt[j]))
             self._leaf_of[int(leaf.ids[j])] = child
         node.n_protos = m
+        node.frozen = self.freeze_depth == 0
         if path:
             parent = path[-1]
             parent.children[parent.children.index(leaf)] = node

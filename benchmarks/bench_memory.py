@@ -6,6 +6,7 @@ the same run and on the same queries:
 
 * **IHDR** (``amd.memory.IHDR``, default parameters): mean time of the next ``--updates``
   ``update`` calls and of ``--queries`` ``retrieve`` calls;
+* **IHDR, stable ids** (``freeze_depth=0``, nodes frozen at birth: the brain's setting), the same;
 * **brute force (numpy)**: exact 1-NN scan ``argmin(‖x_j‖² − 2 x_j·q)`` over the stored array;
   an update is writing one row into a preallocated array;
 * **cKDTree (rebuilt)**: ``scipy.spatial.cKDTree`` on all stored samples; to stay exact after
@@ -61,6 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     queries, query_y = relevant_regression(args.queries, args.dim, rng)
 
     ihdr = IHDR(args.dim, 1)
+    stable = IHDR(args.dim, 1, freeze_depth=0)
     stored_sq = np.empty(total)
     filled = 0
     rows = []
@@ -73,16 +75,17 @@ def main(argv: list[str] | None = None) -> None:
                 (time.process_time() - cpu) / len(items))
 
     def grow(count: int) -> tuple[float, float, float]:
-        """Stream ``count`` samples into IHDR and the brute-force array: mean IHDR wall and CPU
-        seconds, mean brute-force seconds."""
+        """Stream ``count`` samples into both IHDRs and the brute-force array: mean IHDR wall and
+        CPU seconds, mean brute-force seconds, mean stable-IHDR wall and CPU seconds."""
         nonlocal filled
         _, elapsed, cpu = timed(lambda i: ihdr.update(x[i], y[i]), range(filled, filled + count))
+        _, s_elapsed, s_cpu = timed(lambda i: stable.update(x[i], y[i]), range(filled, filled + count))
         start = time.perf_counter()
         for i in range(filled, filled + count):  # brute force: write the row (x is preallocated)
             stored_sq[i] = x[i] @ x[i]
         brute_elapsed = time.perf_counter() - start
         filled += count
-        return elapsed, cpu, brute_elapsed / count
+        return elapsed, cpu, brute_elapsed / count, s_elapsed, s_cpu
 
     build_start = time.perf_counter()
     for size in sizes:
@@ -90,6 +93,7 @@ def main(argv: list[str] | None = None) -> None:
         n = filled
         # retrieval, same queries for every method
         ihdr_pred, ihdr_ret, ihdr_ret_cpu = timed(lambda q: ihdr.retrieve(q)[0], queries)
+        stable_pred, stable_ret, stable_ret_cpu = timed(lambda q: stable.retrieve(q)[0], queries)
         nearest, brute_ret, brute_ret_cpu = timed(
             lambda q: int(np.argmin(stored_sq[:n] - 2.0 * (x[:n] @ q))), queries)
         nearest = np.array(nearest)
@@ -99,12 +103,16 @@ def main(argv: list[str] | None = None) -> None:
         assert np.array_equal(tree_nearest, nearest[: len(kq)]), "k-d tree and scan disagree"
         del tree
         ihdr_mse = float(np.mean((np.array(ihdr_pred) - query_y[:, 0]) ** 2))
+        stable_mse = float(np.mean((np.array(stable_pred) - query_y[:, 0]) ** 2))
         brute_mse = float(np.mean((y[nearest, 0] - query_y[:, 0]) ** 2))
         stats = {"depth": ihdr.depth(), "leaves": ihdr.n_leaves(), "prototypes": len(ihdr),
                  "mbytes": ihdr.memory_bytes() / 1e6}
         # updates at this size (they stay in the memory; the next size continues the stream)
-        ihdr_upd, ihdr_upd_cpu, brute_upd = grow(args.updates)
+        ihdr_upd, ihdr_upd_cpu, brute_upd, stable_upd, stable_upd_cpu = grow(args.updates)
         rows.append({"n": n, "ihdr_upd": ihdr_upd, "ihdr_upd_cpu": ihdr_upd_cpu,
+                     "stable_upd": stable_upd, "stable_upd_cpu": stable_upd_cpu,
+                     "stable_ret": stable_ret, "stable_ret_cpu": stable_ret_cpu,
+                     "stable_mse": stable_mse,
                      "ihdr_ret": ihdr_ret, "ihdr_ret_cpu": ihdr_ret_cpu, "ihdr_mse": ihdr_mse,
                      "brute_upd": brute_upd, "brute_upd_cpu": brute_upd, "brute_ret": brute_ret,
                      "brute_ret_cpu": brute_ret_cpu, "brute_mse": brute_mse,
@@ -123,6 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     print("-" * len(header))
     for r in rows:
         for name, key, mse in [("IHDR", "ihdr", f"{r['ihdr_mse']:.3f}"),
+                               ("IHDR, stable ids", "stable", f"{r['stable_mse']:.3f}"),
                                ("brute force (numpy)", "brute", f"{r['brute_mse']:.3f}"),
                                ("cKDTree (rebuilt)", "tree", "same")]:
             print(f"{r['n']:>8} | {name:<20} | {r[key + '_upd'] * us:>11.1f} | "

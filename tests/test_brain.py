@@ -10,6 +10,7 @@ from amd import brain as B
 from amd.acoustic import FORMANT_DIMS, AcousticTeacher, compare_teachers
 from amd.context import load_context_stats
 from amd.data import vowel_sds, vowel_targets
+from amd.memory import IHDR, BruteForceMemory
 from amd.mouth import HL_BOUNDS, HL_NAMES, Mouth, to_normalized
 
 
@@ -130,6 +131,14 @@ def test_nothing_task_specific_reaches_the_brain():
                                                                                 duration=teacher.duration))
 
 
+def test_the_default_memory_is_ihdr_with_stable_routing():
+    brain = B.Brain(context="hl", rng=0)
+    assert B.BRAIN_MEMORY == "ihdr" and brain.memory_kind == "ihdr"
+    assert isinstance(brain.memory, IHDR) and brain.memory.freeze_depth == 0
+    assert brain.memory.delta_x == B.NOVELTY_RADIUS["hl"] and brain.beam == 1
+    assert isinstance(B.Brain(context="hl", memory="brute", rng=0).memory, BruteForceMemory)
+
+
 def test_bad_brain_arguments():
     with pytest.raises(ValueError, match="context must be one of"):
         B.Brain(context="eyes")
@@ -166,11 +175,17 @@ def test_one_vowel_is_learned_through_the_full_loop():
 
 
 def test_context_learning_gives_each_situation_its_own_state():
-    trace = B.context_trace(iterations=40, seed=0)
+    # 60 rounds = 300 contexts: IHDR's root leaf has split (at 245), so the states survive a split.
+    trace = B.context_trace(iterations=60, seed=0)
     states = {v: set(s.tolist()) for v, s in trace["states"].items()}
     assert all(len(s) == 1 for s in states.values())
     assert len(set().union(*states.values())) == 5
-    rows = B.context_learning(iterations=40, seed=0)
+    brain = trace["brain"]
+    assert isinstance(brain.memory, IHDR) and brain.memory.n_internal() >= 1
+    for pid, state in brain.state_of.items():  # each stored situation answers with its state
+        np.testing.assert_array_equal(brain.answer(brain.memory.prototype(pid)[0]),
+                                      brain.learner(state).point[0])
+    rows = B.context_learning(iterations=60, seed=0)
     assert {(r["task"], r["context"]) for r in rows} == {("imitate", "a"), ("imitate", "e"),
                                                           ("imitate", "i"), ("o->e", "o"),
                                                           ("imitate", "u")}

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from amd.amnesic import AmnesicMean, AmnesicSchedule
 from amd.memory import (IHDR, BruteForceMemory, EmptyMemoryError, gram_schmidt, predict,
@@ -189,6 +191,71 @@ def test_retrieve_right_after_update_returns_that_prototype():
         np.testing.assert_array_equal(got_y, yi)
 
 
+def clustered_stream(seed: int, n: int = 300, dim: int = 6, centres: int = 12
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Samples around a few centres (so that ``delta_x > 0`` merges), outputs by centre."""
+    rng = np.random.default_rng(seed)
+    centre = rng.normal(scale=2.0, size=(centres, dim))
+    label = rng.integers(centres, size=n)
+    x = centre[label] + 0.4 * rng.normal(size=(n, dim))
+    return x, np.sin(x[:, :1]) + label[:, None]
+
+
+def own_prototype_misses(memory: IHDR) -> int:
+    """How many stored prototypes are NOT retrieved (greedily) by their own x-mean with their id."""
+    return sum(memory.retrieve(memory.prototype(pid)[0], return_id=True)[1] != pid
+               for pid in range(len(memory)))
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2 ** 16), delta_x=st.sampled_from([0.0, 0.5, 1.0, 2.0]),
+       q=st.integers(2, 4), split_threshold=st.sampled_from([1.0, 3.0, 8.0]))
+def test_stable_routing_retrieves_every_prototype_by_its_own_mean(seed, delta_x, q,
+                                                                  split_threshold):
+    # freeze_depth=0: after any number of later updates, merges and splits, every prototype is
+    # still retrieved by its own x-mean with its own id (and at distance 0).
+    x, y = clustered_stream(seed)
+    memory = IHDR(6, 1, q=q, split_threshold=split_threshold, delta_x=delta_x, freeze_depth=0)
+    for start in range(0, len(x), 75):
+        stream(memory, x[start:start + 75], y[start:start + 75])
+        assert own_prototype_misses(memory) == 0
+    assert memory.n_internal() >= 1  # the tree did split
+    pid = len(memory) // 2
+    _, got, dist = memory.retrieve(memory.prototype(pid)[0], return_id=True)
+    assert got == pid and dist == 0.0
+
+
+def test_plastic_nodes_lose_the_own_prototype_property():
+    # The property is the work of stable routing: nodes that keep learning (freeze_depth=2) move
+    # their routing under stored prototypes, and some of them are then retrieved by others.
+    x, y = clustered_stream(1)
+    plastic = IHDR(6, 1, q=3, split_threshold=3.0, freeze_depth=2)
+    stream(plastic, x, y)
+    assert own_prototype_misses(plastic) > 0
+
+
+def test_a_moved_mean_takes_its_prototype_to_the_leaf_it_routes_to():
+    # Merging moves a micro-cluster's mean; if the mean now routes to another leaf, the
+    # micro-cluster must follow it there with its id, and every other prototype stays reachable.
+    x, y = clustered_stream(2)
+    memory = IHDR(6, 1, q=3, split_threshold=3.0, freeze_depth=0)
+    stream(memory, x, y)
+    pid, other = 0, len(memory) - 1
+    leaf, path = memory._descend(memory.prototype(pid)[0], 1)
+    target, _ = memory._descend(memory.prototype(other)[0], 1)
+    assert target is not leaf
+    j = int(np.flatnonzero(leaf.ids[: leaf.size] == pid)[0])
+    leaf.x[j] = memory.prototype(other)[0] + 1e-3  # as if merged samples had dragged it there
+    leaf._refresh(j)
+    size_before = leaf.size
+    memory._keep_reachable(pid, leaf, path)
+    assert memory._leaf_of[pid] is target and leaf.size == size_before - 1
+    assert own_prototype_misses(memory) == 0
+    for node in memory._nodes():  # the prototype counts of the nodes are still exact
+        if not node.is_leaf:
+            assert node.n_protos == sum(child.n_protos for child in node.children)
+
+
 def test_single_leaf_ihdr_equals_brute_force():
     # Before any split IHDR is one leaf: storing, merging and retrieval must match the oracle.
     rng = np.random.default_rng(10)
@@ -280,6 +347,11 @@ def test_quality_beats_raw_nearest_neighbour_at_d50():
     ihdr.leaf_metric = "euclidean"
     euclidean_mse = float(np.mean((predict(ihdr, x_test) - y_test) ** 2))
     assert ihdr_mse < euclidean_mse, (ihdr_mse, euclidean_mse)
+    # The brain's stable-routing setting (nodes frozen at birth) must meet the same bar.
+    stable = IHDR(50, 1, freeze_depth=0)
+    stream(stable, x, y)
+    stable_mse = float(np.mean((predict(stable, x_test) - y_test) ** 2))
+    assert stable_mse <= 0.6 * nn_mse and stable_mse < mean_mse, (stable_mse, nn_mse, mean_mse)
 
 
 # ------------------------------------------------------------------ bad input
@@ -322,7 +394,7 @@ def test_bad_input(cls):
 @pytest.mark.parametrize("name, value, error", [
     ("q", 1, ValueError), ("leaf_capacity", 0, ValueError), ("split_threshold", -1, ValueError),
     ("n_s", 0, ValueError), ("pull_portion", 0.0, ValueError), ("pull_portion", 1.5, ValueError),
-    ("freeze_depth", 0, ValueError), ("max_depth", -1, ValueError), ("leaf_neighbors", 0, ValueError),
+    ("freeze_depth", -1, ValueError), ("max_depth", -1, ValueError), ("leaf_neighbors", 0, ValueError),
     ("delta_y", float("nan"), ValueError), ("q", "4", TypeError),
     ("leaf_metric", "cosine", ValueError)])
 def test_bad_ihdr_parameters(name, value, error):
