@@ -368,7 +368,7 @@ def trace_belief(task: Task, seed: int = 0, config: GaussianBisectionConfig | No
         ``reward``; scalars ``goal`` and ``start_distance``.
     """
     rng = np.random.default_rng([int(seed), task.dim])
-    target = target_points(task.target, task.dim, 1, rng)
+    target = target_points(task.target, task.dim, 1, rng, task.boundary_placement)
     start = start_points(task.start, task.dim, 1, rng)
     start_distance = float(np.linalg.norm(target - start))
     goal = start_distance / task.convergence_factor

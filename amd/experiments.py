@@ -25,12 +25,15 @@ from .teacher import SyntheticTeacher
 from .validation import check_choice, check_int, check_real
 
 __all__ = ["TARGETS", "STARTS", "Task", "LEARNERS", "register_learner", "make_learner",
-           "target_points", "start_points", "steps_to_converge", "table1", "trace_run",
+           "target_points", "start_points", "BOUNDARY_PLACEMENTS", "steps_to_converge", "table1", "trace_run",
            "TABLE1_COLUMNS", "TABLE1_LEARNERS", "compare_table1",
            "table1_summary", "run_cells"]
 
 TARGETS = ("center", "boundary", "random")
 STARTS = ("corner", "center", "random")
+#: Where a *boundary* target lies: the corner opposite the start (adopted) or a uniform point on
+#: one of the D faces ``x_i = 1`` opposite the start corner.
+BOUNDARY_PLACEMENTS = ("corner", "face")
 TABLE1_COLUMNS = ("learner", "dim", "error_rate", "target", "runs", "mean_steps", "median_steps",
                   "capped")
 
@@ -96,6 +99,8 @@ class Task:
         Equal distance counts as Bad (adopted True).
     error_model : {"uniform", "swap_bad_none"}
         How a wrong reward is chosen.
+    boundary_placement : {"corner", "face"}
+        The boundary target: the opposite corner (adopted) or a uniform point on a far face.
     """
 
     dim: int
@@ -107,6 +112,7 @@ class Task:
     beta: float = 1.0
     not_better_is_bad: bool = True
     error_model: str = "uniform"
+    boundary_placement: str = "corner"
 
     def __post_init__(self) -> None:
         check_int("dim", self.dim, low=1)
@@ -117,15 +123,22 @@ class Task:
         check_int("cap", self.cap, low=1)
         check_real("beta", self.beta, low=0.0, low_open=True)
         check_choice("error_model", self.error_model, ERROR_MODELS)
+        check_choice("boundary_placement", self.boundary_placement, BOUNDARY_PLACEMENTS)
 
 
-def target_points(kind: str, dim: int, runs: int, rng: np.random.Generator) -> np.ndarray:
+def target_points(kind: str, dim: int, runs: int, rng: np.random.Generator,
+                  boundary_placement: str = "corner") -> np.ndarray:
     """Targets of one cell, shape ``(runs, dim)`` (NOTES §3)."""
     check_choice("target", kind, TARGETS)
+    check_choice("boundary_placement", boundary_placement, BOUNDARY_PLACEMENTS)
     if kind == "center":
         return np.full((runs, dim), 0.5)
     if kind == "boundary":
-        return np.ones((runs, dim))
+        if boundary_placement == "corner":
+            return np.ones((runs, dim))
+        points = rng.random((runs, dim))
+        points[np.arange(runs), rng.integers(0, dim, runs)] = 1.0
+        return points
     return rng.random((runs, dim))
 
 
@@ -215,7 +228,7 @@ def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
     targets, starts, goals, rates = [], [], [], []
     for i, task in enumerate(tasks):
         place = _cell_rng(seed, dim, 1000 + i)
-        tgt = target_points(task.target, dim, runs, place)
+        tgt = target_points(task.target, dim, runs, place, task.boundary_placement)
         st = start_points(task.start, dim, runs, place)
         targets.append(tgt)
         starts.append(st)
@@ -285,7 +298,7 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
     """
     rng = _cell_rng(seed, task.dim)
     place = _cell_rng(seed, task.dim, 1000)
-    tgt = target_points(task.target, task.dim, 1, place)
+    tgt = target_points(task.target, task.dim, 1, place, task.boundary_placement)
     st = start_points(task.start, task.dim, 1, place)
     goal = float(np.linalg.norm(tgt - st) / task.convergence_factor)
     lrn = make_learner(learner, task.dim, 1, rng, st, config)

@@ -445,7 +445,7 @@ def fig10_curve(n_clusters: int = 30, reorganize: bool = False, runs: int | None
     base = HCGSConfig() if config is None else config
     task = FIG10_TASK
     place = np.random.default_rng([seed, task.dim, 1000])  # the same targets for every curve
-    target = target_points(task.target, task.dim, runs, place)
+    target = target_points(task.target, task.dim, runs, place, task.boundary_placement)
     start = start_points(task.start, task.dim, runs, place)
     goal = np.linalg.norm(target - start, axis=1) / task.convergence_factor
     # The same stream for both settings of ``reorganize`` (and any config) with this nm: paired runs

@@ -94,6 +94,7 @@ VARIATIONS: tuple[Variation, ...] = tuple(
     + _values("renormalize", "config", (True, False))
     + _values("error_model", "task", ("uniform", "swap_bad_none"))
     + _values("start", "task", ("corner", "random"))
+    + _values("boundary_placement", "task", ("corner", "face"))
     + [Variation("reading", "adopted"), Variation("reading", "literal", literal=True)]
 )
 

@@ -9,6 +9,7 @@ import pytest
 from amd.cli import main
 from amd.dudc import DUDC
 from amd.experiments import (TABLE1_COLUMNS, Task, compare_table1, run_cells, table1, table1_summary,
+                             target_points,
                              trace_run)
 from amd.teacher import SyntheticTeacher
 
@@ -103,3 +104,12 @@ def test_table1_reproduction_criteria_at_paper_size():
     assert 0.7 <= s["median_ratio"] <= 1.5
     assert s["boundary_fastest"] and s["rising_with_dim"]
     assert s["capped_fraction"] <= 0.02
+
+
+def test_boundary_on_a_far_face():
+    pts = target_points("boundary", 6, 500, np.random.default_rng(0), boundary_placement="face")
+    assert np.all(np.isclose(pts, 1.0).sum(axis=1) >= 1)
+    assert np.all((pts >= 0) & (pts <= 1))
+    assert np.array_equal(target_points("boundary", 6, 3, np.random.default_rng(0)), np.ones((3, 6)))
+    with pytest.raises(ValueError, match="boundary_placement"):
+        Task(dim=2, boundary_placement="edge")
