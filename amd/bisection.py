@@ -94,7 +94,7 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.special import ndtr
 
-from .experiments import Task, start_points, target_points
+from .experiments import Task, trace_run
 from .learner import BatchedLearner
 from .teacher import SyntheticTeacher
 from .validation import check_int, check_real
@@ -367,34 +367,10 @@ def trace_belief(task: Task, seed: int = 0, config: GaussianBisectionConfig | No
         ``spread`` (``√tr Σ`` after the answer), ``error_rate_estimate``, ``true_reward``,
         ``reward``; scalars ``goal`` and ``start_distance``.
     """
-    rng = np.random.default_rng([int(seed), task.dim])
-    target = target_points(task.target, task.dim, 1, rng, task.boundary_placement)
-    start = start_points(task.start, task.dim, 1, rng)
-    start_distance = float(np.linalg.norm(target - start))
-    goal = start_distance / task.convergence_factor
-    learner = GaussianBisection(task.dim, 1, config, rng, start)
-    teacher = SyntheticTeacher(target, task.error_rate, beta=task.beta,
-                               not_better_is_bad=task.not_better_is_bad,
-                               error_model=task.error_model, fallback_radius=goal, rng=rng)
-    keys = ("attempt_distance", "mean_distance", "spread", "error_rate_estimate", "true_reward",
-            "reward")
-    out: dict[str, list[float]] = {k: [] for k in keys}
-    for _ in range(task.cap if steps is None else steps):
-        point = learner.point
-        attempt = learner.propose()
-        true = teacher.true_reward(point, attempt, None)
-        received = teacher.corrupt(true)
-        learner.learn(received)
-        distance = float(teacher.distance(attempt)[0])
-        out["attempt_distance"].append(distance)
-        out["mean_distance"].append(float(teacher.distance(learner.mean)[0]))
-        out["spread"].append(float(np.sqrt(np.trace(learner.cov[0]))))
-        out["error_rate_estimate"].append(float(learner.error_rate_estimate[0]))
-        out["true_reward"].append(int(true[0]))
-        out["reward"].append(int(received[0]))
-        if steps is None and distance <= goal:
-            break
-    result = {k: np.asarray(v) for k, v in out.items()}
-    result["goal"] = np.asarray(goal)
-    result["start_distance"] = np.asarray(start_distance)
-    return result
+    def belief(learner: BatchedLearner, teacher: SyntheticTeacher) -> dict[str, float]:
+        return {"mean_distance": float(teacher.distance(learner.mean)[0]),
+                "spread": float(np.sqrt(np.trace(learner.cov[0]))),
+                "error_rate_estimate": float(learner.error_rate_estimate[0])}
+
+    return trace_run(task, seed, learner=GaussianBisection.name, config=config, steps=steps,
+                     record=belief)

@@ -34,13 +34,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .atomic import atomic_write
 from .data import DATA_DIR
 from .ear import Ear, EarConfig, FrameQueue
 from .mouth import Mouth, from_normalized, to_normalized
@@ -197,18 +197,9 @@ def write_context_stats(stats: list[ContextStats], path: str | os.PathLike[str] 
     """Write statistics (one entry per ear configuration) to JSON atomically."""
     path = Path(path)
     doc = {"source": source, "entries": [s.to_dict() for s in stats]}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(doc, fh, indent=1)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path, "w") as fh:
+        json.dump(doc, fh, indent=1)
+        fh.write("\n")
     return path
 
 

@@ -289,12 +289,16 @@ def table1(runs: int = 100, seed: int = 0, learner: str = "dudc", dims: Iterable
 
 
 def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = None,
-              steps: int | None = None) -> dict[str, np.ndarray]:
+              steps: int | None = None,
+              record: Callable[[BatchedLearner, SyntheticTeacher], dict[str, float]] | None = None,
+              ) -> dict[str, np.ndarray]:
     """Trace a single run step by step (for the notebooks' figures).
 
     Returns arrays over steps: ``distance`` (of the current point after the step), ``attempt_distance``,
     ``step_length`` (before the step; NaN for learners without one), ``true_reward``, ``reward``
-    (received), and the scalar ``goal``. Runs ``steps`` steps, or until convergence when ``None``.
+    (received), and the scalars ``goal`` and ``start_distance``. Runs ``steps`` steps, or until
+    convergence when ``None``. ``record(learner, teacher)``, if given, returns further per-step
+    values (after the answer) to trace, e.g. a learner's internal belief.
     """
     rng = _cell_rng(seed, task.dim)
     place = _cell_rng(seed, task.dim, 1000)
@@ -320,6 +324,8 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
         out["step_length"].append(np.nan if step is None else float(step[0]))
         out["true_reward"].append(int(true[0]))
         out["reward"].append(int(received[0]))
+        for key, value in (record(lrn, teacher) if record else {}).items():
+            out.setdefault(key, []).append(value)
         if steps is None and a_dist <= goal:
             break
     result = {k: np.asarray(v) for k, v in out.items()}
