@@ -45,7 +45,9 @@ def test_skeleton_and_no_outputs(path: Path) -> None:
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_executes_fast(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     papermill = pytest.importorskip("papermill")
-    monkeypatch.setenv("AMD_FAST", "1")
+    # Only papermill's injected FAST = True makes the run small: sizes must derive from FAST after
+    # the parameters cell, not from the environment.
+    monkeypatch.delenv("AMD_FAST", raising=False)
     EXECUTED.mkdir(parents=True, exist_ok=True)
     out = EXECUTED / path.name
     papermill.execute_notebook(str(path), str(out), parameters={"FAST": True}, kernel_name="python3",
