@@ -7,6 +7,10 @@ logo: ""
 only_build_toc_files: true
 exclude_patterns:
   - ".venv*/**"
+  - ".pytest_cache/**"
+  - ".hypothesis/**"
+  - ".git/**"
+  - ".ci/**"
   - "_build/**"
   - "artifacts/**"
   - "app/**"
