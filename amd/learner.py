@@ -148,10 +148,7 @@ class BatchedLearner:
     @classmethod
     def from_state(cls, state: dict[str, Any]) -> "BatchedLearner":
         """Rebuild a learner from :meth:`state` (arrays as saved in an ``.npz`` are accepted)."""
-        name = str(np.asarray(state["learner"]))
-        if name != cls.name:
-            raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
-        config = cls.config_class(**json.loads(str(np.asarray(state["config"]))))
+        config = cls.config_from_state(state)
         obj = cls(int(np.asarray(state["dim"])), int(np.asarray(state["runs"])), config, 0)
         # The constructor draws from its generator: restore the saved one only afterwards.
         obj.rng = rng_from_state(str(np.asarray(state["rng"])))
@@ -165,6 +162,14 @@ class BatchedLearner:
             obj._pending = check_array("_pending", state["_pending"], shape=(obj.runs, obj.dim))
         obj._restore_extra(state)
         return obj
+
+    @classmethod
+    def config_from_state(cls, state: dict[str, Any]) -> Any:
+        """Check that ``state`` belongs to this learner and rebuild its config."""
+        name = str(np.asarray(state["learner"]))
+        if name != cls.name:
+            raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
+        return cls.config_class(**json.loads(str(np.asarray(state["config"]))))
 
     # -- hooks ----------------------------------------------------------------------------------
     def _propose(self) -> np.ndarray:

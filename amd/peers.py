@@ -53,7 +53,6 @@ References
 from __future__ import annotations
 
 import copy
-import json
 from dataclasses import dataclass
 from typing import Any, ClassVar, Iterable
 
@@ -434,10 +433,7 @@ class RankedCMA(BatchedLearner):
     @classmethod
     def from_state(cls, state: dict[str, Any]) -> "RankedCMA":
         """Rebuild the learner by replaying the recorded rewards from the saved seeds and starts."""
-        name = str(np.asarray(state["learner"]))
-        if name != cls.name:
-            raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
-        config = cls.config_class(**json.loads(str(np.asarray(state["config"]))))
+        config = cls.config_from_state(state)
         dim, runs = int(np.asarray(state["dim"])), int(np.asarray(state["runs"]))
         history = np.asarray(state["history"], dtype=np.int64)
         if history.ndim != 2 or history.shape[0] != runs:

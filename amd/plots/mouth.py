@@ -16,7 +16,7 @@ from ..lpc import DEFAULT_PREEMPHASIS, default_order, lpc, lpc_formants
 from ..mouth import DEFAULT_FS, FORMANT_NAMES, HL_NAMES, klglott88_flow
 from ..validation import check_array, check_real
 
-__all__ = ["plot_waveform", "plot_spectrum", "plot_glottal_pulse", "plot_vowel_plane",
+__all__ = ["format_vowel_axes", "plot_waveform", "plot_spectrum", "plot_glottal_pulse", "plot_vowel_plane",
            "plot_formant_errors", "FORMANT_COLORS"]
 
 #: One colour per formant F1–F4, shared by every figure of the chapter.
@@ -190,13 +190,18 @@ def plot_vowel_plane(vowels: Mapping[str, Any], ax: Axes | None = None,
             if v in measured:
                 (link,) = ax.plot([x, measured[v][1]], [y, measured[v][0]], color="k", lw=0.8)
                 drawn["links"].append(link)
+    format_vowel_axes(ax)
+    return drawn
+
+
+def format_vowel_axes(ax: Axes) -> None:
+    """The phonetician's F1–F2 chart: F2 growing to the left, F1 growing downwards."""
     if not ax.xaxis_inverted():
         ax.invert_xaxis()
     if not ax.yaxis_inverted():
         ax.invert_yaxis()
     ax.set_xlabel("F2 (Hz)")
     ax.set_ylabel("F1 (Hz)")
-    return drawn
 
 
 def _measured_from_rows(rows: Sequence[Mapping[str, Any]]) -> dict[str, tuple[float, float]]:

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from ..mouth import HL_BOUNDS, HL_NAMES
+from .mouth import format_vowel_axes
 from ..validation import check_array
 
 __all__ = ["VOWEL_COLORS", "principal_components", "plot_convergence", "plot_context_pca",
@@ -95,12 +96,7 @@ def plot_token_formants(points: Any, labels: Sequence[str], ax: Axes | None = No
         sel = labels == v
         drawn["points"][v] = ax.scatter(hz["f2"][sel], hz["f1"][sel], s=14, alpha=0.7, color=_color(v),
                                         label=f"/{v}/")
-    if not ax.xaxis_inverted():
-        ax.invert_xaxis()
-    if not ax.yaxis_inverted():
-        ax.invert_yaxis()
-    ax.set_xlabel("F2 (Hz)")
-    ax.set_ylabel("F1 (Hz)")
+    format_vowel_axes(ax)
     ax.legend(fontsize="small")
     return drawn
 
