@@ -47,7 +47,7 @@ _nonneg_int = _int_at_least(0)
 
 
 def _table1(args: argparse.Namespace) -> None:
-    from .experiments import LEARNERS, TABLE1_COLUMNS, TABLE1_LEARNERS, _load_optional_learners, table1
+    from amd.results.table1 import LEARNERS, TABLE1_COLUMNS, TABLE1_LEARNERS, _load_optional_learners, table1
 
     _load_optional_learners()
     names = list(TABLE1_LEARNERS) if args.learner == "all" else [args.learner]
@@ -109,7 +109,7 @@ def _parser() -> argparse.ArgumentParser:
     teach = sub.add_parser("teach", help="serve the teaching app (Voila) on 127.0.0.1")
     teach.add_argument("--port", type=_positive_int, default=8866)
     teach.add_argument("--no-browser", action="store_true")
-    teach.set_defaults(func=lambda a: importlib.import_module("amd.app").serve(port=a.port,
+    teach.set_defaults(func=lambda a: importlib.import_module("amd.teaching.app").serve(port=a.port,
                                                                               open_browser=not a.no_browser))
     return parser
 

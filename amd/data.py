@@ -100,7 +100,7 @@ def vowel_targets(voice: str = "male", f0: float | None = None) -> dict[str, dic
     :data:`VOWEL_POSTURE`. Keys are the IPA vowels of the table plus the ASCII names of
     :data:`VOWEL_ALIASES` (``"a"`` is ``"ɑ"``; ``"e i o u"`` are IPA already).
 
-    Every value is clipped into ``amd.mouth.HL_BOUNDS`` so the mouth can speak it. Only the women's
+    Every value is clipped into ``amd.speech.mouth.HL_BOUNDS`` so the mouth can speak it. Only the women's
     table needs this: its f0 (215–236 Hz) exceeds the 200 Hz top of the f0 range and becomes 200,
     /ɑ/'s F1 936 → 900 Hz and /i/'s F2 2761 → 2600 Hz (:func:`vowel_table` keeps the measured values).
 
@@ -113,13 +113,13 @@ def vowel_targets(voice: str = "male", f0: float | None = None) -> dict[str, dic
     Returns
     -------
     dict
-        ``vowel -> {HL name -> value}`` in ``amd.mouth.HL_NAMES`` order (physical units).
+        ``vowel -> {HL name -> value}`` in ``amd.speech.mouth.HL_NAMES`` order (physical units).
     """
-    from .mouth import HL_BOUNDS, HL_NAMES, check_hl
+    from amd.speech.mouth import HL_BOUNDS, HL_NAMES, check_hl
 
     table = _voice_table(voice)
     if f0 is not None:
-        from .validation import check_real
+        from amd.core.validation import check_real
 
         f0 = check_real("f0", f0, low=HL_BOUNDS["f0"][0], high=HL_BOUNDS["f0"][1])
     targets = {}

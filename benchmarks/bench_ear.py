@@ -19,8 +19,8 @@ import timeit
 
 import numpy as np
 
-from amd.ear import Ear
-from amd.mouth import Mouth
+from amd.speech.ear import Ear
+from amd.speech.mouth import Mouth
 
 TARGET_MS = 2.0
 

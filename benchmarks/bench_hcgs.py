@@ -17,7 +17,7 @@ import argparse
 import time
 
 from amd.cli import write_csv
-from amd.hcgs import COMPARE_COLUMNS, HCGSConfig, compare_with_dudc, cost_per_step
+from amd.algorithms.hcgs import COMPARE_COLUMNS, HCGSConfig, compare_with_dudc, cost_per_step
 
 
 def cost_table(steps: int, dims: tuple[int, ...]) -> list[dict[str, object]]:

@@ -1,8 +1,8 @@
 """Benchmark: the all-learner Table 1 (``reproduce table1 --learner all``) at 100 runs per cell.
 
 Target (issue 7): the full table for every learner of ``--learner all`` (DUDC, the peers of
-:mod:`amd.peers`, CMA-ES included, and :mod:`amd.bisection`) at 100 runs per cell in ≤ 60 s on this
-machine. The script runs :func:`amd.experiments.table1` for each learner in one process, exactly as
+:mod:`amd.algorithms.peers`, CMA-ES included, and :mod:`amd.algorithms.bisection`) at 100 runs per cell in ≤ 60 s on this
+machine. The script runs :func:`amd.results.table1.table1` for each learner in one process, exactly as
 the CLI does, and prints
 
 1. the mean steps of every cell, a column per learner beside the paper's (capped runs in brackets);
@@ -18,7 +18,7 @@ import argparse
 import time
 
 from amd.data import paper_table1
-from amd.experiments import TABLE1_LEARNERS, _load_optional_learners, table1
+from amd.results.table1 import TABLE1_LEARNERS, _load_optional_learners, table1
 
 
 def main(argv: list[str] | None = None) -> int:

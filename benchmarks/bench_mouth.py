@@ -4,7 +4,7 @@ Target (issue 5): 1 s of 16 kHz audio with parameters updated every 5 ms in <= 1
 time). The whole synthesis is timed (HL checks, HL -> Klatt mapping, KLGLOTT88 source, aspiration,
 tilt, cascade, radiation). Three filter implementations of the same direct-form-I recursion
 (every section carries its own past inputs and outputs across coefficient changes) run side by side
-on the same utterances, swapped in for ``amd.mouth.tv_cascade``:
+on the same utterances, swapped in for ``amd.speech.mouth.tv_cascade``:
 
 * ``tv_cascade`` (the package): frames vectorised (FFT zero-state response + a 2-number state
   passed from frame to frame); a section whose coefficients never change is one ``lfilter`` call;
@@ -34,9 +34,9 @@ from unittest import mock
 import numpy as np
 from scipy.signal import lfilter, lfiltic
 
-import amd.mouth as mouth_module
+import amd.speech.mouth as mouth_module
 from amd.data import vowel_targets
-from amd.mouth import HL_NAMES, Mouth, tv_cascade, tv_cascade_per_sample
+from amd.speech.mouth import HL_NAMES, Mouth, tv_cascade, tv_cascade_per_sample
 
 TARGET_MS = 10.0
 

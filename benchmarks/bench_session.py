@@ -1,10 +1,10 @@
 """Benchmark: teaching-panel click -> next attempt ready, server side (target <= 100 ms).
 
 Measures, on the same machine in one run, each stage of a click of the teaching panel
-(:mod:`amd.widgets`) over a DUDC session (:mod:`amd.session`):
+(:mod:`amd.teaching.widgets`) over a DUDC session (:mod:`amd.teaching.session`):
 
 * ``Session.reward`` — the learner's update (Eq. 1, step-size rule) and the next proposal;
-* ``Session.audio`` — Klatt synthesis of the new attempt (``amd.mouth``, 0.5 s at 16 kHz);
+* ``Session.audio`` — Klatt synthesis of the new attempt (``amd.speech.mouth``, 0.5 s at 16 kHz);
 * ``audio_html`` — the WAV + base64 ``<audio autoplay>`` element sent to the browser;
 * ``progress view`` — the F1–F2 / distance figure rendered to PNG, a new figure each click and one
   figure kept alive with its data updated (``ProgressView``, what the panel uses);
@@ -27,8 +27,8 @@ from typing import Callable
 import numpy as np
 
 from amd.plots.teaching import ProgressView
-from amd.session import Session
-from amd.widgets import TeachingPanel, audio_html
+from amd.teaching.session import Session
+from amd.teaching.widgets import TeachingPanel, audio_html
 
 BUDGET_MS = 100.0
 

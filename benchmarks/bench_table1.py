@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from amd.experiments import TARGETS, Task, run_cells, table1
+from amd.results.table1 import TARGETS, Task, run_cells, table1
 
 
 def batched(runs: int, seed: int) -> float:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.amnesic import (AmnesicCovariance, AmnesicMean, AmnesicSchedule, amnesic_mu, running_means,
+from amd.core.amnesic import (AmnesicCovariance, AmnesicMean, AmnesicSchedule, amnesic_mu, running_means,
                          amnesic_update, effective_window, sample_weights)
 
 SMALL = AmnesicSchedule(n1=5, n2=15, m=10, c=2)

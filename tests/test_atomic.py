@@ -2,7 +2,7 @@
 
 import pytest
 
-from amd.atomic import atomic_write
+from amd.core.atomic import atomic_write
 
 
 def test_replaces_on_success(tmp_path):

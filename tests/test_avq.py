@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from amd.amnesic import AmnesicSchedule
-from amd.avq import (assign, enclosing_box, nearest_cluster, pull_towards_centre, top_k_mask,
+from amd.core.amnesic import AmnesicSchedule
+from amd.algorithms.avq import (assign, enclosing_box, nearest_cluster, pull_towards_centre, top_k_mask,
                      visit_weighted_centre)
 
 SCHED = AmnesicSchedule(n1=1, n2=5, m=2)  # mu(2) = 0.5: new sample weight (1 + 0.5)/2 = 0.75

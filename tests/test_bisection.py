@@ -1,13 +1,13 @@
-"""Our own learner: Gaussian bisection from the teacher's ternary answers (amd.bisection)."""
+"""Our own learner: Gaussian bisection from the teacher's ternary answers (amd.algorithms.bisection)."""
 
 import numpy as np
 import pytest
 from scipy import integrate
 from scipy.special import ndtr
 
-from amd.bisection import (GaussianBisection, GaussianBisectionConfig, answer_probabilities,
+from amd.algorithms.bisection import (GaussianBisection, GaussianBisectionConfig, answer_probabilities,
                            bisector, expected_variance_reduction, side_moments, trace_belief)
-from amd.experiments import Task, run_cells
+from amd.results.table1 import Task, run_cells
 
 
 def _inside(dim=3, runs=1, seed=0, **cfg):

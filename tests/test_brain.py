@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from amd import brain as B
-from amd.acoustic import FORMANT_DIMS, AcousticTeacher, compare_teachers
-from amd.context import load_context_stats
+from amd.teaching import brain as B
+from amd.teaching.acoustic import FORMANT_DIMS, AcousticTeacher, compare_teachers
+from amd.speech.context import load_context_stats
 from amd.data import vowel_sds, vowel_targets
-from amd.memory import IHDR, BruteForceMemory
-from amd.mouth import HL_BOUNDS, HL_NAMES, Mouth, to_normalized
+from amd.memory.ihdr import IHDR, BruteForceMemory
+from amd.speech.mouth import HL_BOUNDS, HL_NAMES, Mouth, to_normalized
 
 
 @pytest.fixture(scope="module")

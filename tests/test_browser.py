@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Iterator
 import numpy as np
 import pytest
 
-from amd.app import SESSION_FILE_ENV, free_port, start, wait_for_port
-from amd.session import DEFAULT_DURATION, Session
+from amd.teaching.app import SESSION_FILE_ENV, free_port, start, wait_for_port
+from amd.teaching.session import DEFAULT_DURATION, Session
 
 if TYPE_CHECKING:
     from playwright.sync_api import Page

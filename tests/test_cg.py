@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.cg import conjugate_gradient
+from amd.algorithms.cg import conjugate_gradient
 
 
 def quadratic(a: np.ndarray, c: np.ndarray):

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from amd import mouth
-from amd.context import (DEFAULT_FRAMES, SOMATIC_DIM, STATS_FILE, Context, ContextStats, babble,
+from amd.speech import mouth
+from amd.speech.context import (DEFAULT_FRAMES, SOMATIC_DIM, STATS_FILE, Context, ContextStats, babble,
                          babbling_stats, load_context_stats, write_context_stats)
-from amd.ear import Ear, EarConfig, FrameQueue
+from amd.speech.ear import Ear, EarConfig, FrameQueue
 
 
 def random_sample(rng: np.random.Generator, samples: int = 50, frames: int = 4, n_ceps: int = 12,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.dski import dski, nearest_neighbour, sparseness_squared, top_ranked
+from amd.algorithms.dski import dski, nearest_neighbour, sparseness_squared, top_ranked
 
 
 def test_weights_follow_eq9_eq10_by_hand():
@@ -149,7 +149,7 @@ def test_bad_input():
 
 
 def test_count_local_maxima():
-    from amd.dski import count_local_maxima
+    from amd.algorithms.dski import count_local_maxima
     assert count_local_maxima(np.array([0.0, 1.0, 0.0, 2.0, 2.0, 0.0, 3.0, 1.0])) == 2  # plateau excluded
     u = np.linspace(-1, 1, 41)
     xx, yy = np.meshgrid(u, u)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.dudc import DUDC, DUDCConfig
+from amd.core.dudc import DUDC, DUDCConfig
 
 
 def _centered(config=None, d=None, seed=0, dim=3):

@@ -10,8 +10,8 @@ import scipy.signal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amd.lpc import levinson
-from amd.ear import (Ear, EarConfig, FrameQueue, frame_signal, hz_to_mel, lpc_cepstra, lpc_to_cepstrum,
+from amd.speech.lpc import levinson
+from amd.speech.ear import (Ear, EarConfig, FrameQueue, frame_signal, hz_to_mel, lpc_cepstra, lpc_to_cepstrum,
                      mel_filterbank, mel_to_hz, pre_emphasize)
 
 FS = 16000

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.emmp import angle_between, maturity, perturb, random_unit_vectors
+from amd.core.emmp import angle_between, maturity, perturb, random_unit_vectors
 
 
 def test_maturity_is_eq2():

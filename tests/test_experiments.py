@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from amd.cli import main
-from amd.dudc import DUDC
-from amd.experiments import (TABLE1_COLUMNS, Task, compare_table1, run_cells, table1, table1_summary,
+from amd.core.dudc import DUDC
+from amd.results.table1 import (TABLE1_COLUMNS, Task, compare_table1, run_cells, table1, table1_summary,
                              target_points,
                              trace_run)
-from amd.teacher import SyntheticTeacher
+from amd.core.teacher import SyntheticTeacher
 
 
 @pytest.fixture(scope="module")

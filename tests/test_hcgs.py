@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from amd.cli import main
-from amd.experiments import TABLE1_LEARNERS, make_learner
-from amd.hcgs import (FIG10_COLUMNS, HCGS, HCGSConfig, boltzmann_exploration, fig10, puq_backup,
+from amd.results.table1 import TABLE1_LEARNERS, make_learner
+from amd.algorithms.hcgs import (FIG10_COLUMNS, HCGS, HCGSConfig, boltzmann_exploration, fig10, puq_backup,
                       stagnation)
-from amd.teacher import SyntheticTeacher
+from amd.core.teacher import SyntheticTeacher
 
 
 @pytest.mark.parametrize("kwargs, name", [
@@ -107,7 +107,7 @@ def test_cg_action_does_not_lower_g_and_stays_in_the_box():
         point = lrn.point
         lrn.learn(teacher(point, lrn.propose(), None))
     res = lrn.cg_action()
-    from amd.dski import dski, top_ranked
+    from amd.algorithms.dski import dski, top_ranked
     idx, ok = top_ranked(lrn.q, lrn.active, lrn.config.top_ranked)
     cent = np.take_along_axis(lrn.centres, idx[:, :, None], axis=1)
     vals = np.take_along_axis(lrn.q, idx, axis=1)

@@ -1,4 +1,4 @@
-"""Autocorrelation LPC (amd.lpc): Levinson–Durbin against a direct Toeplitz solve, a known AR
+"""Autocorrelation LPC (amd.speech.lpc): Levinson–Durbin against a direct Toeplitz solve, a known AR
 process, and formants from the roots of a known all-pole filter."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import pytest
 from scipy.linalg import solve_toeplitz, toeplitz
 from scipy.signal import lfilter
 
-from amd import lpc
+from amd.speech import lpc
 
 
 def _ar_signal(a: np.ndarray, n: int, seed: int, sigma: float = 1.0) -> np.ndarray:

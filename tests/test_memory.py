@@ -1,4 +1,4 @@
-"""Tests of the IHDR memory and the brute-force baseline (amd.memory) [JW03, Sec. 5.4]."""
+"""Tests of the IHDR memory and the brute-force baseline (amd.memory.ihdr) [JW03, Sec. 5.4]."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from amd.amnesic import AmnesicMean, AmnesicSchedule
-from amd.memory import (IHDR, BruteForceMemory, EmptyMemoryError, gram_schmidt, predict,
+from amd.core.amnesic import AmnesicMean, AmnesicSchedule
+from amd.memory.ihdr import (IHDR, BruteForceMemory, EmptyMemoryError, gram_schmidt, predict,
                         relevant_regression, sdnll_weights, split_due, stream, subspace_capture)
 
 #: μ(t) = 0 for every count reached in these tests: plain averages.

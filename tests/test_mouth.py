@@ -1,4 +1,4 @@
-"""The Klatt mouth (amd.mouth): sections, the time-varying cascade against a per-sample oracle, no
+"""The Klatt mouth (amd.speech.mouth): sections, the time-varying cascade against a per-sample oracle, no
 clicks at frame boundaries, the KLGLOTT88 source, the HL mapping, the action space, the formant
 validation against Hillenbrand et al. (1995), WAV export and bad input."""
 
@@ -13,8 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import freqz, lfilter
 
-from amd import data, mouth
-from amd.mouth import HL_BOUNDS, HL_NAMES, Mouth
+from amd import data
+from amd.speech import mouth
+from amd.speech.mouth import HL_BOUNDS, HL_NAMES, Mouth
 
 FS = 16000
 L = 80

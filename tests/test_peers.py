@@ -1,12 +1,12 @@
-"""Peers on the same teacher: (1+1)-ES, ES with confirmation, CMA-ES by rankings (amd.peers)."""
+"""Peers on the same teacher: (1+1)-ES, ES with confirmation, CMA-ES by rankings (amd.algorithms.peers)."""
 
 import json
 
 import numpy as np
 import pytest
 
-from amd.experiments import LEARNERS, TABLE1_LEARNERS, Task, make_learner, run_cells
-from amd.peers import (ConfirmedES, ConfirmedESConfig, ESConfig, OnePlusOneES, RankedCMA,
+from amd.results.table1 import LEARNERS, TABLE1_LEARNERS, Task, make_learner, run_cells
+from amd.algorithms.peers import (ConfirmedES, ConfirmedESConfig, ESConfig, OnePlusOneES, RankedCMA,
                        RankedCMAConfig, compare_learners, insertion_comparisons,
                        linquad_from_cube, linquad_into_cube)
 
@@ -236,7 +236,7 @@ def test_linquad_inverse():
 
 def test_cma_linquad_matches_pycma_bound_transform():
     a = compare_learners(["cma"], runs=3, dims=(3,), error_rates=(0.0,), targets=("random",))
-    import amd.peers as peers
+    import amd.algorithms.peers as peers
     b = run_cells("cma", [Task(dim=3, target="random")], runs=3,
                   config=RankedCMAConfig(boundary="pycma"))[0]
     assert a[0]["mean_steps"] == pytest.approx(b.steps.mean())

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.rewards import Reward, corrupt_rewards, parse_reward
+from amd.core.rewards import Reward, corrupt_rewards, parse_reward
 
 
 @pytest.mark.parametrize("value, expected", [

@@ -1,12 +1,12 @@
-"""One-at-a-time sensitivity of Table 1 to the unstated choices (amd.sensitivity)."""
+"""One-at-a-time sensitivity of Table 1 to the unstated choices (amd.results.sensitivity)."""
 
 import numpy as np
 import pytest
 
 from amd.data import paper_table1
-from amd.dudc import DUDCConfig
-from amd.experiments import Task, table1
-from amd.sensitivity import (MATTERS_CAPPED, MATTERS_CELLS, VARIATIONS, Variation, choice_effects,
+from amd.core.dudc import DUDCConfig
+from amd.results.table1 import Task, table1
+from amd.results.sensitivity import (MATTERS_CAPPED, MATTERS_CELLS, VARIATIONS, Variation, choice_effects,
                              score_variation, sensitivity, variation_config)
 
 

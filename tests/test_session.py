@@ -1,4 +1,4 @@
-"""Teaching sessions: one reward per attempt, exact save/load, robust file handling (amd.session)."""
+"""Teaching sessions: one reward per attempt, exact save/load, robust file handling (amd.teaching.session)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amd.dudc import DUDC
-from amd.rewards import Reward
-from amd.session import (ACTION_DIM, FORMAT_VERSION, SESSION_DUDC_D0, Session, SessionFileError,
+from amd.core.dudc import DUDC
+from amd.core.rewards import Reward
+from amd.teaching.session import (ACTION_DIM, FORMAT_VERSION, SESSION_DUDC_D0, Session, SessionFileError,
                          StaleAttemptError, vowel_point)
 
 CUBE_TARGET = np.linspace(0.2, 0.8, ACTION_DIM)
@@ -159,7 +159,7 @@ def test_no_target() -> None:
 
 
 def test_audio_is_the_mouth_speaking_the_attempt() -> None:
-    from amd.mouth import Mouth
+    from amd.speech.mouth import Mouth
 
     s = Session(target="i", seed=0, duration=0.2)
     np.testing.assert_array_equal(s.audio(), Mouth().speak_normalized(s.attempt, duration=0.2))

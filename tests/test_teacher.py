@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.teacher import SyntheticTeacher
+from amd.core.teacher import SyntheticTeacher
 
 
 def _teacher(**kw):

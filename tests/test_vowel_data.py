@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from amd import data, mouth
-from amd.mouth import HL_BOUNDS, HL_NAMES
+from amd import data
+from amd.speech import mouth
+from amd.speech.mouth import HL_BOUNDS, HL_NAMES
 
 HILLENBRAND_VOWELS = ("i", "ɪ", "e", "ɛ", "æ", "ɑ", "ɔ", "o", "ʊ", "u", "ʌ", "ɝ")
 

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
-from ..amnesic import AmnesicSchedule, effective_window
+from amd.core.amnesic import AmnesicSchedule, effective_window
 
 __all__ = ["plot_mu", "plot_new_weight", "plot_tracking", "plot_window"]
 

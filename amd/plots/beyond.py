@@ -36,7 +36,7 @@ def plot_steps_vs_dim(rows: Iterable[Mapping[str, Any]], error_rate: float, targ
     Parameters
     ----------
     rows : iterable of dict
-        Rows of :func:`amd.peers.compare_learners`.
+        Rows of :func:`amd.algorithms.peers.compare_learners`.
     error_rate, target : float, str
         The cell type drawn.
     ax : matplotlib Axes, optional
@@ -93,7 +93,7 @@ def plot_steps_vs_dim_grid(rows: Sequence[Mapping[str, Any]], axes: Any = None,
 
 
 def plot_sensitivity(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
-    """Mean |log(ours/paper)| of every variation of :func:`amd.sensitivity.sensitivity`.
+    """Mean |log(ours/paper)| of every variation of :func:`amd.results.sensitivity.sensitivity`.
 
     One horizontal bar per (choice, value); the adopted specification is drawn dark, and the number
     of cells within ×2 and the capped fraction are written beside each bar.

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from ..emmp import maturity
+from amd.core.emmp import maturity
 
 __all__ = ["plot_maturity", "plot_angle_bands", "plot_trace", "plot_table1_vs_paper",
            "plot_steps_by_dim"]
@@ -63,7 +63,7 @@ def plot_trace(trace: Mapping[str, np.ndarray], axes: Sequence[Axes] | None = No
                label: str | None = None) -> dict[str, Any]:
     """A single run over time: distance to the target, step size d, and the rewards received.
 
-    ``trace`` is the dict of :func:`amd.experiments.trace_run`. Wrong rewards (received ≠ true) are
+    ``trace`` is the dict of :func:`amd.results.table1.trace_run`. Wrong rewards (received ≠ true) are
     marked with red crosses.
     """
     if axes is None:

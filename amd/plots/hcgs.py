@@ -14,7 +14,7 @@ from matplotlib.axes import Axes
 from matplotlib.contour import QuadContourSet
 from matplotlib.lines import Line2D
 
-from ..dski import dski, nearest_neighbour
+from amd.algorithms.dski import dski, nearest_neighbour
 
 __all__ = ["plot_dski_1d", "plot_dski_2d", "plot_cg_path", "plot_fig10", "plot_steps_to_converge"]
 

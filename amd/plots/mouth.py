@@ -12,9 +12,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Ellipse
 
-from ..lpc import DEFAULT_PREEMPHASIS, default_order, lpc, lpc_formants
-from ..mouth import DEFAULT_FS, FORMANT_NAMES, HL_NAMES, klglott88_flow
-from ..validation import check_array, check_real
+from amd.speech.lpc import DEFAULT_PREEMPHASIS, default_order, lpc, lpc_formants
+from amd.speech.mouth import DEFAULT_FS, FORMANT_NAMES, HL_NAMES, klglott88_flow
+from amd.core.validation import check_array, check_real
 
 __all__ = ["format_vowel_axes", "plot_waveform", "plot_spectrum", "plot_glottal_pulse", "plot_vowel_plane",
            "plot_formant_errors", "FORMANT_COLORS"]
@@ -61,11 +61,11 @@ def plot_spectrum(signal: Any, fs: int = DEFAULT_FS, ax: Axes | None = None, for
                   measure: bool = True) -> dict[str, Any]:
     """Spectrum of one frame from the middle of the steady part, its LPC envelope and the formants.
 
-    The frame is Hamming-windowed; the LPC model (:func:`amd.lpc.lpc`, pre-emphasis 0.97) is
+    The frame is Hamming-windowed; the LPC model (:func:`amd.speech.lpc.lpc`, pre-emphasis 0.97) is
     drawn with the pre-emphasis divided out, :math:`G / |A(e^{j\\omega})\\,(1 - 0.97 e^{-j\\omega})|`,
     so that it lies on the spectrum (both are energies of the same windowed frame). Dashed
     vertical lines mark the requested formants (``formants``: HL mapping, HL vector or list of
-    Hz); crosses mark the formants measured over the steady part by :func:`amd.lpc.lpc_formants`.
+    Hz); crosses mark the formants measured over the steady part by :func:`amd.speech.lpc.lpc_formants`.
 
     Returns
     -------
@@ -117,7 +117,7 @@ def plot_glottal_pulse(open_quotient: float = 0.5, periods: int = 2, ax: Axes | 
     """KLGLOTT88 glottal flow and its derivative over ``periods`` periods (time in periods).
 
     The flow is :math:`\\tfrac{27}{4}\\tau^2(1-\\tau)` with :math:`\\tau = t / (OQ\\,T_0)` during the
-    open phase (:func:`amd.mouth.klglott88_flow`); the derivative, scaled to a peak magnitude of
+    open phase (:func:`amd.speech.mouth.klglott88_flow`); the derivative, scaled to a peak magnitude of
     1, shows the sharp negative step at closure that excites the tract.
     """
     ax = _ax(ax)
@@ -154,7 +154,7 @@ def plot_vowel_plane(vowels: Mapping[str, Any], ax: Axes | None = None,
         give marginal SDs only).
     measured : mapping or sequence of rows, optional
         ``vowel -> (F1, F2)`` measured from sound, or the rows of
-        :func:`amd.mouth.formant_validation`; drawn as crosses joined to the requested point.
+        :func:`amd.speech.mouth.formant_validation`; drawn as crosses joined to the requested point.
     skip : sequence of str
         Keys left out (the ASCII alias ``"a"`` duplicates ``"ɑ"``).
 
@@ -215,7 +215,7 @@ def plot_formant_errors(rows: Sequence[Mapping[str, Any]], ax: Axes | None = Non
                         tolerance: float | None = 30.0) -> dict[str, Any]:
     """Measured − requested formant frequency per vowel, one bar group per vowel.
 
-    ``rows`` are those of :func:`amd.mouth.formant_validation`; ``tolerance`` draws the ±band.
+    ``rows`` are those of :func:`amd.speech.mouth.formant_validation`; ``tolerance`` draws the ±band.
     """
     ax = _ax(ax)
     vowels = list(dict.fromkeys(r["vowel"] for r in rows))

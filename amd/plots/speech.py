@@ -12,9 +12,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from ..mouth import HL_BOUNDS, HL_NAMES
-from .mouth import format_vowel_axes
-from ..validation import check_array
+from amd.speech.mouth import HL_BOUNDS, HL_NAMES
+from amd.speech.mouth import format_vowel_axes
+from amd.core.validation import check_array
 
 __all__ = ["VOWEL_COLORS", "principal_components", "plot_convergence", "plot_context_pca",
            "plot_token_formants", "plot_cepstra", "plot_context_learning", "plot_teachers"]
@@ -45,7 +45,7 @@ def principal_components(x: Any, n: int = 2) -> tuple[np.ndarray, np.ndarray]:
 
 def plot_convergence(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None, key: str = "vowel",
                      goal: float | None = 0.1, label_prefix: str = "") -> dict[str, Any]:
-    """Distance against iteration, one line per ``key`` (Fig. 9 rows of :func:`amd.brain.fig9`).
+    """Distance against iteration, one line per ``key`` (Fig. 9 rows of :func:`amd.teaching.brain.fig9`).
 
     ``goal`` draws each curve's done-when level (that fraction of its start) as a dotted line.
     """
@@ -117,7 +117,7 @@ def plot_cepstra(features: Any, hop: float = 0.010, ax: Axes | None = None,
 
 def plot_context_learning(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None,
                           goal: float | None = 0.1) -> dict[str, Any]:
-    """Per-context convergence of :func:`amd.brain.context_learning` (one line per heard vowel)."""
+    """Per-context convergence of :func:`amd.teaching.brain.context_learning` (one line per heard vowel)."""
     ax = _ax(ax)
     drawn: dict[str, Any] = {"lines": {}, "goals": {}}
     for heard in dict.fromkeys(str(r["context"]) for r in rows):
@@ -138,7 +138,7 @@ def plot_context_learning(rows: Sequence[Mapping[str, Any]], ax: Axes | None = N
 
 
 def plot_teachers(rows: Sequence[Mapping[str, Any]], axes: Sequence[Axes] | None = None) -> dict[str, Any]:
-    """Synthetic (HL) vs acoustic teacher (rows of :func:`amd.acoustic.compare_teachers`): the
+    """Synthetic (HL) vs acoustic teacher (rows of :func:`amd.teaching.acoustic.compare_teachers`): the
     distance over all 10 HL parameters and over f1–f4, averaged over the vowels."""
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)

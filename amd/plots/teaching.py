@@ -1,5 +1,5 @@
 """Figures of the teaching chapter (``notebooks/07_teach_it_yourself.ipynb``) and the panel's live
-progress view (:mod:`amd.widgets`). Each helper takes ``ax=None`` and returns what it drew.
+progress view (:mod:`amd.teaching.widgets`). Each helper takes ``ax=None`` and returns what it drew.
 
 The progress view shows the attempts and the learner's reference point in the F1–F2 plane — for a
 vowel the HL parameters ``f1, f2`` *are* the first two formant frequencies [JW03, Sec. 5.1] — and
@@ -29,15 +29,15 @@ def _ax(ax: Axes | None) -> Axes:
 
 
 def formants_hz(points: Any) -> np.ndarray:
-    """HL ``f1, f2`` in Hz of normalised points, shape ``(n, 2)`` (via ``amd.mouth.from_normalized``)."""
-    from ..mouth import HL_NAMES, from_normalized
+    """HL ``f1, f2`` in Hz of normalised points, shape ``(n, 2)`` (via ``amd.speech.mouth.from_normalized``)."""
+    from amd.speech.mouth import HL_NAMES, from_normalized
 
     hl = from_normalized(np.atleast_2d(np.asarray(points, dtype=float)))
     return hl[:, [HL_NAMES.index("f1"), HL_NAMES.index("f2")]]
 
 
 def session_progress(session: Any) -> dict[str, np.ndarray]:
-    """What the progress view draws, from a :class:`amd.session.Session`.
+    """What the progress view draws, from a :class:`amd.teaching.session.Session`.
 
     Returns ``attempts_f12`` ``(n, 2)`` (F1, F2 of the rewarded attempts), ``points_f12``
     ``(n + 1, 2)`` (the learner's reference point before each attempt, and now), ``current_f12``

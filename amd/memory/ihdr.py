@@ -11,7 +11,7 @@ every choice the sources leave open is a named parameter of :class:`IHDR`.
 paired with them, ``q`` *x-clusters* (input space). The y-clusters give every sample a *virtual
 label* (its nearest y-cluster; the nearest portion ``p`` of them is pulled towards it); the
 x-cluster with that label absorbs the sample. Means and covariances are amnesic averages
-[JW03, Eq. 6-7] (:mod:`amd.amnesic`) in the Welford form
+[JW03, Eq. 6-7] (:mod:`amd.core.amnesic`) in the Welford form
 
 .. math::
 
@@ -104,8 +104,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .amnesic import AmnesicSchedule
-from .validation import check_array, check_choice, check_int, check_real
+from amd.core.amnesic import AmnesicSchedule
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["IHDR", "BruteForceMemory", "EmptyMemoryError", "sdnll_weights", "gram_schmidt",
            "split_due", "subspace_capture", "relevant_regression", "stream", "predict",

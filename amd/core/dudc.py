@@ -1,7 +1,7 @@
 """DUDC: Direct Update on Direction Cosines with the reversible step size [JW03, Sec. 3].
 
 An action is ``d·C'``: the direction cosines ``C`` (a unit vector) perturbed by EMMP
-(:mod:`amd.emmp`), times the step size ``d``. After the teacher's reward ``r ∈ {+1, 0, −1}``
+(:mod:`amd.core.emmp`), times the step size ``d``. After the teacher's reward ``r ∈ {+1, 0, −1}``
 
 .. math::
 
@@ -25,9 +25,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .emmp import TAU, perturb, random_unit_vectors
-from .learner import BatchedLearner
-from .validation import check_choice, check_int, check_real
+from amd.core.emmp import TAU, perturb, random_unit_vectors
+from amd.core.learner import BatchedLearner
+from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS"]
 

@@ -11,7 +11,7 @@ Euclidean distance to the target, never altering the parameters itself. Rewards 
 * **No reward**: otherwise (closer, but not within the bound).
 
 With ``error_rate = p`` the reward is replaced, with probability ``p``, by one of the other two
-(:func:`amd.rewards.corrupt_rewards`). Everything is batched over runs. Notebook:
+(:func:`amd.core.rewards.corrupt_rewards`). Everything is batched over runs. Notebook:
 ``notebooks/02_reversible_step_size_table1.ipynb``.
 """
 
@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from .rewards import ERROR_MODELS, corrupt_rewards
-from .validation import check_array, check_choice, check_real
+from amd.core.rewards import ERROR_MODELS, corrupt_rewards
+from amd.core.validation import check_array, check_choice, check_real
 
 __all__ = ["SyntheticTeacher", "rewards_from_distances"]
 
@@ -54,7 +54,7 @@ class SyntheticTeacher:
     not_better_is_bad : bool
         If True (adopted) an attempt exactly as far as the current point is Bad, else No reward.
     error_model : {"uniform", "swap_bad_none"}
-        How a wrong reward is chosen, see :func:`amd.rewards.corrupt_rewards`.
+        How a wrong reward is chosen, see :func:`amd.core.rewards.corrupt_rewards`.
     fallback_radius : float or array_like, optional
         Good radius for learners without a step length (the convergence radius).
     rng : numpy.random.Generator or int, optional

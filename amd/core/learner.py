@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .validation import check_array, check_int
+from amd.core.validation import check_array, check_int
 
 __all__ = ["BatchedLearner", "rng_state", "rng_from_state"]
 

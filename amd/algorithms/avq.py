@@ -26,8 +26,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .amnesic import AmnesicSchedule, amnesic_update
-from .validation import check_array, check_int, check_real
+from amd.core.amnesic import AmnesicSchedule, amnesic_update
+from amd.core.validation import check_array, check_int, check_real
 
 __all__ = ["Assignment", "nearest_cluster", "assign", "visit_weighted_centre", "pull_towards_centre",
            "top_k_mask", "enclosing_box"]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .validation import check_choice, check_real
+from amd.core.validation import check_choice, check_real
 
 __all__ = ["Reward", "REWARD_LABELS", "parse_reward", "corrupt_rewards", "ERROR_MODELS"]
 

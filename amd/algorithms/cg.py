@@ -1,6 +1,6 @@
 """Conjugate-gradient search without line minimisation [JW03, Sec. 4.2; Fletcher & Reeves 1964].
 
-HCGS climbs the DSKI surface ``G`` (:mod:`amd.dski`) to choose an action. The paper keeps the
+HCGS climbs the DSKI surface ``G`` (:mod:`amd.algorithms.dski`) to choose an action. The paper keeps the
 Fletcher–Reeves conjugate directions but removes the line minimisation ("due to inherent limitations
 of linear line minimization methods ... to preserve the generality of the algorithm") and takes the
 initial step size from the sample density at the start point. Our reading, in minimisation form
@@ -27,7 +27,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .validation import check_array, check_int, check_real
+from amd.core.validation import check_array, check_int, check_real
 
 __all__ = ["CGResult", "conjugate_gradient"]
 

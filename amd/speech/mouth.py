@@ -90,8 +90,8 @@ import numpy as np
 import scipy.fft as sfft
 from scipy.signal import lfilter
 
-from .atomic import atomic_write
-from .validation import check_array, check_int, check_real
+from amd.core.atomic import atomic_write
+from amd.core.validation import check_array, check_int, check_real
 
 __all__ = ["HL_NAMES", "HL_UNITS", "HL_BOUNDS", "FORMANT_NAMES", "MIN_FORMANT_GAP", "FRAME_SECONDS",
            "DEFAULT_FS", "check_hl", "to_normalized", "from_normalized", "klatt_parameters",
@@ -693,7 +693,7 @@ FORMANT_VALIDATION_COLUMNS = ("vowel", "formant", "requested", "measured", "erro
 
 def formant_validation(vowels: Mapping[str, Any], mouth: Mouth | None = None, duration: float = 0.5,
                        n_formants: int = 3) -> list[dict[str, Any]]:
-    """Speak each vowel and measure its formants independently (:func:`amd.lpc.lpc_formants`,
+    """Speak each vowel and measure its formants independently (:func:`amd.speech.lpc.lpc_formants`,
     LPC roots over the middle half, default analysis settings).
 
     Parameters
@@ -713,7 +713,7 @@ def formant_validation(vowels: Mapping[str, Any], mouth: Mouth | None = None, du
         One row per vowel and formant with the columns :data:`FORMANT_VALIDATION_COLUMNS`
         (Hz; ``error = measured - requested``).
     """
-    from .lpc import lpc_formants
+    from amd.speech.lpc import lpc_formants
 
     mouth = Mouth() if mouth is None else mouth
     n_formants = check_int("n_formants", n_formants, low=1, high=4)

@@ -1,8 +1,8 @@
 """HCGS: High-dimensional Conjugate Gradient Search [JW03, Sec. 4, 5.6, Eq. 6–13, Fig. 4, Fig. 10].
 
-For one context, HCGS keeps a bounded list of action micro-clusters (AVQ, :mod:`amd.avq`) with
-Q-values, interpolates Q over the action space with DSKI (:mod:`amd.dski`), climbs that surface with
-conjugate gradients without line minimisation (:mod:`amd.cg`), and mixes the CG action with random
+For one context, HCGS keeps a bounded list of action micro-clusters (AVQ, :mod:`amd.algorithms.avq`) with
+Q-values, interpolates Q over the action space with DSKI (:mod:`amd.algorithms.dski`), climbs that surface with
+conjugate gradients without line minimisation (:mod:`amd.algorithms.cg`), and mixes the CG action with random
 exploration by a Boltzmann choice. One iteration of :class:`HCGS`:
 
 1. **Propose** (Sec. 4.2, 4.4). With probability ``P_rand`` the action is uniform in the current
@@ -35,7 +35,7 @@ exploration by a Boltzmann choice. One iteration of :class:`HCGS`:
    NOTES §3).
 3. **Reorganise** (Sec. 4.5, optional, the paper's future work), every ``reorganize_every``
    iterations of the context: ``"pull"`` applies Eq. 12–13, shrinks ``S`` to enclose the new
-   centres (:func:`amd.avq.enclosing_box`) and resets ``f = 0``, ``Q = 0``, the amnesic counts to 1
+   centres (:func:`amd.algorithms.avq.enclosing_box`) and resets ``f = 0``, ``Q = 0``, the amnesic counts to 1
    (a pulled centre counts as one sample), the PUQ and the maturity ``t``; ``"top_k"`` keeps the
    ``keep_top`` clusters with the highest Q (their ``f`` and Q kept), frees the other slots and
    shrinks ``S`` around the kept ones.
@@ -59,15 +59,15 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from .amnesic import AmnesicSchedule
-from .avq import assign, enclosing_box, pull_towards_centre, top_k_mask
-from .cg import CGResult, conjugate_gradient
-from .dski import dski_flat, top_ranked
-from .emmp import TAU, maturity
-from .experiments import Task, make_learner, register_learner, start_points, table1, target_points
-from .learner import BatchedLearner
-from .teacher import SyntheticTeacher
-from .validation import check_array, check_choice, check_int, check_real
+from amd.core.amnesic import AmnesicSchedule
+from amd.algorithms.avq import assign, enclosing_box, pull_towards_centre, top_k_mask
+from amd.algorithms.cg import CGResult, conjugate_gradient
+from amd.algorithms.dski import dski_flat, top_ranked
+from amd.core.emmp import TAU, maturity
+from amd.results.table1 import Task, make_learner, register_learner, start_points, table1, target_points
+from amd.core.learner import BatchedLearner
+from amd.core.teacher import SyntheticTeacher
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["HCGSConfig", "HCGS", "REORGANIZE_MODES", "puq_backup", "boltzmann_exploration",
            "fig10", "fig10_curve", "Fig10Curve", "FIG10_COLUMNS", "FIG10_TASK", "FIG10_RUNS",
@@ -123,7 +123,7 @@ class HCGSConfig:
     box_margin : float
         The reduced box is widened by this fraction of the old width on each side (≥ 0).
     amnesic_n1, amnesic_n2, amnesic_m, amnesic_c : float
-        The μ(n) schedule of the centres (Eq. 7), checked by :class:`~amd.amnesic.AmnesicSchedule`.
+        The μ(n) schedule of the centres (Eq. 7), checked by :class:`~amd.core.amnesic.AmnesicSchedule`.
     """
 
     n_clusters: int = 30
@@ -313,7 +313,7 @@ class HCGS(BatchedLearner):
     def cg_action(self, rows: np.ndarray | None = None) -> CGResult:
         """CG ascent of the DSKI surface from the current point (the exploit action) for ``rows``.
 
-        Returns the :class:`~amd.cg.CGResult` (end point, ``G`` there, path, final step).
+        Returns the :class:`~amd.algorithms.cg.CGResult` (end point, ``G`` there, path, final step).
         """
         cfg = self.config
         rows = np.arange(self.runs) if rows is None else np.asarray(rows)
@@ -500,7 +500,7 @@ def compare_with_dudc(dims: tuple[int, ...] = (2, 5, 10), runs: int = 100, cap: 
                       config: HCGSConfig | None = None) -> list[dict[str, Any]]:
     """Steps to converge of DUDC and HCGS on the same Table 1 tasks (error-free rewards).
 
-    Both learners meet the same targets (:func:`amd.experiments.table1` with the same seed); a run
+    Both learners meet the same targets (:func:`amd.results.table1.table1` with the same seed); a run
     still going at ``cap`` is counted at the cap and reported in ``capped``.
     """
     rows = []

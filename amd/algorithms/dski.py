@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .validation import check_array, check_int, check_real
+from amd.core.validation import check_array, check_int, check_real
 
 __all__ = ["DSKIResult", "dski", "dski_flat", "sparseness_squared", "nearest_neighbour", "top_ranked",
            "count_local_maxima"]

@@ -3,15 +3,15 @@
 One **tick** (1 s in the paper, Sec. 5.1) of :meth:`Brain.tick`:
 
 1. the teacher speaks (a vowel token, :class:`VowelTeacher`);
-2. the **ear** converts the sound into cepstral frames and queues them (:mod:`amd.ear`);
+2. the **ear** converts the sound into cepstral frames and queues them (:mod:`amd.speech.ear`);
 3. the **context** joins the last ``F = 20`` frames (240 values) and the somatic sense (10 values),
-   each block normalised by its babbling variance (:mod:`amd.context`);
-4. the **memory** (:mod:`amd.memory`) stores the context: within ``novelty_radius`` of a stored
+   each block normalised by its babbling variance (:mod:`amd.speech.context`);
+4. the **memory** (:mod:`amd.memory.ihdr`) stores the context: within ``novelty_radius`` of a stored
    micro-cluster it is a situation met before and retrieves that micro-cluster's **state**;
    otherwise it creates a new micro-cluster — a new state with a fresh learner;
 5. that state's **learner** (DUDC, or any registered learner such as HCGS) proposes an action, a
    point of ``[0, 1]^10`` = the 10 HL parameters;
-6. the **mouth** speaks it (:mod:`amd.mouth`);
+6. the **mouth** speaks it (:mod:`amd.speech.mouth`);
 7. the teacher rewards Good / No reward / Bad and the learner learns [JW03, Sec. 3.4].
 
 Nothing task-specific is programmed [JW03, Sec. 5, 5.2]: the brain never sees a target or a label.
@@ -23,8 +23,8 @@ Choices the paper leaves open (parameters of :class:`Brain`; the notebook measur
 * **Somatic sense while listening.** The mouth is at rest (the neutral posture, the centre of
   ``[0, 1]^10``, a schwa-like vowel) while the teacher speaks, so in these listening tasks the
   somatic block is constant and the state is selected by what was heard. It varies in the babbling
-  sample (:func:`amd.context.babble`), where the robot hears itself.
-* **The ear** of the brain is MFCC with a Hann window (:data:`amd.ear.LISTENING_EAR`): with LPC
+  sample (:func:`amd.speech.context.babble`), where the robot hears itself.
+* **The ear** of the brain is MFCC with a Hann window (:data:`amd.speech.ear.LISTENING_EAR`): with LPC
   cepstra of 20 ms Hamming frames two tokens of one vowel said at different f0 differ more than
   /o/ and /u/ do (the frames follow where the glottal pulses fall), so no radius separates the
   situations.
@@ -36,7 +36,7 @@ Choices the paper leaves open (parameters of :class:`Brain`; the notebook measur
   other vowels. The memory is the paper's IHDR (:data:`BRAIN_MEMORY`) with nodes frozen at their
   split (``freeze_depth=0``, :data:`BRAIN_IHDR_PARAMS`): its routing then never moves under stored
   contexts, every prototype stays in the leaf its own context reaches, and a state is found again
-  wherever the tree has grown since (:class:`amd.memory.IHDR`, *Stable routing*). With nodes that
+  wherever the tree has grown since (:class:`amd.memory.ihdr.IHDR`, *Stable routing*). With nodes that
   keep learning, contexts of a known situation reach leaves that do not hold it and create spurious
   states (``memory="ihdr_plastic"``: IHDR's default ``freeze_depth=2``; measured in the notebook).
   ``memory="brute"`` is the exact nearest-prototype memory.
@@ -63,16 +63,16 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from . import data
-from .context import SOMATIC_DIM, Context, load_context_stats
-from .dudc import DUDCConfig
-from .ear import LISTENING_EAR, Ear
-from .experiments import make_learner
-from .learner import BatchedLearner
-from .memory import IHDR, BruteForceMemory
-from .mouth import HL_BOUNDS, HL_NAMES, Mouth, to_normalized
-from .teacher import SyntheticTeacher
-from .validation import check_array, check_choice, check_int, check_real
+from amd import data
+from amd.speech.context import SOMATIC_DIM, Context, load_context_stats
+from amd.core.dudc import DUDCConfig
+from amd.speech.ear import LISTENING_EAR, Ear
+from amd.results.table1 import make_learner
+from amd.core.learner import BatchedLearner
+from amd.memory import IHDR, BruteForceMemory
+from amd.speech.mouth import HL_BOUNDS, HL_NAMES, Mouth, to_normalized
+from amd.core.teacher import SyntheticTeacher
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["VOWELS", "CONTEXT_MODES", "BRAIN_DUDC_D0", "REST_POSTURE", "DEFAULT_MAPPING",
            "Tick", "Brain", "VowelTeacher", "vowel_point", "vowel_tokens", "JUDGES", "fig9",
@@ -155,7 +155,7 @@ class VowelTeacher:
     normal distributions around the reference means with ``token_sd ×`` the reference SDs (one
     speaker repeats a vowel with less spread than 45 speakers do), clipped into the HL bounds. It
     rewards the robot's answer to a heard vowel ``v`` like the synthetic teacher of Table 1
-    (:class:`amd.teacher.SyntheticTeacher`): by the distance, in normalised HL space, between the
+    (:class:`amd.core.teacher.SyntheticTeacher`): by the distance, in normalised HL space, between the
     answer and the HL parameters of ``mapping[v]``.
 
     Parameters
@@ -171,15 +171,15 @@ class VowelTeacher:
     duration : float
         Seconds per token (> 0; default 0.3).
     error_rate, beta :
-        As in :class:`amd.teacher.SyntheticTeacher` (a learner without a step length gets Good
+        As in :class:`amd.core.teacher.SyntheticTeacher` (a learner without a step length gets Good
         within a twentieth of the distance from rest to the target, Table 1's convergence radius).
     judge : {"hl", "acoustic"}
         Reward by the HL distance (the paper's synthetic teacher) or by listening
-        (:class:`amd.acoustic.AcousticTeacher`, whose template is the teacher's own utterance of the
+        (:class:`amd.teaching.acoustic.AcousticTeacher`, whose template is the teacher's own utterance of the
         wanted vowel's reference parameters).
     rng : numpy.random.Generator or int, optional
         Draws the repertoire, the token choice and the reward errors.
-    mouth : amd.mouth.Mouth, optional
+    mouth : amd.speech.mouth.Mouth, optional
         The teacher's synthesiser.
     """
 
@@ -208,7 +208,7 @@ class VowelTeacher:
                                                   fallback_radius=np.linalg.norm(p - REST_POSTURE) / 20)
                               for v, p in self._targets.items()}
         else:
-            from .acoustic import AcousticTeacher
+            from amd.teaching.acoustic import AcousticTeacher
 
             self._teachers = {v: AcousticTeacher(self.mouth.speak_normalized(p, duration=self.duration),
                                                  mouth=self.mouth, duration=self.duration,
@@ -261,7 +261,7 @@ def vowel_tokens(vowel: str, n: int, rng: np.random.Generator, voice: str = "mal
 
     Each HL parameter with a reference SD (f0, f1–f4) is drawn ``N(mean, (sd_scale · SD)²)``
     (``amd.data.vowel_sds``) and clipped into its bounds; the others keep the vowel's values. The
-    mouth keeps ``f1 < f2 < f3 < f4`` when it speaks the point (:func:`amd.mouth.from_normalized`).
+    mouth keeps ``f1 < f2 < f3 < f4`` when it speaks the point (:func:`amd.speech.mouth.from_normalized`).
     """
     n = check_int("n", n, low=1)
     sd_scale = check_real("sd_scale", sd_scale, low=0.0)
@@ -306,10 +306,10 @@ class Brain:
     ear : Ear, optional
         Default ``Ear(LISTENING_EAR)`` (MFCC).
     context_builder : Context, optional
-        Default: a :class:`~amd.context.Context` with the stored babbling statistics of the ear.
+        Default: a :class:`~amd.speech.context.Context` with the stored babbling statistics of the ear.
     rest_posture : array_like, optional
         Somatic sense while listening and start of every new state (default the centre).
-    mouth : amd.mouth.Mouth, optional
+    mouth : amd.speech.mouth.Mouth, optional
         The robot's mouth.
     rng : numpy.random.Generator or int, optional
         Shared by the learners.
@@ -483,7 +483,7 @@ def fig9_points(iterations: int = 600, runs: int = 10, seed: int = 0, context: s
     Returns ``{vowel: (runs, iterations + 1, 10)}`` points (iteration 0 = the rest posture),
     ``"vowels"``, ``"<vowel>/target"`` (the target point) and ``"<vowel>/states"`` (``(runs,)``
     states created).
-    ``judge="acoustic"`` lets :class:`amd.acoustic.AcousticTeacher` reward instead of the
+    ``judge="acoustic"`` lets :class:`amd.teaching.acoustic.AcousticTeacher` reward instead of the
     synthetic teacher. ``record`` lists iterations at which run 0's attempt is spoken and kept, in
     ``"<vowel>/sounds"`` (``(len(record), samples)``), for listening to the robot learn.
     """
@@ -596,7 +596,7 @@ def vowel_contexts(vowels: tuple[str, ...] = VOWELS, tokens: int = 30, sd_scale:
 
     ``tokens`` tokens per vowel are drawn with ``sd_scale ×`` the reference SDs
     (:func:`vowel_tokens`), spoken by the mouth, heard by an ear (default
-    :data:`amd.ear.LISTENING_EAR`) and turned into context vectors with the stored babbling
+    :data:`amd.speech.ear.LISTENING_EAR`) and turned into context vectors with the stored babbling
     statistics and the rest posture.
 
     Returns

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .validation import check_array, check_int, check_real
+from amd.core.validation import check_array, check_int, check_real
 
 __all__ = ["AmnesicSchedule", "amnesic_mu", "amnesic_update", "sample_weights", "effective_window",
            "running_means", "AmnesicMean", "AmnesicCovariance"]

@@ -1,7 +1,7 @@
 """Teaching sessions: a person (or a script) rewards a learner's vowel attempts [JW03, Sec. 3.4, 5.2].
 
 A :class:`Session` holds one learner of the ten normalised HL parameters (a batch of one, see
-:mod:`amd.learner`), the attempt it is waiting to have judged, and the full reward log. Each call
+:mod:`amd.core.learner`), the attempt it is waiting to have judged, and the full reward log. Each call
 
 .. math::
 
@@ -14,7 +14,7 @@ enough for the current step size, so the step may shrink; **Bad** (relative) —
 **No reward** — unchanged or better, but not yet close enough. The learner never sees the target: a
 person may teach any sound, and ``target=None`` is allowed [JW03, Sec. 5.2: "the internal
 parameters are never controlled by the teacher"]. A known target only feeds the progress view
-(distance in the unit cube) and the optional synthetic-teacher hint (:class:`amd.teacher.SyntheticTeacher`,
+(distance in the unit cube) and the optional synthetic-teacher hint (:class:`amd.core.teacher.SyntheticTeacher`,
 error-free).
 
 Sessions are saved to one file (a ZIP in the ``.npz`` layout): a ``session.json`` member (format name,
@@ -38,13 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_write
-from .dudc import DUDCConfig
-from .experiments import LEARNERS, make_learner
-from .learner import BatchedLearner
-from .rewards import Reward, parse_reward
-from .teacher import SyntheticTeacher
-from .validation import check_array, check_choice, check_int, check_real
+from amd.core.atomic import atomic_write
+from amd.core.dudc import DUDCConfig
+from amd.results.table1 import LEARNERS, make_learner
+from amd.core.learner import BatchedLearner
+from amd.core.rewards import Reward, parse_reward
+from amd.core.teacher import SyntheticTeacher
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["Session", "Step", "SessionFileError", "StaleAttemptError", "FORMAT_NAME",
            "FORMAT_VERSION", "ACTION_DIM", "VOWELS", "VOICES", "vowel_point",
@@ -114,7 +114,8 @@ def vowel_point(vowel: str, voice: str = "male") -> np.ndarray:
     """The target vowel as a point of ``[0, 1]^10`` (``mouth.to_normalized(vowel_targets()[v])``)."""
     check_choice("vowel", vowel, VOWELS)
     check_choice("voice", voice, VOICES)
-    from . import data, mouth
+    from amd import data
+    from amd.speech import mouth
 
     return np.asarray(mouth.to_normalized(data.vowel_targets(voice=voice)[vowel]), dtype=float)
 
@@ -137,7 +138,7 @@ class Session:
         The vowel the teacher has in mind (only for the progress view, the hint and *Play target*;
         the learner never sees it), a point of ``[0, 1]^10``, or ``None``.
     learner : str
-        A registered learner (:data:`amd.experiments.LEARNERS`), default ``"dudc"``.
+        A registered learner (:data:`amd.results.table1.LEARNERS`), default ``"dudc"``.
     seed : int
         Seed (≥ 0) of the learner's random generator: same seed, same attempts.
     voice : {"male", "female"}
@@ -272,7 +273,7 @@ class Session:
 
     # -- sound ----------------------------------------------------------------------------------
     def audio(self) -> np.ndarray:
-        """The current attempt's sound (``amd.mouth.Mouth.speak_normalized``; cached per attempt)."""
+        """The current attempt's sound (``amd.speech.mouth.Mouth.speak_normalized``; cached per attempt)."""
         if self._audio_cache is None or self._audio_cache[0] != self.attempt_id:
             self._audio_cache = (self.attempt_id, self._mouth().speak_normalized(
                 self.attempt, duration=self._duration))
@@ -390,7 +391,7 @@ class Session:
 
     def _mouth(self) -> Any:
         if self._mouth_obj is None:
-            from .mouth import Mouth
+            from amd.speech.mouth import Mouth
 
             self._mouth_obj = Mouth()
         return self._mouth_obj

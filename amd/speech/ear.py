@@ -7,7 +7,7 @@ queue" [JW03, Sec. 5.3]. The paper does not say which cepstrum; two are offered 
 
 **LPC cepstrum** (default). Each pre-emphasised, Hamming-windowed frame is modelled as the output
 of the all-pole filter :math:`H(z) = G / A(z)`, :math:`A(z) = 1 + \\sum_{k=1}^{p} a_k z^{-k}`,
-fitted by the autocorrelation method (:mod:`amd.lpc`). The cepstrum
+fitted by the autocorrelation method (:mod:`amd.speech.lpc`). The cepstrum
 :math:`\\ln H(z) = \\sum_{n\\ge 0} c_n z^{-n}` of a minimum-phase ``H`` follows from ``a`` by the
 recursion (differentiate :math:`\\ln H = \\ln G - \\ln A` with respect to :math:`z^{-1}`)
 
@@ -39,8 +39,8 @@ from typing import Any
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from . import lpc as _lpc
-from .validation import check_array, check_choice, check_int, check_real
+from amd.speech import lpc as _lpc
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["EarConfig", "Ear", "FrameQueue", "EAR_KINDS", "TAPERS", "LISTENING_EAR", "check_signal",
            "frame_signal", "pre_emphasize", "lpc_to_cepstrum", "lpc_cepstra", "hz_to_mel", "mel_to_hz",
@@ -48,7 +48,7 @@ __all__ = ["EarConfig", "Ear", "FrameQueue", "EAR_KINDS", "TAPERS", "LISTENING_E
 
 #: The two cepstra the ear can compute.
 EAR_KINDS = ("lpc", "mfcc")
-#: Analysis windows applied to each frame (those of :mod:`amd.lpc`).
+#: Analysis windows applied to each frame (those of :mod:`amd.speech.lpc`).
 TAPERS = _lpc.WINDOWS
 
 #: Relative white-noise correction added to ``r[0]`` so a silent frame gives a flat spectrum
@@ -202,7 +202,7 @@ def lpc_to_cepstrum(a: Any, n_ceps: int, error: Any = None) -> np.ndarray:
     Parameters
     ----------
     a : array_like, shape (..., p + 1)
-        Predictor polynomials with ``a[..., 0] = 1`` (the convention of :func:`amd.lpc.levinson`),
+        Predictor polynomials with ``a[..., 0] = 1`` (the convention of :func:`amd.speech.lpc.levinson`),
         ``A(z) = Σ_k a_k z^{-k}``; leading axes are frames.
     n_ceps : int
         Number of coefficients ``c_1 … c_{n_ceps}`` (may exceed ``p``).
@@ -247,7 +247,7 @@ def _frames(signal: Any, config: EarConfig) -> np.ndarray:
 def lpc_cepstra(frames: np.ndarray, order: int, n_ceps: int, include_c0: bool = False) -> np.ndarray:
     """LPC cepstra of windowed frames, shape ``(n_frames, n_ceps)`` [JW03, Sec. 5.3].
 
-    Autocorrelation LPC of order ``p`` (:func:`amd.lpc.autocorrelation`, :func:`amd.lpc.levinson`)
+    Autocorrelation LPC of order ``p`` (:func:`amd.speech.lpc.autocorrelation`, :func:`amd.speech.lpc.levinson`)
     then :func:`lpc_to_cepstrum`. A white-noise correction of ``1e-9·r_0`` keeps silent frames
     finite (they get ``c_n = 0``).
     """

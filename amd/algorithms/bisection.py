@@ -82,7 +82,7 @@ Three safeguards
   contracts again within a few answers.
 
 Nothing here depends on where the benchmark's targets lie: the prior is centred on the start and
-the candidates on the belief. Registered as ``"bisect"`` by :mod:`amd.peers`, so that the peers come
+the candidates on the belief. Registered as ``"bisect"`` by :mod:`amd.algorithms.peers`, so that the peers come
 first in ``--learner all``. Notebook: ``notebooks/08_beyond_table1.ipynb``.
 """
 
@@ -94,10 +94,10 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.special import ndtr
 
-from .experiments import Task, trace_run
-from .learner import BatchedLearner
-from .teacher import SyntheticTeacher
-from .validation import check_int, check_real
+from amd.results.table1 import Task, trace_run
+from amd.core.learner import BatchedLearner
+from amd.core.teacher import SyntheticTeacher
+from amd.core.validation import check_int, check_real
 
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "bisector", "side_moments",
            "answer_probabilities", "expected_variance_reduction", "trace_belief", "ERROR_CEILING"]

@@ -1,7 +1,7 @@
 """Which unstated choices decide Table 1? One-at-a-time variations around the adopted DUDC.
 
 The paper [JW03, Sec. 3.3-3.4, 5.5, Table 1] leaves most of DUDC's mechanics unstated; NOTES §3
-fixes each of them (:class:`amd.dudc.DUDCConfig`, :class:`amd.experiments.Task`). This module varies one
+fixes each of them (:class:`amd.core.dudc.DUDCConfig`, :class:`amd.results.table1.Task`). This module varies one
 choice at a time, keeping every other at its adopted value, reruns all 18 cells of Table 1 and
 scores each variant against the paper's numbers (:func:`amd.data.paper_table1`) with
 
@@ -11,7 +11,7 @@ scores each variant against the paper's numbers (:func:`amd.data.paper_table1`) 
     \\frac{\\text{ours}}{\\text{paper}}\\right|, \\qquad
     \\#\\{\\tfrac12 \\le r \\le 2\\}, \\qquad \\text{capped runs}
 
-(:func:`amd.experiments.table1_summary`). A choice *matters* when one of its alternative values
+(:func:`amd.results.table1.table1_summary`). A choice *matters* when one of its alternative values
 moves the number of cells within ×2 by at least :data:`MATTERS_CELLS`, or caps a fraction of the
 runs at least :data:`MATTERS_CAPPED` larger than the adopted value does. Notebook: ``notebooks/08_beyond_table1.ipynb``.
 """
@@ -21,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Iterable
 
-from .dudc import DUDCConfig
-from .experiments import Task, compare_table1, table1, table1_summary
-from .validation import check_int
+from amd.core.dudc import DUDCConfig
+from amd.results.table1 import Task, compare_table1, table1, table1_summary
+from amd.core.validation import check_int
 
 __all__ = ["Variation", "VARIATIONS", "SENSITIVITY_COLUMNS", "EFFECT_COLUMNS", "MATTERS_CELLS",
            "MATTERS_CAPPED", "variation_config", "score_variation", "sensitivity", "choice_effects"]

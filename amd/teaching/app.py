@@ -1,4 +1,4 @@
-"""The teaching app: the panel of :mod:`amd.widgets` served by Voilà on 127.0.0.1 [JW03, Sec. 5.2].
+"""The teaching app: the panel of :mod:`amd.teaching.widgets` served by Voilà on 127.0.0.1 [JW03, Sec. 5.2].
 
 ``python -m amd teach --port N [--no-browser]`` (and ``make teach``) call :func:`serve`, which runs
 
@@ -23,7 +23,7 @@ import webbrowser
 from pathlib import Path
 from typing import Mapping
 
-from .validation import check_int, check_real
+from amd.core.validation import check_int, check_real
 
 __all__ = ["APP_NOTEBOOK", "HOST", "SESSION_FILE_ENV", "voila_command", "free_port", "port_open",
            "wait_for_port",

@@ -1,7 +1,7 @@
 """Modern peers of DUDC on the same teacher: (1+1)-ES, ES with confirmation, CMA-ES by rankings.
 
 The paper's DUDC [JW03, Sec. 3] learns from the teacher's three answers only. These peers are
-classical comparison-based optimisers fitted to the same protocol (:mod:`amd.learner`): each attempt
+classical comparison-based optimisers fitted to the same protocol (:mod:`amd.core.learner`): each attempt
 shown to the teacher is one step, and the only thing a learner ever receives is the (possibly wrong)
 answer Good / No reward / Bad [JW03, Sec. 3.4] about that attempt.
 
@@ -41,7 +41,7 @@ CMA-ES by rankings (``"cma"``)
 
 Every peer is batched over runs (the ES variants entirely in numpy; CMA-ES keeps one pycma
 object per run and sorts all runs' generations in lock step). This module also registers our own
-learner, :class:`amd.bisection.GaussianBisection`, as ``"bisect"`` (after the peers).
+learner, :class:`amd.algorithms.bisection.GaussianBisection`, as ``"bisect"`` (after the peers).
 Notebook: ``notebooks/08_beyond_table1.ipynb``.
 
 References
@@ -58,10 +58,10 @@ from typing import Any, ClassVar, Iterable
 
 import numpy as np
 
-from .bisection import GaussianBisection
-from .experiments import TARGETS, TABLE1_LEARNERS, Task, register_learner, run_cells
-from .learner import BatchedLearner, rng_from_state
-from .validation import check_array, check_choice, check_int, check_real
+from amd.algorithms.bisection import GaussianBisection
+from amd.results.table1 import TARGETS, TABLE1_LEARNERS, Task, register_learner, run_cells
+from amd.core.learner import BatchedLearner, rng_from_state
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["ESConfig", "ConfirmedESConfig", "OnePlusOneES", "ConfirmedES", "RankedCMAConfig",
            "RankedCMA", "insertion_comparisons", "linquad_into_cube", "linquad_from_cube",
@@ -131,7 +131,7 @@ class OnePlusOneES(BatchedLearner):
     -----
     ``point`` is the parent, the attempt its offspring ``clip(x + σ z)``. An offspring shown
     ``shows`` times is kept when none of its answers is Bad; then σ follows the 1/5th rule with
-    ``s = 1`` for a kept and ``s = 0`` for a rejected offspring (see :mod:`amd.peers`).
+    ``s = 1`` for a kept and ``s = 0`` for a rejected offspring (see :mod:`amd.algorithms.peers`).
     """
 
     name: ClassVar[str] = "es"
@@ -298,7 +298,7 @@ class RankedCMA(BatchedLearner):
 
     Notes
     -----
-    Binary insertion sort (see :mod:`amd.peers`): candidate ``k`` is compared with the middle of the
+    Binary insertion sort (see :mod:`amd.algorithms.peers`): candidate ``k`` is compared with the middle of the
     ranked range ``[low, high)``; No reward or Good (closer) narrows it to the left half, Bad to the
     right. When the range is empty the candidate is inserted; after the last candidate the ranks
     (0 = closest) go to ``tell()`` and ``ask()`` starts the next generation.
@@ -474,7 +474,7 @@ def compare_learners(learners: Iterable[str] | None = None, runs: int = 100, see
     learners : iterable of str, optional
         Registered learner names; default every learner of ``--learner all``.
     runs, seed, dims, error_rates, targets, **task_options
-        As in :func:`amd.experiments.table1` (every learner meets the same targets).
+        As in :func:`amd.results.table1.table1` (every learner meets the same targets).
 
     Returns
     -------
@@ -485,7 +485,7 @@ def compare_learners(learners: Iterable[str] | None = None, runs: int = 100, see
     """
     from scipy import stats
 
-    from .data import paper_table1
+    from amd.data import paper_table1
 
     paper = paper_table1()
     names = list(TABLE1_LEARNERS) if learners is None else list(learners)

@@ -18,11 +18,11 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from .dudc import DUDC
-from .learner import BatchedLearner
-from .rewards import ERROR_MODELS
-from .teacher import SyntheticTeacher
-from .validation import check_choice, check_int, check_real
+from amd.core.dudc import DUDC
+from amd.core.learner import BatchedLearner
+from amd.core.rewards import ERROR_MODELS
+from amd.core.teacher import SyntheticTeacher
+from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["TARGETS", "STARTS", "Task", "LEARNERS", "register_learner", "make_learner",
            "target_points", "start_points", "BOUNDARY_PLACEMENTS", "steps_to_converge", "table1", "trace_run",
@@ -67,7 +67,7 @@ def _load_optional_learners() -> None:
     """Import modules that register further learners (HCGS, peers) if they exist."""
     import importlib
 
-    for module in ("amd.hcgs", "amd.peers"):
+    for module in ("amd.algorithms.hcgs", "amd.algorithms.peers"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as exc:
@@ -265,7 +265,7 @@ def table1(runs: int = 100, seed: int = 0, learner: str = "dudc", dims: Iterable
     dims, error_rates, targets : iterables
         The cells (default: the paper's 18).
     config : optional
-        Learner config (e.g. a :class:`~amd.dudc.DUDCConfig`); default the adopted one.
+        Learner config (e.g. a :class:`~amd.core.dudc.DUDCConfig`); default the adopted one.
     **task_options
         Further :class:`Task` fields (``start``, ``cap``, ``beta``, ...).
 
@@ -338,7 +338,7 @@ def compare_table1(rows: Iterable[dict[str, Any]],
                    paper: dict[tuple[int, float, str], float] | None = None) -> list[dict[str, Any]]:
     """Add the paper's mean steps, the ratio ours/paper and whether it is within ×2 to Table 1 rows."""
     if paper is None:
-        from .data import paper_table1
+        from amd.data import paper_table1
 
         paper = paper_table1()
     out = []

@@ -1,4 +1,4 @@
-"""The teaching panel: reward buttons over a :class:`amd.session.Session` [JW03, Sec. 3.4, 5.2].
+"""The teaching panel: reward buttons over a :class:`amd.teaching.session.Session` [JW03, Sec. 3.4, 5.2].
 
 A person listens to the mouth's attempt and answers **Good**, **No reward** or **Bad**; the reward is
 applied to exactly the attempt that was heard, the next attempt is synthesised and played at once
@@ -6,18 +6,18 @@ applied to exactly the attempt that was heard, the next attempt is synthesised a
 status line shows the iteration, the step size and the rewards given; the progress view shows the
 attempts in the F1–F2 plane and the distance to the chosen vowel (:mod:`amd.plots.teaching`);
 **Save** / **Load** write and read session files; an optional hint shows what the synthetic teacher
-(:class:`amd.teacher.SyntheticTeacher`) would answer.
+(:class:`amd.core.teacher.SyntheticTeacher`) would answer.
 
 *One reward per attempt.* A button click carries no data, so the id of the attempt a button was
 shown for is bound into the button itself: every new attempt gets a fresh row of reward buttons. A
 second (double) click reaches the old button, whose attempt has already been rewarded, and
-:meth:`amd.session.Session.reward` refuses it (:class:`~amd.session.StaleAttemptError`); the panel
+:meth:`amd.teaching.session.Session.reward` refuses it (:class:`~amd.teaching.session.StaleAttemptError`); the panel
 notes it and changes nothing.
 
 Callbacks are plain functions of their arguments (:func:`give_reward`, :func:`play_attempt`,
 :func:`play_target`, :func:`save_session`, :func:`load_session`, :func:`show_hint`) bound with
 :func:`functools.partial`; nothing depends on notebook globals. Notebook:
-``notebooks/07_teach_it_yourself.ipynb``; app: ``app/teach.ipynb`` (:mod:`amd.app`).
+``notebooks/07_teach_it_yourself.ipynb``; app: ``app/teach.ipynb`` (:mod:`amd.teaching.app`).
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ import ipywidgets as widgets
 import numpy as np
 from IPython.display import Audio
 
-from .rewards import REWARD_LABELS, Reward, parse_reward
-from .session import VOWELS, Session, SessionFileError, StaleAttemptError, vowel_point
+from amd.core.rewards import REWARD_LABELS, Reward, parse_reward
+from amd.teaching.session import VOWELS, Session, SessionFileError, StaleAttemptError, vowel_point
 
 __all__ = ["TeachingPanel", "give_reward", "play_attempt", "play_target", "save_session",
            "load_session", "show_hint", "new_session", "audio_html", "status_text", "REWARD_BUTTON_STYLES",
@@ -76,14 +76,14 @@ def status_text(session: Session) -> str:
 
 
 class TeachingPanel:
-    """Buttons, sound, status and progress over one :class:`~amd.session.Session`.
+    """Buttons, sound, status and progress over one :class:`~amd.teaching.session.Session`.
 
     Parameters
     ----------
     session : Session, optional
         The session to teach; default a new ``Session(target, learner, seed)``.
     target, learner, seed :
-        Passed to :class:`~amd.session.Session` when ``session`` is not given.
+        Passed to :class:`~amd.teaching.session.Session` when ``session`` is not given.
     hint : bool
         Show the synthetic teacher's hint from the start.
     path : str or os.PathLike
@@ -104,7 +104,7 @@ class TeachingPanel:
                  seed: int = 0, hint: bool = False, path: str | os.PathLike[str] = DEFAULT_SESSION_FILE,
                  progress: bool = True) -> None:
         if session is not None and not isinstance(session, Session):
-            raise TypeError(f"session must be an amd.session.Session, got {type(session).__name__}")
+            raise TypeError(f"session must be an amd.teaching.session.Session, got {type(session).__name__}")
         self.session = Session(target, learner, seed) if session is None else session
         self.draw_progress = bool(progress)
         self.plays = 0
@@ -195,7 +195,7 @@ class TeachingPanel:
     def _progress_view(self) -> Any:
         voice = self.session.voice
         if self._view is None or self._view_voice != voice:
-            from .plots.teaching import ProgressView, formants_hz
+            from amd.plots.teaching import ProgressView, formants_hz
 
             vowels = {v: formants_hz(vowel_point(v, voice))[0] for v in VOWELS}
             self._view, self._view_voice = ProgressView(vowels=vowels), voice
@@ -227,7 +227,7 @@ def _close_tree(widget: widgets.Widget) -> None:
 
 
 def _learner_names() -> list[str]:
-    from .experiments import LEARNERS, _load_optional_learners
+    from amd.results.table1 import LEARNERS, _load_optional_learners
 
     _load_optional_learners()
     return list(LEARNERS)

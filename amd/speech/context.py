@@ -5,7 +5,7 @@ The context vector joins two sensations [JW03, Sec. 5.3]:
 * the **ear block** (external): the cepstra of the ``F`` most recent frames of the ear's queue
   (``F = 20`` frames × 12 coefficients = 240 dimensions by default, "hundreds of dimensions");
 * the **somatic block** (internal): the mouth's own 10 HL parameters, as the point of ``[0, 1]^10``
-  (:func:`amd.mouth.to_normalized`).
+  (:func:`amd.speech.mouth.to_normalized`).
 
 "To ensure that the desired importance is given to each set of parameters in deciding the context,
 both the sensory parameters are normalized using their variance obtained from a sample data set"
@@ -40,11 +40,11 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_write
-from .data import DATA_DIR
-from .ear import Ear, EarConfig, FrameQueue
-from .mouth import Mouth, from_normalized, to_normalized
-from .validation import check_array, check_int, check_real
+from amd.core.atomic import atomic_write
+from amd.data import DATA_DIR
+from amd.speech.ear import Ear, EarConfig, FrameQueue
+from amd.speech.mouth import Mouth, from_normalized, to_normalized
+from amd.core.validation import check_array, check_int, check_real
 
 __all__ = ["SOMATIC_DIM", "DEFAULT_FRAMES", "STATS_FILE", "ContextStats", "Context", "babble",
            "babbling_stats", "load_context_stats", "write_context_stats"]
@@ -153,7 +153,7 @@ def babble(samples: int, rng: np.random.Generator | int | None = None, ear: Ear 
     rng : numpy.random.Generator or int, optional
         Draws the postures ``a ~ U[0, 1]^10`` (one ``(samples, 10)`` draw).
     ear, mouth : optional
-        Default ``Ear()`` and ``amd.mouth.Mouth()``.
+        Default ``Ear()`` and ``amd.speech.mouth.Mouth()``.
     duration : float
         Seconds per utterance (long enough for ``frames`` frames).
     frames : int

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .validation import check_real
+from amd.core.validation import check_real
 
 __all__ = ["TAU", "maturity", "perturb", "random_unit_vectors", "angle_between", "perturbation_angles"]
 

@@ -2,13 +2,13 @@
 
 The paper's synthetic teacher reads the robot's internal HL parameters [JW03, Sec. 5.5]. A human
 teacher only hears the sound. :class:`AcousticTeacher` does what a listening human does: it hears
-the robot's utterance of an attempt through the ear (:mod:`amd.ear`), compares it with its own
+the robot's utterance of an attempt through the ear (:mod:`amd.speech.ear`), compares it with its own
 vowel, and applies the reward rules of Sec. 3.4 to that acoustic distance.
 
 The acoustic distance of an utterance ``s`` to the teacher's vowel ``s*`` is the distance between
-their mean cepstra over the last ``F`` frames, heard with :data:`amd.ear.LISTENING_EAR` (with LPC
+their mean cepstra over the last ``F`` frames, heard with :data:`amd.speech.ear.LISTENING_EAR` (with LPC
 cepstra of Hamming frames it is not even monotonic in F1), expressed in units of the normalised HL
-space by the babbling statistics of :mod:`amd.context`:
+space by the babbling statistics of :mod:`amd.speech.context`:
 
 .. math::
 
@@ -19,7 +19,7 @@ so that over random babbling pairs the mean squared acoustic distance about equa
 HL distance (both are twice the block's total variance; the frames of a held posture barely
 differ). Then, with the learner's step length ``d``: **Good** if :math:`\\delta(\\text{attempt}) \\le \\beta d`, else **Bad** if the attempt does not sound
 closer than the current point, else **No reward** — the rules of
-:class:`amd.teacher.SyntheticTeacher` with the HL distance replaced by δ.
+:class:`amd.core.teacher.SyntheticTeacher` with the HL distance replaced by δ.
 
 The ear barely hears some HL parameters of a vowel (the areas ``al``, ``ab`` above 30 mm² do not move
 the formants; f0 moves the cepstral envelope little), so the acoustic teacher cannot teach them:
@@ -35,16 +35,16 @@ from typing import Any
 
 import numpy as np
 
-from .context import DEFAULT_FRAMES, ContextStats, load_context_stats
-from .ear import LISTENING_EAR, Ear
-from .mouth import Mouth
-from .rewards import ERROR_MODELS, corrupt_rewards
-from .teacher import rewards_from_distances
-from .validation import check_array, check_choice, check_int, check_real
+from amd.speech.context import DEFAULT_FRAMES, ContextStats, load_context_stats
+from amd.speech.ear import LISTENING_EAR, Ear
+from amd.speech.mouth import Mouth
+from amd.core.rewards import ERROR_MODELS, corrupt_rewards
+from amd.core.teacher import rewards_from_distances
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["AcousticTeacher", "compare_teachers", "TEACHER_COLUMNS", "FORMANT_DIMS"]
 
-#: Coordinates of f1…f4 in the 10 HL parameters (``amd.mouth.HL_NAMES``).
+#: Coordinates of f1…f4 in the 10 HL parameters (``amd.speech.mouth.HL_NAMES``).
 FORMANT_DIMS = (1, 2, 3, 4)
 TEACHER_COLUMNS = ("teacher", "vowel", "iteration", "distance", "formant_distance",
                    "acoustic_distance", "runs")
@@ -61,14 +61,14 @@ class AcousticTeacher:
         The teacher's ear (default ``Ear(LISTENING_EAR)``, the brain's).
     stats : ContextStats, optional
         Babbling statistics converting cepstral distance to HL units (default the stored ones).
-    mouth : amd.mouth.Mouth, optional
+    mouth : amd.speech.mouth.Mouth, optional
         The robot's mouth, which the teacher hears speak each attempt.
     duration : float
         Seconds the robot speaks each attempt (> 0, long enough for ``frames`` frames).
     frames : int
         Frames averaged for the mean cepstrum (the last ``frames`` of each utterance, ≥ 1).
     error_rate, beta, not_better_is_bad, error_model :
-        As in :class:`amd.teacher.SyntheticTeacher`.
+        As in :class:`amd.core.teacher.SyntheticTeacher`.
     rng : numpy.random.Generator or int, optional
         Source of the reward errors.
     cache : int
@@ -147,7 +147,7 @@ def compare_teachers(iterations: int = 600, runs: int | None = None, seed: int =
                      vowels: tuple[str, ...] | None = None, every: int = 50) -> list[dict[str, Any]]:
     """Vowel learning with the synthetic (HL) teacher and with the acoustic teacher, side by side.
 
-    Both run the brain of :func:`amd.brain.fig9` (``context="ear"``) with the same seeds; only the
+    Both run the brain of :func:`amd.teaching.brain.fig9` (``context="ear"``) with the same seeds; only the
     judge differs. Every ``every`` iterations the brain's answers are measured three ways: distance
     in normalised HL space over all 10 parameters (``distance``), over f1–f4 only
     (``formant_distance``), and the acoustic distance δ of their sound to the vowel
@@ -158,7 +158,7 @@ def compare_teachers(iterations: int = 600, runs: int | None = None, seed: int =
     list of dict
         Rows with the keys of :data:`TEACHER_COLUMNS` (means over ``runs``, default 3).
     """
-    from .brain import VOWELS, fig9_points
+    from amd.teaching.brain import VOWELS, fig9_points
 
     iterations = check_int("iterations", iterations, low=1)
     runs = 3 if runs is None else check_int("runs", runs, low=1)

@@ -1,7 +1,7 @@
 """Linear prediction: autocorrelation LPC by Levinson–Durbin, and formants from the LPC roots.
 
 Shared by the ear (LPC cepstra, [JW03, Sec. 5.3]) and by the validation of the mouth
-(:mod:`amd.mouth`, [JW03, Sec. 5.1]). Notebook: ``notebooks/06_vowel_learning.ipynb``.
+(:mod:`amd.speech.mouth`, [JW03, Sec. 5.1]). Notebook: ``notebooks/06_vowel_learning.ipynb``.
 
 A frame :math:`x_0 … x_{N-1}` is modelled as the output of the all-pole filter
 :math:`H(z) = G / A(z)` with the *prediction-error polynomial*
@@ -43,7 +43,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .validation import check_array, check_choice, check_int, check_real
+from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["WINDOWS", "DEFAULT_PREEMPHASIS", "autocorrelation", "levinson", "lpc", "taper", "default_order",
            "poles_to_formants", "Formants", "lpc_formants"]

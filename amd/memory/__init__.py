@@ -1,0 +1,1 @@
+from amd.memory.ihdr import *  # noqa
