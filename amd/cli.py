@@ -85,26 +85,26 @@ def _parser() -> argparse.ArgumentParser:
     f10.add_argument("--runs", type=_positive_int, default=None)
     f10.add_argument("--iterations", type=_positive_int, default=None)
     f10.add_argument("--seed", type=_nonneg_int, default=0)
-    f10.set_defaults(func=_lazy("hcgs", "fig10", "FIG10_COLUMNS", runs="runs",
+    f10.set_defaults(func=_lazy("algorithms.hcgs", "fig10", "FIG10_COLUMNS", runs="runs",
                                 iterations="iterations", seed="seed"))
 
     f9 = targets.add_parser("fig9", help="Fig. 9: vowel learning with the synthetic teacher (Sec. 5.5)")
     f9.add_argument("--iterations", type=_positive_int, default=600)
     f9.add_argument("--runs", type=_positive_int, default=None)
     f9.add_argument("--seed", type=_nonneg_int, default=0)
-    f9.set_defaults(func=_lazy("brain", "fig9", "FIG9_COLUMNS", iterations="iterations",
+    f9.set_defaults(func=_lazy("teaching.brain", "fig9", "FIG9_COLUMNS", iterations="iterations",
                                runs="runs", seed="seed"))
 
     ctx = targets.add_parser("context", help="context-based learning (Sec. 5.2)")
     ctx.add_argument("--iterations", type=_positive_int, default=None)
     ctx.add_argument("--seed", type=_nonneg_int, default=0)
-    ctx.set_defaults(func=_lazy("brain", "context_learning", "CONTEXT_COLUMNS",
+    ctx.set_defaults(func=_lazy("teaching.brain", "context_learning", "CONTEXT_COLUMNS",
                                 iterations="iterations", seed="seed"))
 
     sens = targets.add_parser("sensitivity", help="Table 1's sensitivity to each unstated choice")
     sens.add_argument("--runs", type=_positive_int, default=None)
     sens.add_argument("--seed", type=_nonneg_int, default=0)
-    sens.set_defaults(func=_lazy("sensitivity", "sensitivity", "SENSITIVITY_COLUMNS", runs="runs", seed="seed"))
+    sens.set_defaults(func=_lazy("results.sensitivity", "sensitivity", "SENSITIVITY_COLUMNS", runs="runs", seed="seed"))
 
     teach = sub.add_parser("teach", help="serve the teaching app (Voila) on 127.0.0.1")
     teach.add_argument("--port", type=_positive_int, default=8866)

@@ -30,7 +30,7 @@ __all__ = ["APP_NOTEBOOK", "HOST", "SESSION_FILE_ENV", "voila_command", "free_po
            "start", "serve"]
 
 #: The notebook Voilà serves.
-APP_NOTEBOOK = Path(__file__).resolve().parent.parent / "app" / "teach.ipynb"
+APP_NOTEBOOK = Path(__file__).resolve().parents[2] / "app" / "teach.ipynb"
 #: The only interface the server listens on.
 HOST = "127.0.0.1"
 #: Environment variable naming the file the app's Save / Load use by default.
