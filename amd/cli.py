@@ -1,17 +1,20 @@
-"""Command line: ``python -m amd reproduce NAME`` prints a result of the paper as CSV; ``amd teach``
+"""Command line: ``python -m amd reproduce NAME`` prints a result of the book as CSV; ``amd teach``
 serves the teaching app.
 
-Every ``reproduce`` target calls the same experiment function as the book chapter, so the numbers
-printed here are the numbers in the book.
+The targets are :data:`amd.results.RESULTS`, the same functions the chapters call, so the numbers
+printed here are the numbers in the book. ``python -m amd list`` names them with their chapters.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import importlib
+import os
 import sys
 from typing import Any, Callable, Sequence
+
+from amd.results import RESULTS
+from amd.results.base import Option, Result
 
 __all__ = ["main", "write_csv"]
 
@@ -42,75 +45,53 @@ def _int_at_least(low: int) -> Callable[[str], int]:
     return parse
 
 
-_positive_int = _int_at_least(1)
-_nonneg_int = _int_at_least(0)
+def _add_option(parser: argparse.ArgumentParser, option: Option) -> None:
+    flag = "--" + option.name.replace("_", "-")
+    if option.kind == "int":
+        parser.add_argument(flag, dest=option.name, type=_int_at_least(option.low), default=option.default,
+                            help=option.help)
+    else:
+        parser.add_argument(flag, dest=option.name, default=option.default, choices=option.choices,
+                            help=option.help)
 
 
-def _table1(args: argparse.Namespace) -> None:
-    from amd.results.table1 import LEARNERS, TABLE1_COLUMNS, TABLE1_LEARNERS, _load_optional_learners, table1
-
-    _load_optional_learners()
-    names = list(TABLE1_LEARNERS) if args.learner == "all" else [args.learner]
-    for name in names:
-        if name not in LEARNERS:
-            raise SystemExit(f"error: --learner must be one of {('all', *LEARNERS)}, got {name!r}")
-    rows = [row for name in names for row in table1(runs=args.runs, seed=args.seed, learner=name)]
-    write_csv(rows, TABLE1_COLUMNS)
-
-
-def _lazy(module: str, func: str, columns: str, **kwargs_from_args: str) -> Callable[[argparse.Namespace], None]:
-    """A reproduce target implemented in another module (imported only when asked for)."""
+def _reproduce(result: Result) -> Callable[[argparse.Namespace], None]:
     def run(args: argparse.Namespace) -> None:
-        mod = importlib.import_module(f"amd.{module}")
-        kwargs = {k: getattr(args, v) for k, v in kwargs_from_args.items() if getattr(args, v) is not None}
-        rows = getattr(mod, func)(**kwargs)
-        write_csv(rows, getattr(mod, columns))
+        kwargs = {n: getattr(args, n) for n in result.option_names() if getattr(args, n) is not None}
+        write_csv(result(**kwargs), result.columns)
     return run
+
+
+def _list(args: argparse.Namespace) -> None:
+    write_csv([{"name": r.name, "chapter": r.chapter, "summary": r.summary} for r in RESULTS],
+              ("name", "chapter", "summary"))
+
+
+def _teach(args: argparse.Namespace) -> None:
+    from amd.app import server as app  # the app needs Voilà and ipywidgets: loaded only to serve it
+
+    app.serve(port=args.port, open_browser=not args.no_browser)
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="amd", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
-    rep = sub.add_parser("reproduce", help="print a result of the paper as CSV")
+    rep = sub.add_parser("reproduce", help="print a result of the book as CSV")
     targets = rep.add_subparsers(dest="target", required=True)
+    for result in RESULTS:
+        target = targets.add_parser(result.name, help=result.summary, description=result.summary)
+        for option in result.options:
+            _add_option(target, option)
+        target.set_defaults(func=_reproduce(result))
 
-    t1 = targets.add_parser("table1", help="Table 1: steps to converge (Sec. 5.5)")
-    t1.add_argument("--runs", type=_positive_int, default=100)
-    t1.add_argument("--seed", type=_nonneg_int, default=0)
-    t1.add_argument("--learner", default="dudc", help="a learner name or 'all'")
-    t1.set_defaults(func=_table1)
-
-    f10 = targets.add_parser("fig10", help="Fig. 10: HCGS convergence, nm = 30 and 100 (Sec. 5.6)")
-    f10.add_argument("--runs", type=_positive_int, default=None)
-    f10.add_argument("--iterations", type=_positive_int, default=None)
-    f10.add_argument("--seed", type=_nonneg_int, default=0)
-    f10.set_defaults(func=_lazy("algorithms.hcgs", "fig10", "FIG10_COLUMNS", runs="runs",
-                                iterations="iterations", seed="seed"))
-
-    f9 = targets.add_parser("fig9", help="Fig. 9: vowel learning with the synthetic teacher (Sec. 5.5)")
-    f9.add_argument("--iterations", type=_positive_int, default=600)
-    f9.add_argument("--runs", type=_positive_int, default=None)
-    f9.add_argument("--seed", type=_nonneg_int, default=0)
-    f9.set_defaults(func=_lazy("teaching.brain", "fig9", "FIG9_COLUMNS", iterations="iterations",
-                               runs="runs", seed="seed"))
-
-    ctx = targets.add_parser("context", help="context-based learning (Sec. 5.2)")
-    ctx.add_argument("--iterations", type=_positive_int, default=None)
-    ctx.add_argument("--seed", type=_nonneg_int, default=0)
-    ctx.set_defaults(func=_lazy("teaching.brain", "context_learning", "CONTEXT_COLUMNS",
-                                iterations="iterations", seed="seed"))
-
-    sens = targets.add_parser("sensitivity", help="Table 1's sensitivity to each unstated choice")
-    sens.add_argument("--runs", type=_positive_int, default=None)
-    sens.add_argument("--seed", type=_nonneg_int, default=0)
-    sens.set_defaults(func=_lazy("results.sensitivity", "sensitivity", "SENSITIVITY_COLUMNS", runs="runs", seed="seed"))
+    lst = sub.add_parser("list", help="list the results with their chapters (CSV)")
+    lst.set_defaults(func=_list)
 
     teach = sub.add_parser("teach", help="serve the teaching app (Voila) on 127.0.0.1")
-    teach.add_argument("--port", type=_positive_int, default=8866)
+    teach.add_argument("--port", type=_int_at_least(1), default=8866)
     teach.add_argument("--no-browser", action="store_true")
-    teach.set_defaults(func=lambda a: importlib.import_module("amd.teaching.app").serve(port=a.port,
-                                                                              open_browser=not a.no_browser))
+    teach.set_defaults(func=_teach)
     return parser
 
 
@@ -123,8 +104,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `amd reproduce table1 | head`: the reader left, nothing is wrong
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     return 0

@@ -17,7 +17,8 @@ import argparse
 import time
 
 from amd.cli import write_csv
-from amd.algorithms.hcgs import COMPARE_COLUMNS, HCGSConfig, compare_with_dudc, cost_per_step
+from amd.results.hcgs import COMPARE_COLUMNS, compare_with_dudc, cost_per_step
+from amd.algorithms.hcgs import HCGSConfig
 
 
 def cost_table(steps: int, dims: tuple[int, ...]) -> list[dict[str, object]]:

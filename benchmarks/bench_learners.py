@@ -18,7 +18,8 @@ import argparse
 import time
 
 from amd.data import paper_table1
-from amd.results.table1 import TABLE1_LEARNERS, _load_optional_learners, table1
+from amd.algorithms.registry import TABLE1_LEARNERS
+from amd.results.table1 import _load_optional_learners, table1
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,10 +1,10 @@
 """Benchmark: IHDR update/retrieve latency against brute force and a rebuilt k-d tree.
 
-One stream of 500-D contexts (``amd.memory.ihdr.relevant_regression``: x ~ N(0, I), two relevant
-dimensions) grows every memory to 10³, 10⁴ and 10⁵ stored samples; at each size, side by side in
-the same run and on the same queries:
+One stream of 500-D contexts (``amd.results.memory.relevant_regression``: x ~ N(0, I), two
+relevant dimensions) grows every memory to 10³, 10⁴ and 10⁵ stored samples; at each size, side by
+side in the same run and on the same queries:
 
-* **IHDR** (``amd.memory.ihdr.IHDR``, default parameters): mean time of the next ``--updates``
+* **IHDR** (``amd.memory.IHDR``, default parameters): mean time of the next ``--updates``
   ``update`` calls and of ``--queries`` ``retrieve`` calls;
 * **IHDR, stable ids** (``freeze_depth=0``, nodes frozen at birth: the brain's setting), the same;
 * **brute force (numpy)**: exact 1-NN scan ``argmin(‖x_j‖² − 2 x_j·q)`` over the stored array;
@@ -53,7 +53,8 @@ def main(argv: list[str] | None = None) -> None:
     import numpy as np
     from scipy.spatial import cKDTree
 
-    from amd.memory.ihdr import IHDR, relevant_regression
+    from amd.memory import IHDR
+    from amd.results.memory import relevant_regression
 
     sizes = sorted(args.sizes or ((1000, 3000) if args.quick else (1000, 10_000, 100_000)))
     rng = np.random.default_rng(args.seed)

@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import sys
 import timeit
+from pathlib import Path
 from typing import Any, Callable
 from unittest import mock
 
@@ -36,7 +38,10 @@ from scipy.signal import lfilter, lfiltic
 
 import amd.speech.mouth as mouth_module
 from amd.data import vowel_targets
-from amd.speech.mouth import HL_NAMES, Mouth, tv_cascade, tv_cascade_per_sample
+from amd.speech.mouth import HL_NAMES, Mouth, tv_cascade
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracles import tv_cascade_per_sample  # noqa: E402  (the tests' slow reference)
 
 TARGET_MS = 10.0
 

@@ -1,7 +1,7 @@
 """Benchmark: teaching-panel click -> next attempt ready, server side (target <= 100 ms).
 
 Measures, on the same machine in one run, each stage of a click of the teaching panel
-(:mod:`amd.teaching.widgets`) over a DUDC session (:mod:`amd.teaching.session`):
+(:mod:`amd.app.widgets`) over a DUDC session (:mod:`amd.teaching.session`):
 
 * ``Session.reward`` — the learner's update (Eq. 1, step-size rule) and the next proposal;
 * ``Session.audio`` — Klatt synthesis of the new attempt (``amd.speech.mouth``, 0.5 s at 16 kHz);
@@ -28,7 +28,7 @@ import numpy as np
 
 from amd.plots.teaching import ProgressView
 from amd.teaching.session import Session
-from amd.teaching.widgets import TeachingPanel, audio_html
+from amd.app.widgets import TeachingPanel, audio_html
 
 BUDGET_MS = 100.0
 

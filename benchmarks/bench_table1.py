@@ -14,7 +14,9 @@ import time
 
 import numpy as np
 
-from amd.results.table1 import TARGETS, Task, run_cells, table1
+from amd.core.task import TARGETS, Task
+
+from amd.results.table1 import run_cells, table1
 
 
 def batched(runs: int, seed: int) -> float:

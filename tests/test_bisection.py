@@ -5,9 +5,11 @@ import pytest
 from scipy import integrate
 from scipy.special import ndtr
 
-from amd.algorithms.bisection import (GaussianBisection, GaussianBisectionConfig, answer_probabilities,
-                           bisector, expected_variance_reduction, side_moments, trace_belief)
-from amd.results.table1 import Task, run_cells
+from amd.algorithms.bisection import (GaussianBisection, GaussianBisectionConfig, answer_probabilities, bisector, expected_variance_reduction, side_moments)
+
+from amd.results.beyond import trace_belief
+from amd.core.task import Task
+from amd.results.table1 import run_cells
 
 
 def _inside(dim=3, runs=1, seed=0, **cfg):

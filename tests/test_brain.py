@@ -6,11 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from amd.teaching import brain as B
-from amd.teaching.acoustic import FORMANT_DIMS, AcousticTeacher, compare_teachers
+from amd.results.vowels import DEFAULT_MAPPING, FIG9_COLUMNS, context_learning, context_trace, fig9, fig9_points
+from amd.speech.vowels import vowel_point, vowel_tokens
+from amd.teaching.brain import BRAIN_MEMORY, Brain, NOVELTY_RADIUS
+from amd.teaching.vowel_teacher import REST_POSTURE, VowelTeacher
+from amd.results.vowels import FORMANT_DIMS, compare_teachers
+from amd.teaching.acoustic import AcousticTeacher
 from amd.speech.context import load_context_stats
 from amd.data import vowel_sds, vowel_targets
-from amd.memory.ihdr import IHDR, BruteForceMemory
+from amd.memory import IHDR, BruteForceMemory
 from amd.speech.mouth import HL_BOUNDS, HL_NAMES, Mouth, to_normalized
 
 
@@ -21,19 +25,19 @@ def mouth():
 
 # -- the vowel teacher -----------------------------------------------------------------------------
 def test_teacher_targets_follow_the_mapping():
-    t = B.VowelTeacher(B.DEFAULT_MAPPING, rng=0)
+    t = VowelTeacher(DEFAULT_MAPPING, rng=0)
     np.testing.assert_allclose(t.target("o"), to_normalized(vowel_targets()["e"]))
     np.testing.assert_allclose(t.target("a"), to_normalized(vowel_targets()["ɑ"]))
     assert t.vowels == ("a", "e", "i", "o", "u")
     with pytest.raises(ValueError, match="heard must be one of"):
         t.target("y")
     with pytest.raises(ValueError, match="mapping vowels must be among"):
-        B.VowelTeacher({"a": "q"})
+        VowelTeacher({"a": "q"})
 
 
 def test_teacher_rewards_follow_the_rules_of_sec_3_4():
     """Good within d of the wanted answer; Bad if not closer than the point; else No reward."""
-    t = B.VowelTeacher({"o": "e"}, rng=0)
+    t = VowelTeacher({"o": "e"}, rng=0)
     target = t.target("o")
     point = np.full(10, 0.5)
     d_point = np.linalg.norm(point - target)
@@ -47,10 +51,10 @@ def test_teacher_rewards_follow_the_rules_of_sec_3_4():
 
 def test_tokens_without_spread_are_the_vowel_and_with_spread_have_the_reference_sd():
     rng = np.random.default_rng(0)
-    exact = B.vowel_tokens("i", 3, rng, sd_scale=0.0)
+    exact = vowel_tokens("i", 3, rng, sd_scale=0.0)
     np.testing.assert_allclose(exact, np.tile(to_normalized(vowel_targets()["i"]), (3, 1)))
     n = 4000
-    toks = B.vowel_tokens("i", n, rng, sd_scale=1.0)
+    toks = vowel_tokens("i", n, rng, sd_scale=1.0)
     lo, hi = HL_BOUNDS["f1"]
     f1 = lo + toks[:, HL_NAMES.index("f1")] * (hi - lo)
     sd = vowel_sds()["i"]["f1"]
@@ -62,7 +66,7 @@ def test_tokens_without_spread_are_the_vowel_and_with_spread_have_the_reference_
 
 
 def test_teacher_speaks_deterministic_cached_tokens(mouth):
-    t = B.VowelTeacher({"a": "a"}, tokens=2, rng=3, mouth=mouth)
+    t = VowelTeacher({"a": "a"}, tokens=2, rng=3, mouth=mouth)
     s1, p1 = t.speak("a", token=1)
     s2, p2 = t.speak("a", token=1)
     assert s1 is s2
@@ -74,31 +78,31 @@ def test_teacher_speaks_deterministic_cached_tokens(mouth):
 
 # -- the brain -------------------------------------------------------------------------------------
 def test_the_same_situation_retrieves_its_state_and_a_new_one_creates_one():
-    brain = B.Brain(context="hl", rng=0)
-    a, e = B.vowel_point("a"), B.vowel_point("e")
+    brain = Brain(context="hl", rng=0)
+    a, e = vowel_point("a"), vowel_point("e")
     s0, created0 = brain.state_for(a)
     s1, created1 = brain.state_for(a + 0.01)        # within the novelty radius
     s2, created2 = brain.state_for(e)               # another vowel
     assert (created0, created1, created2) == (True, False, True)
     assert s0 == s1 != s2 and brain.n_states == 2
-    np.testing.assert_array_equal(brain.learner(s2).point[0], B.REST_POSTURE)
-    np.testing.assert_array_equal(brain.answer(a), B.REST_POSTURE)
+    np.testing.assert_array_equal(brain.learner(s2).point[0], REST_POSTURE)
+    np.testing.assert_array_equal(brain.answer(a), REST_POSTURE)
     with pytest.raises(ValueError, match="state must be in"):
         brain.learner(5)
 
 
 def test_ear_context_has_hundreds_of_dimensions_and_a_resting_somatic_block(mouth):
-    brain = B.Brain(rng=0, mouth=mouth)
-    sound = mouth.speak_normalized(B.vowel_point("u"), duration=0.3)
+    brain = Brain(rng=0, mouth=mouth)
+    sound = mouth.speak_normalized(vowel_point("u"), duration=0.3)
     x = brain.sense(sound)
     assert x.shape == (20 * 12 + 10,) == (brain.context.dim,)
     _, somatic = brain.context.blocks(x)
-    np.testing.assert_allclose(somatic, brain.context.vector(np.zeros((20, 12)), B.REST_POSTURE)[-10:])
+    np.testing.assert_allclose(somatic, brain.context.vector(np.zeros((20, 12)), REST_POSTURE)[-10:])
     with pytest.raises(ValueError, match="sound is required"):
         brain.sense()
 
 
-class RecordingTeacher(B.VowelTeacher):
+class RecordingTeacher(VowelTeacher):
     """A vowel teacher that records what the brain asks of it."""
 
     def __init__(self, **kw):
@@ -109,9 +113,9 @@ class RecordingTeacher(B.VowelTeacher):
         self.calls.append("speak")
         return super().speak(vowel, token)
 
-    def reward(self, heard, point, attempt, step_length):
-        self.calls.append("reward")
-        return super().reward(heard, point, attempt, step_length)
+    def teacher_for(self, heard):  # the judge of the answers to `heard`
+        self.calls.append("judge")
+        return super().teacher_for(heard)
 
     def target(self, heard):  # the brain must never ask for it
         raise AssertionError("the brain looked at the target")
@@ -121,10 +125,10 @@ def test_nothing_task_specific_reaches_the_brain():
     """The brain only hears the teacher and receives rewards: it never reads a target, and with
     the ear context it never reads the heard token's HL parameters either."""
     teacher = RecordingTeacher(mapping={"o": "e"}, rng=1)
-    brain = B.Brain(rng=1, mouth=teacher.mouth)
+    brain = Brain(rng=1, mouth=teacher.mouth)
     for _ in range(5):
         tick = brain.tick(teacher, "o")
-    assert teacher.calls == ["speak", "reward"] * 5
+    assert teacher.calls == ["speak", "judge"] * 5
     assert tick.reward in (-1, 0, 1) and tick.sound is None and brain.ticks == 5
     spoken = brain.tick(teacher, "o", speak=True)
     np.testing.assert_array_equal(spoken.sound, teacher.mouth.speak_normalized(spoken.attempt,
@@ -132,43 +136,43 @@ def test_nothing_task_specific_reaches_the_brain():
 
 
 def test_the_default_memory_is_ihdr_with_stable_routing():
-    brain = B.Brain(context="hl", rng=0)
-    assert B.BRAIN_MEMORY == "ihdr" and brain.memory_kind == "ihdr"
+    brain = Brain(context="hl", rng=0)
+    assert BRAIN_MEMORY == "ihdr" and brain.memory_kind == "ihdr"
     assert isinstance(brain.memory, IHDR) and brain.memory.freeze_depth == 0
-    assert brain.memory.delta_x == B.NOVELTY_RADIUS["hl"] and brain.beam == 1
-    assert isinstance(B.Brain(context="hl", memory="brute", rng=0).memory, BruteForceMemory)
+    assert brain.memory.delta_x == NOVELTY_RADIUS["hl"] and brain.beam == 1
+    assert isinstance(Brain(context="hl", memory="brute", rng=0).memory, BruteForceMemory)
 
 
 def test_bad_brain_arguments():
     with pytest.raises(ValueError, match="context must be one of"):
-        B.Brain(context="eyes")
+        Brain(context="eyes")
     with pytest.raises(ValueError, match="memory must be one of"):
-        B.Brain(memory="tape")
+        Brain(memory="tape")
     with pytest.raises(ValueError, match="novelty_radius must be in"):
-        B.Brain(novelty_radius=-1.0)
+        Brain(novelty_radius=-1.0)
     with pytest.raises(ValueError, match="heard_hl is required"):
-        B.Brain(context="hl").sense(sound=np.zeros(4800))
+        Brain(context="hl").sense(sound=np.zeros(4800))
     with pytest.raises(ValueError, match="judge must be one of"):
-        B.VowelTeacher(judge="parrot")
+        VowelTeacher(judge="parrot")
 
 
 # -- the experiments -------------------------------------------------------------------------------
 def test_fig9_rows_are_deterministic_and_start_at_rest():
-    rows = B.fig9(iterations=15, runs=2, seed=4, vowels=("a", "u"))
-    assert rows == B.fig9(iterations=15, runs=2, seed=4, vowels=("a", "u"))
-    assert rows != B.fig9(iterations=15, runs=2, seed=5, vowels=("a", "u"))
+    rows = fig9(iterations=15, runs=2, seed=4, vowels=("a", "u"))
+    assert rows == fig9(iterations=15, runs=2, seed=4, vowels=("a", "u"))
+    assert rows != fig9(iterations=15, runs=2, seed=5, vowels=("a", "u"))
     assert [r["iteration"] for r in rows] == list(range(16)) * 2
-    assert set(rows[0]) == set(B.FIG9_COLUMNS) and rows[0]["runs"] == 2
-    start = np.linalg.norm(B.REST_POSTURE - B.vowel_point("u"))
+    assert set(rows[0]) == set(FIG9_COLUMNS) and rows[0]["runs"] == 2
+    start = np.linalg.norm(REST_POSTURE - vowel_point("u"))
     assert rows[16]["vowel"] == "u" and rows[16]["distance"] == pytest.approx(start)
     with pytest.raises(ValueError, match="iterations must be in"):
-        B.fig9(iterations=0)
+        fig9(iterations=0)
 
 
 def test_one_vowel_is_learned_through_the_full_loop():
     """The done-when of Fig. 9 on one vowel (three brains, ear context): the mean distance after
     600 ticks is at most a tenth of the start."""
-    res = B.fig9_points(600, 3, seed=0, vowels=("i",))
+    res = fig9_points(600, 3, seed=0, vowels=("i",))
     d = np.linalg.norm(res["i"] - res["i/target"], axis=-1).mean(axis=0)
     assert d[-1] <= 0.1 * d[0]
     assert np.all(res["i/states"] == 1)  # every token of /i/ was recognised as the same situation
@@ -176,7 +180,7 @@ def test_one_vowel_is_learned_through_the_full_loop():
 
 def test_context_learning_gives_each_situation_its_own_state():
     # 60 rounds = 300 contexts: IHDR's root leaf has split (at 245), so the states survive a split.
-    trace = B.context_trace(iterations=60, seed=0)
+    trace = context_trace(iterations=60, seed=0)
     states = {v: set(s.tolist()) for v, s in trace["states"].items()}
     assert all(len(s) == 1 for s in states.values())
     assert len(set().union(*states.values())) == 5
@@ -185,19 +189,19 @@ def test_context_learning_gives_each_situation_its_own_state():
     for pid, state in brain.state_of.items():  # each stored situation answers with its state
         np.testing.assert_array_equal(brain.answer(brain.memory.prototype(pid)[0]),
                                       brain.learner(state).point[0])
-    rows = B.context_learning(iterations=60, seed=0)
+    rows = context_learning(iterations=60, seed=0)
     assert {(r["task"], r["context"]) for r in rows} == {("imitate", "a"), ("imitate", "e"),
                                                           ("imitate", "i"), ("o->e", "o"),
                                                           ("imitate", "u")}
     o_rows = [r["distance"] for r in rows if r["context"] == "o"]
     np.testing.assert_allclose(o_rows, trace["distance"]["o"])
-    assert o_rows[0] == pytest.approx(np.linalg.norm(B.REST_POSTURE - B.vowel_point("e")))
+    assert o_rows[0] == pytest.approx(np.linalg.norm(REST_POSTURE - vowel_point("e")))
 
 
 # -- the acoustic teacher --------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def acoustic(mouth):
-    target = B.vowel_point("a")
+    target = vowel_point("a")
     return AcousticTeacher(mouth.speak_normalized(target, duration=0.3), mouth=mouth), target
 
 
@@ -221,7 +225,7 @@ def test_acoustic_scale_is_the_ratio_of_the_babbling_spreads(acoustic):
 
 
 def test_acoustic_rewards_and_cache(mouth):
-    target = B.vowel_point("o")
+    target = vowel_point("o")
 
     class CountingMouth(Mouth):
         calls = 0
@@ -252,6 +256,6 @@ def test_compare_teachers_rows():
     assert rows[0]["acoustic_distance"] > 0 and len(rows[0]) == 7
     assert [(r["teacher"], r["iteration"]) for r in rows] == [
         ("hl", 0), ("hl", 10), ("hl", 20), ("acoustic", 0), ("acoustic", 10), ("acoustic", 20)]
-    start = B.REST_POSTURE - B.vowel_point("e")
+    start = REST_POSTURE - vowel_point("e")
     assert rows[0]["distance"] == pytest.approx(np.linalg.norm(start))
     assert rows[0]["formant_distance"] == pytest.approx(np.linalg.norm(start[list(FORMANT_DIMS)]))

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Iterator
 import numpy as np
 import pytest
 
-from amd.teaching.app import SESSION_FILE_ENV, free_port, start, wait_for_port
+from amd.app.server import SESSION_FILE_ENV, free_port, start, wait_for_port
 from amd.teaching.session import DEFAULT_DURATION, Session
 
 if TYPE_CHECKING:

@@ -8,9 +8,8 @@ import pytest
 
 from amd.cli import main
 from amd.core.dudc import DUDC
-from amd.results.table1 import (TABLE1_COLUMNS, Task, compare_table1, run_cells, table1, table1_summary,
-                             target_points,
-                             trace_run)
+from amd.results.table1 import TABLE1_COLUMNS, compare_table1, run_cells, table1, table1_summary, trace_run
+from amd.core.task import Task, target_points
 from amd.core.teacher import SyntheticTeacher
 
 

@@ -1,15 +1,17 @@
 """The HCGS learner [JW03, Sec. 4, 5.6]: config checks, the PUQ update, Boltzmann, reorganisation,
 protocol, exact state and the Fig. 10 experiment."""
 
+import dataclasses
 import io
 
 import numpy as np
 import pytest
 
 from amd.cli import main
-from amd.results.table1 import TABLE1_LEARNERS, make_learner
-from amd.algorithms.hcgs import (FIG10_COLUMNS, HCGS, HCGSConfig, boltzmann_exploration, fig10, puq_backup,
-                      stagnation)
+from amd.core.amnesic import AmnesicSchedule
+from amd.algorithms.registry import TABLE1_LEARNERS, make_learner
+from amd.results.hcgs import FIG10_COLUMNS, fig10, stagnation
+from amd.algorithms.hcgs import HCGS, HCGSConfig, boltzmann_exploration, puq_backup
 from amd.core.teacher import SyntheticTeacher
 
 
@@ -22,8 +24,20 @@ from amd.core.teacher import SyntheticTeacher
     ({"reorganize_mode": "shuffle"}, "reorganize_mode"), ({"box_margin": -0.1}, "box_margin"),
     ({"n_neighbors": 0}, "n_neighbors"), ({"temperature": 0.0}, "temperature")])
 def test_bad_config(kwargs, name):
+    """Flat ``amnesic_*`` fields (session files of format version 1) go through ``from_dict``."""
     with pytest.raises(ValueError, match=name):
-        HCGSConfig(**kwargs)
+        HCGSConfig.from_dict(kwargs)
+
+
+def test_config_nests_the_amnesic_schedule_and_reads_the_flat_fields():
+    cfg = HCGSConfig(schedule=AmnesicSchedule(n1=10.0, n2=300.0))
+    assert HCGSConfig.from_dict(dataclasses.asdict(cfg)) == cfg
+    assert HCGSConfig.from_dict({"amnesic_n1": 10.0, "amnesic_n2": 300.0, "amnesic_m": 1000.0,
+                                 "amnesic_c": 2.0}) == cfg
+    with pytest.raises(TypeError, match="schedule"):
+        HCGSConfig(schedule={"n1": 10.0})
+    with pytest.raises(ValueError, match="both"):
+        HCGSConfig.from_dict({"schedule": {"n1": 10.0}, "amnesic_m": 5.0})
 
 
 def test_bad_types_and_shapes():

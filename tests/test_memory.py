@@ -1,7 +1,9 @@
-"""Tests of the IHDR memory and the brute-force baseline (amd.memory.ihdr) [JW03, Sec. 5.4]."""
+"""Tests of the IHDR memory, the brute-force baseline (amd.memory) and the chapter's results
+(amd.results.memory) [JW03, Sec. 5.4]."""
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -10,8 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from amd.core.amnesic import AmnesicMean, AmnesicSchedule
-from amd.memory.ihdr import (IHDR, BruteForceMemory, EmptyMemoryError, gram_schmidt, predict,
-                        relevant_regression, sdnll_weights, split_due, stream, subspace_capture)
+from amd.memory import (IHDR, BruteForceMemory, EmptyMemoryError, gram_schmidt, sdnll_weights,
+                        split_due, subspace_capture)
+from amd.results.memory import RESULTS, predict, relevant_regression, stream
 
 #: μ(t) = 0 for every count reached in these tests: plain averages.
 NO_AMNESIA = AmnesicSchedule(n1=1e9, n2=2e9)
@@ -406,3 +409,36 @@ def test_scalar_output_accepted_for_one_dimensional_y():
     memory = IHDR(2, 1)
     assert memory.update([0.0, 1.0], 3.0) == 0
     assert memory.retrieve([0.0, 1.0])[0] == 3.0
+
+
+# ------------------------------------------------------------------ the chapter's results
+
+#: Tiny keywords for every entry of amd.results.memory.RESULTS (a new entry must be added here).
+TINY = {
+    "ihdr-quality": {"input_dims": (5,), "n_train": 300, "n_test": 20},
+    "ihdr-growth": {"input_dim": 5, "n_train": 300, "every": 100},
+    "ihdr-timing": {"sizes": (100, 300), "input_dim": 5, "n_queries": 5},
+    "ihdr-oracle": {"input_dim": 5, "n_train": 300, "n_test": 20},
+    "ihdr-leaf-metric": {"input_dim": 5, "n_train": 300, "n_test": 20},
+    "ihdr-freeze": {"input_dim": 5, "n_train": 300, "n_test": 20},
+}
+
+
+@pytest.mark.parametrize("result", RESULTS, ids=[r.name for r in RESULTS])
+def test_every_result_runs_small_and_has_its_columns(result):
+    assert result.chapter == "05_memory_ihdr"
+    keywords = inspect.signature(result.func).parameters
+    assert "seed" in result.option_names()
+    assert all(name in keywords for name in result.option_names())
+    rows = result(seed=1, **TINY[result.name])
+    assert rows and all(isinstance(row, dict) for row in rows)
+    for row in rows:
+        missing = set(result.columns) - set(row)
+        assert not missing, (result.name, missing)
+    assert rows == result(seed=1, **TINY[result.name]) or result.name == "ihdr-timing"
+
+
+def test_results_names_are_unique_and_all_have_tiny_sizes():
+    names = [r.name for r in RESULTS]
+    assert len(set(names)) == len(names)
+    assert set(names) == set(TINY)

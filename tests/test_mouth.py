@@ -15,7 +15,9 @@ from scipy.signal import freqz, lfilter
 
 from amd import data
 from amd.speech import mouth
+from amd.results.vowels import formant_validation
 from amd.speech.mouth import HL_BOUNDS, HL_NAMES, Mouth
+from oracles import tv_cascade_per_sample
 
 FS = 16000
 L = 80
@@ -95,7 +97,7 @@ def test_tv_cascade_equals_the_per_sample_oracle():
         np.tile([1.0, -1.0, 0, 0, 0], (n_frames, 1, 1)),               # constant FIR
     ], axis=1)
     fast = mouth.tv_cascade(x, sections, L)
-    slow = mouth.tv_cascade_per_sample(x, sections, L)
+    slow = tv_cascade_per_sample(x, sections, L)
     np.testing.assert_allclose(fast, slow, atol=1e-10 * np.max(np.abs(slow)))
 
 
@@ -107,7 +109,7 @@ def test_mouth_sections_through_the_cascade_equal_the_oracle():
     tilt, tract = mouth.klatt_sections(k, FS)
     flow, _ = mouth.klglott88_source(k["F0"], k["OQ"], k["voicing"], FS, L, len(traj) * L)
     for sections in (tilt, tract):
-        slow = mouth.tv_cascade_per_sample(flow, sections, L)
+        slow = tv_cascade_per_sample(flow, sections, L)
         np.testing.assert_allclose(mouth.tv_cascade(flow, sections, L), slow,
                                    atol=1e-10 * np.max(np.abs(slow)))
 
@@ -274,7 +276,7 @@ def test_speech_fades_in_and_out():
 def test_formants_of_all_hillenbrand_male_vowels_within_30_hz():
     targets = {v: hl for v, hl in data.vowel_targets("male", f0=120.0).items() if v != "a"}
     assert len(targets) == 12
-    rows = mouth.formant_validation(targets)
+    rows = formant_validation(targets)
     assert len(rows) == 36
     errors = {(r["vowel"], r["formant"]): r["error"] for r in rows}
     bad = {key: round(err, 1) for key, err in errors.items() if not abs(err) <= 30.0}
@@ -369,7 +371,7 @@ def test_plot_helpers_draw_and_return_their_artists():
                                    atol=30.0)
         pulse = plots.plot_glottal_pulse(0.6, ax=axes[2])
         assert len(pulse["closure"]) == 2
-        rows = mouth.formant_validation(targets, duration=0.3)
+        rows = formant_validation(targets, duration=0.3)
         plane = plots.plot_vowel_plane(targets, ax=axes[3], sds=data.vowel_sds(), measured=rows)
         assert len(plane["labels"]) == 2 and len(plane["ellipses"]) == 2 and len(plane["links"]) == 2
         assert axes[3].xaxis_inverted() and axes[3].yaxis_inverted()

@@ -5,10 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from amd.results.table1 import LEARNERS, TABLE1_LEARNERS, Task, make_learner, run_cells
-from amd.algorithms.peers import (ConfirmedES, ConfirmedESConfig, ESConfig, OnePlusOneES, RankedCMA,
-                       RankedCMAConfig, compare_learners, insertion_comparisons,
-                       linquad_from_cube, linquad_into_cube)
+from amd.algorithms.registry import LEARNERS, TABLE1_LEARNERS, make_learner
+
+from amd.core.task import Task
+
+from amd.results.table1 import run_cells
+from amd.algorithms.peers import (ConfirmedES, ConfirmedESConfig, ESConfig, OnePlusOneES, RankedCMA, RankedCMAConfig, insertion_comparisons, linquad_from_cube, linquad_into_cube)
+from amd.results.beyond import compare_learners
 
 
 def _centered_es(cls=OnePlusOneES, config=None, dim=3, sigma0=1e-3):

@@ -5,7 +5,8 @@ import pytest
 
 from amd.data import paper_table1
 from amd.core.dudc import DUDCConfig
-from amd.results.table1 import Task, table1
+from amd.core.task import Task
+from amd.results.table1 import table1
 from amd.results.sensitivity import (MATTERS_CAPPED, MATTERS_CELLS, VARIATIONS, Variation, choice_effects,
                              score_variation, sensitivity, variation_config)
 

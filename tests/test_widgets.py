@@ -1,4 +1,4 @@
-"""The teaching panel: programmatic clicks, one reward per attempt, sound, save/load (amd.teaching.widgets)."""
+"""The teaching panel: programmatic clicks, one reward per attempt, sound, save/load (amd.app.widgets)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 from amd.core.dudc import DUDC
 from amd.core.rewards import Reward
 from amd.teaching.session import Session
-from amd.teaching.widgets import (TeachingPanel, audio_html, give_reward, load_session, play_attempt,
+from amd.app.widgets import (TeachingPanel, audio_html, give_reward, load_session, play_attempt,
                          save_session, status_text)
 
 LABELS = {"Good": Reward.GOOD, "No reward": Reward.NONE, "Bad": Reward.BAD}
@@ -243,9 +243,9 @@ def test_panel_rejects_a_non_session() -> None:
         TeachingPanel(session="a")
 
 
-# -- the app (amd.teaching.app): command line and port handling; the browser test drives the real server --
+# -- the app (amd.app.server): command line and port handling; the browser test drives the real server --
 def test_voila_command_binds_loopback_only() -> None:
-    from amd.teaching.app import APP_NOTEBOOK, voila_command
+    from amd.app.server import APP_NOTEBOOK, voila_command
 
     cmd = voila_command(8899)
     assert cmd[1:4] == ["-m", "voila", str(APP_NOTEBOOK)]
@@ -255,7 +255,7 @@ def test_voila_command_binds_loopback_only() -> None:
 
 @pytest.mark.parametrize("port, exc", [(0, ValueError), (70000, ValueError), ("8866", TypeError)])
 def test_bad_port(port: object, exc: type) -> None:
-    from amd.teaching.app import serve, voila_command
+    from amd.app.server import serve, voila_command
 
     with pytest.raises(exc, match="port"):
         voila_command(port)
@@ -266,7 +266,7 @@ def test_bad_port(port: object, exc: type) -> None:
 def test_wait_for_port_and_busy_port() -> None:
     import socket
 
-    from amd.teaching.app import free_port, serve, wait_for_port
+    from amd.app.server import free_port, serve, wait_for_port
 
     with socket.socket() as server:
         server.bind(("127.0.0.1", 0))

@@ -92,15 +92,12 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.special import ndtr
 
-from amd.results.table1 import Task, trace_run
 from amd.core.learner import BatchedLearner
-from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_int, check_real
 
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "bisector", "side_moments",
-           "answer_probabilities", "expected_variance_reduction", "trace_belief", "ERROR_CEILING"]
+           "answer_probabilities", "expected_variance_reduction", "ERROR_CEILING"]
 
 #: The largest error rate the learner assumes (beyond ½ a wrong answer would be as likely as a
 #: right one on the answered side).
@@ -199,6 +196,8 @@ def side_moments(alpha: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.nda
     """
     alpha = np.asarray(alpha, dtype=float)
     eps = np.asarray(eps, dtype=float)
+    from scipy.special import ndtr  # heavy (0.17 s): loaded by the first update only
+
     cdf = ndtr(alpha)
     pdf = np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI
     evidence = eps + (1.0 - eps) * cdf
@@ -239,6 +238,8 @@ def expected_variance_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, sig
     alpha = (m - c) / np.sqrt(v)
     shift_none, _, _ = side_moments(alpha, eps)
     shift_bad, _, _ = side_moments(-alpha, eps)
+    from scipy.special import ndtr
+
     p_none, p_bad, _ = answer_probabilities(ndtr(alpha), p)
     return sigma_n_sq / v * (p_none * shift_none**2 + p_bad * shift_bad**2)
 
@@ -343,34 +344,3 @@ class GaussianBisection(BatchedLearner):
         self.reference = attempts.copy()
         self.goods += rewards == 1
         self.answers += 1.0
-
-
-def trace_belief(task: Task, seed: int = 0, config: GaussianBisectionConfig | None = None,
-                 steps: int | None = None) -> dict[str, np.ndarray]:
-    """One run of :class:`GaussianBisection` on the synthetic teacher, step by step.
-
-    Parameters
-    ----------
-    task : Task
-        The cell (dimension, target, error rate, ...).
-    seed : int
-        Seed of the target, the learner and the teacher.
-    config : GaussianBisectionConfig, optional
-        The learner's parameters.
-    steps : int, optional
-        Steps to run; default until the first attempt within the goal (or the task's cap).
-
-    Returns
-    -------
-    dict of numpy.ndarray
-        Per step: ``attempt_distance``, ``mean_distance`` (of the belief's mean after the answer),
-        ``spread`` (``√tr Σ`` after the answer), ``error_rate_estimate``, ``true_reward``,
-        ``reward``; scalars ``goal`` and ``start_distance``.
-    """
-    def belief(learner: BatchedLearner, teacher: SyntheticTeacher) -> dict[str, float]:
-        return {"mean_distance": float(teacher.distance(learner.mean)[0]),
-                "spread": float(np.sqrt(np.trace(learner.cov[0]))),
-                "error_rate_estimate": float(learner.error_rate_estimate[0])}
-
-    return trace_run(task, seed, learner=GaussianBisection.name, config=config, steps=steps,
-                     record=belief)

@@ -53,7 +53,6 @@ target after every iteration over the runs. Notebook: ``notebooks/04_dski_cg_hcg
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar, NamedTuple
 
@@ -64,7 +63,6 @@ from amd.algorithms.avq import assign, enclosing_box, pull_towards_centre, top_k
 from amd.algorithms.cg import CGResult, conjugate_gradient
 from amd.algorithms.dski import dski_flat, top_ranked
 from amd.core.emmp import TAU, maturity
-from amd.results.table1 import Task, make_learner, register_learner, start_points, table1, target_points
 from amd.core.learner import BatchedLearner
 from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_array, check_choice, check_int, check_real
@@ -122,8 +120,8 @@ class HCGSConfig:
         smaller).
     box_margin : float
         The reduced box is widened by this fraction of the old width on each side (≥ 0).
-    amnesic_n1, amnesic_n2, amnesic_m, amnesic_c : float
-        The μ(n) schedule of the centres (Eq. 7), checked by :class:`~amd.core.amnesic.AmnesicSchedule`.
+    schedule : AmnesicSchedule
+        The μ(n) schedule of the centres' amnesic averages (Eq. 7).
     """
 
     n_clusters: int = 30
@@ -144,10 +142,7 @@ class HCGSConfig:
     pull_weight: float = 1.0
     keep_top: int = 10
     box_margin: float = 0.1
-    amnesic_n1: float = 20.0
-    amnesic_n2: float = 500.0
-    amnesic_m: float = 1000.0
-    amnesic_c: float = 2.0
+    schedule: AmnesicSchedule = AmnesicSchedule()
 
     def __post_init__(self) -> None:
         check_int("n_clusters", self.n_clusters, low=1)
@@ -169,12 +164,23 @@ class HCGSConfig:
         check_real("pull_weight", self.pull_weight, low=0.0, low_open=True)
         check_int("keep_top", self.keep_top, low=1)
         check_real("box_margin", self.box_margin, low=0.0)
-        _ = self.schedule  # AmnesicSchedule validates n1 < n2, m > 0, c ≥ 0
+        if not isinstance(self.schedule, AmnesicSchedule):
+            raise TypeError(f"schedule must be an AmnesicSchedule, got {type(self.schedule).__name__}")
 
-    @property
-    def schedule(self) -> AmnesicSchedule:
-        """The amnesic schedule of the micro-cluster centres."""
-        return AmnesicSchedule(self.amnesic_n1, self.amnesic_n2, self.amnesic_m, self.amnesic_c)
+    @classmethod
+    def from_dict(cls, fields: dict[str, Any]) -> "HCGSConfig":
+        """Rebuild a config from ``dataclasses.asdict`` output; also reads the flat
+        ``amnesic_n1 … amnesic_c`` fields of session files of format version 1."""
+        fields = dict(fields)
+        flat = {k: fields.pop(f"amnesic_{k}") for k in ("n1", "n2", "m", "c") if f"amnesic_{k}" in fields}
+        schedule = fields.pop("schedule", None)
+        if flat and schedule is not None:
+            raise ValueError("config has both 'schedule' and the flat amnesic_* fields")
+        if isinstance(schedule, dict):
+            schedule = AmnesicSchedule(**schedule)
+        elif flat:
+            schedule = AmnesicSchedule(**flat)
+        return cls(**fields) if schedule is None else cls(schedule=schedule, **fields)
 
 
 def boltzmann_exploration(fill: np.ndarray, t: np.ndarray, temperature: float = 1.0,
@@ -373,171 +379,3 @@ class HCGS(BatchedLearner):
         self.queue[rows] = -1
         self.t[rows] = 0.0
         self.reorganizations[rows] += 1
-
-
-register_learner("hcgs", HCGS, in_table1=False)
-
-
-# -- experiments --------------------------------------------------------------------------------
-
-#: The Fig. 10 task (see the module docstring).
-FIG10_TASK = Task(dim=10, target="random", error_rate=0.0, start="corner")
-#: Documented defaults of :func:`fig10`.
-FIG10_RUNS = 100
-FIG10_ITERATIONS = 2000
-FIG10_COLUMNS = ("nm", "reorganize", "iteration", "mean_distance", "runs")
-STAGNATION_COLUMNS = ("nm", "reorganize", "start_distance", "half_distance", "final_distance",
-                      "late_ratio", "converged_fraction", "runs")
-
-
-def fig10(runs: int | None = None, iterations: int | None = None, seed: int = 0,
-          n_clusters: tuple[int, ...] = (30, 100), reorganize: tuple[bool, ...] = (False, True),
-          config: HCGSConfig | None = None) -> list[dict[str, Any]]:
-    """Fig. 10 [JW03, Sec. 5.6]: HCGS convergence for ``nm = 30`` and ``nm = 100``, without and with
-    reorganisation, on :data:`FIG10_TASK` (see the module docstring).
-
-    Parameters
-    ----------
-    runs : int, optional
-        Runs per curve (default :data:`FIG10_RUNS` = 100).
-    iterations : int, optional
-        Iterations per run (default :data:`FIG10_ITERATIONS` = 2000; the paper's axis is not legible).
-    seed : int
-        Seed; every curve meets the same targets, and the same seed gives the same rows.
-    n_clusters, reorganize : tuples
-        The curves (default the paper's two ``nm`` and reorganisation off/on).
-    config : HCGSConfig, optional
-        Base config; ``n_clusters`` and ``reorganize`` are replaced per curve.
-
-    Returns
-    -------
-    list of dict
-        One row per curve and iteration ``0..iterations`` (0 = the start point) with
-        :data:`FIG10_COLUMNS` (``mean_distance``: mean over runs of the distance of the learner's
-        point to its target after that iteration) and, for the bands, ``sd_distance``,
-        ``q10_distance``, ``q90_distance`` (over runs), plus ``mean_attempt_distance`` (NaN at
-        iteration 0) and ``converged_fraction`` (runs that have had an attempt within the
-        convergence radius).
-    """
-    return [row for nm in n_clusters for reorg in reorganize
-            for row in fig10_curve(nm, reorg, runs, iterations, seed, config).rows]
-
-
-class Fig10Curve(NamedTuple):
-    """One curve of :func:`fig10`: its rows and the learner and teacher after the last iteration."""
-
-    rows: list[dict[str, Any]]
-    learner: HCGS
-    teacher: SyntheticTeacher
-
-
-def fig10_curve(n_clusters: int = 30, reorganize: bool = False, runs: int | None = None,
-                iterations: int | None = None, seed: int = 0,
-                config: HCGSConfig | None = None) -> Fig10Curve:
-    """One curve of :func:`fig10` (same rows), also returning the learner for inspection."""
-    runs = FIG10_RUNS if runs is None else check_int("runs", runs, low=1)
-    iterations = FIG10_ITERATIONS if iterations is None else check_int("iterations", iterations, low=1)
-    seed = check_int("seed", seed, low=0)
-    nm = check_int("n_clusters", n_clusters, low=1)
-    if not isinstance(reorganize, (bool, np.bool_)):
-        raise TypeError("reorganize must be a bool")
-    reorg = bool(reorganize)
-    base = HCGSConfig() if config is None else config
-    task = FIG10_TASK
-    place = np.random.default_rng([seed, task.dim, 1000])  # the same targets for every curve
-    target = target_points(task.target, task.dim, runs, place, task.boundary_placement)
-    start = start_points(task.start, task.dim, runs, place)
-    goal = np.linalg.norm(target - start, axis=1) / task.convergence_factor
-    # The same stream for both settings of ``reorganize`` (and any config) with this nm: paired runs
-    # that only part at the first reorganisation.
-    rng = np.random.default_rng([seed, task.dim, nm])
-    learner = HCGS(task.dim, runs, replace(base, n_clusters=nm, reorganize=reorg), rng, start)
-    teacher = SyntheticTeacher(target, task.error_rate, fallback_radius=goal, rng=rng)
-    rows: list[dict[str, Any]] = []
-    converged = np.zeros(runs, dtype=bool)
-    attempt_distance = np.full(runs, np.nan)
-    for it in range(iterations + 1):
-        if it:
-            point = learner.point
-            attempt = learner.propose()
-            learner.learn(teacher(point, attempt, None))
-            attempt_distance = teacher.distance(attempt)
-            converged |= attempt_distance <= goal
-        dist = teacher.distance(learner.point)
-        q10, q90 = np.quantile(dist, (0.1, 0.9))
-        rows.append({"nm": nm, "reorganize": reorg, "iteration": it,
-                     "mean_distance": float(dist.mean()), "runs": runs,
-                     "sd_distance": float(dist.std()), "q10_distance": float(q10),
-                     "q90_distance": float(q90),
-                     "mean_attempt_distance": float(attempt_distance.mean()),
-                     "converged_fraction": float(converged.mean())})
-    return Fig10Curve(rows, learner, teacher)
-
-
-def stagnation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Summarise :func:`fig10` rows per curve: the distance at the start, half-way and at the end.
-
-    ``late_ratio = final_distance / half_distance`` measures the stagnation: 1 means no progress in
-    the second half of the run, smaller means the curve is still going down.
-    """
-    out = []
-    for nm, reorg in sorted({(r["nm"], r["reorganize"]) for r in rows}):
-        curve = {r["iteration"]: r for r in rows if r["nm"] == nm and r["reorganize"] == reorg}
-        last = max(curve)
-        half, final = curve[last // 2], curve[last]
-        out.append({"nm": nm, "reorganize": reorg, "start_distance": curve[min(curve)]["mean_distance"],
-                    "half_distance": half["mean_distance"], "final_distance": final["mean_distance"],
-                    "late_ratio": final["mean_distance"] / half["mean_distance"],
-                    "converged_fraction": final["converged_fraction"], "runs": final["runs"]})
-    return out
-
-
-COMPARE_COLUMNS = ("learner", "dim", "target", "runs", "cap", "mean_steps", "median_steps", "capped")
-
-
-def compare_with_dudc(dims: tuple[int, ...] = (2, 5, 10), runs: int = 100, cap: int = 10_000,
-                      seed: int = 0, targets: tuple[str, ...] = ("center", "boundary", "random"),
-                      config: HCGSConfig | None = None) -> list[dict[str, Any]]:
-    """Steps to converge of DUDC and HCGS on the same Table 1 tasks (error-free rewards).
-
-    Both learners meet the same targets (:func:`amd.results.table1.table1` with the same seed); a run
-    still going at ``cap`` is counted at the cap and reported in ``capped``.
-    """
-    rows = []
-    for name, cfg in (("dudc", None), ("hcgs", config)):
-        for row in table1(runs=runs, seed=seed, learner=name, dims=dims, error_rates=(0.0,),
-                          targets=targets, config=cfg, cap=cap):
-            rows.append({**row, "cap": cap})
-    return rows
-
-
-def cost_per_step(learner: str, dim: int, runs: int = 1, steps: int = 200, seed: int = 0,
-                  config: Any = None, warmup: int = 10) -> float:
-    """Wall-clock cost of one learner iteration (``propose`` + ``learn``) in µs per run.
-
-    The learner runs ``warmup`` untimed and then ``steps`` timed iterations of the Table 1 *center*
-    task from the corner; only its own calls are timed (not the teacher's). With ``runs > 1`` the
-    batch cost is divided by ``runs``.
-    """
-    dim = check_int("dim", dim, low=1)
-    runs = check_int("runs", runs, low=1)
-    steps = check_int("steps", steps, low=1)
-    warmup = check_int("warmup", warmup, low=0)
-    rng = np.random.default_rng([seed, dim])
-    target = np.full((runs, dim), 0.5)
-    start = np.zeros((runs, dim))
-    goal = np.linalg.norm(target - start, axis=1) / 20.0
-    lrn = make_learner(learner, dim, runs, rng, start, config)
-    teacher = SyntheticTeacher(target, fallback_radius=goal, rng=rng)
-    spent = 0.0
-    for i in range(warmup + steps):
-        point, step = lrn.point, lrn.step_length
-        t0 = time.perf_counter()
-        attempt = lrn.propose()
-        t1 = time.perf_counter()
-        reward = teacher(point, attempt, step)
-        t2 = time.perf_counter()
-        lrn.learn(reward)
-        if i >= warmup:
-            spent += (t1 - t0) + (time.perf_counter() - t2)
-    return 1e6 * spent / (steps * runs)

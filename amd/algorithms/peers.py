@@ -40,9 +40,7 @@ CMA-ES by rankings (``"cma"``)
     comparison is one step here.
 
 Every peer is batched over runs (the ES variants entirely in numpy; CMA-ES keeps one pycma
-object per run and sorts all runs' generations in lock step). This module also registers our own
-learner, :class:`amd.algorithms.bisection.GaussianBisection`, as ``"bisect"`` (after the peers).
-Notebook: ``notebooks/08_beyond_table1.ipynb``.
+object per run and sorts all runs' generations in lock step). Chapter 8, *Beyond Table 1*.
 
 References
 ----------
@@ -54,18 +52,16 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Any, ClassVar, Iterable
+from typing import Any, ClassVar
 
 import numpy as np
 
-from amd.algorithms.bisection import GaussianBisection
-from amd.results.table1 import TARGETS, TABLE1_LEARNERS, Task, register_learner, run_cells
 from amd.core.learner import BatchedLearner, rng_from_state
 from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["ESConfig", "ConfirmedESConfig", "OnePlusOneES", "ConfirmedES", "RankedCMAConfig",
            "RankedCMA", "insertion_comparisons", "linquad_into_cube", "linquad_from_cube",
-           "CMA_BOUNDARIES", "compare_learners", "COMPARISON_COLUMNS", "SECONDS_PER_REWARD"]
+           "CMA_BOUNDARIES"]
 
 #: Numerical guard on the mutation strength of the ES variants (σ stays a finite positive number).
 SIGMA_RANGE = (1e-12, 1e6)
@@ -452,67 +448,3 @@ class RankedCMA(BatchedLearner):
             if not np.allclose(pending, np.asarray(state["_pending"])):
                 raise ValueError("state field '_pending' does not match the replayed history")
         return obj
-
-
-# ---------------------------------------------------------------------------------------------
-# Table 1 for every learner, with confidence intervals and the teacher's time
-# ---------------------------------------------------------------------------------------------
-#: The paper's teacher answers once per tick of 1 s [JW03, Sec. 5].
-SECONDS_PER_REWARD = 1.0
-#: Columns of :func:`compare_learners`.
-COMPARISON_COLUMNS = ("learner", "dim", "error_rate", "target", "runs", "mean_steps", "ci_low",
-                      "ci_high", "median_steps", "capped", "teacher_minutes", "paper_mean_steps")
-
-
-def compare_learners(learners: Iterable[str] | None = None, runs: int = 100, seed: int = 0,
-                     dims: Iterable[int] = (2, 5, 10), error_rates: Iterable[float] = (0.0, 0.25),
-                     targets: Iterable[str] = TARGETS, **task_options: Any) -> list[dict[str, Any]]:
-    """Table 1 [JW03, Sec. 5.5] for several learners on the same teacher, targets and step cap.
-
-    Parameters
-    ----------
-    learners : iterable of str, optional
-        Registered learner names; default every learner of ``--learner all``.
-    runs, seed, dims, error_rates, targets, **task_options
-        As in :func:`amd.results.table1.table1` (every learner meets the same targets).
-
-    Returns
-    -------
-    list of dict
-        One row per learner and cell, keys :data:`COMPARISON_COLUMNS`: the mean steps with its 95 %
-        confidence interval (Student t over the runs; capped runs count at the cap), the median, the
-        capped runs, the teacher's time ``mean_steps · 1 s`` in minutes and the paper's mean.
-    """
-    from scipy import stats
-
-    from amd.data import paper_table1
-
-    paper = paper_table1()
-    names = list(TABLE1_LEARNERS) if learners is None else list(learners)
-    check_int("runs", runs, low=1)
-    t_quantile = float(stats.t.ppf(0.975, runs - 1)) if runs > 1 else float("nan")
-    rows = []
-    for name in names:
-        for dim in dims:
-            tasks = [Task(dim=dim, target=tg, error_rate=float(p), **task_options)
-                     for p in error_rates for tg in targets]
-            for task, res in zip(tasks, run_cells(name, tasks, runs, seed)):
-                steps = res.steps.astype(float)
-                mean = float(steps.mean())
-                half = (t_quantile * float(steps.std(ddof=1)) / float(np.sqrt(runs)) if runs > 1
-                        else float("nan"))
-                rows.append({
-                    "learner": name, "dim": dim, "error_rate": task.error_rate,
-                    "target": task.target, "runs": runs, "mean_steps": mean,
-                    "ci_low": mean - half, "ci_high": mean + half,
-                    "median_steps": float(np.median(steps)), "capped": int(res.capped.sum()),
-                    "teacher_minutes": mean * SECONDS_PER_REWARD / 60.0,
-                    "paper_mean_steps": paper.get((dim, task.error_rate, task.target), np.nan),
-                })
-    return rows
-
-
-register_learner("es", OnePlusOneES)
-register_learner("es-confirm", ConfirmedES)
-register_learner("cma", RankedCMA)
-register_learner("bisect", GaussianBisection)

@@ -97,10 +97,19 @@ class BatchedLearner:
             raise ValueError(f"rewards must have shape ({self.runs},), got {r.shape}")
         if r.dtype.kind == "f" and not np.all(np.isfinite(r)):
             raise ValueError("rewards must be finite: one of -1, 0, 1")
-        if not np.all(np.isin(r, (-1, 0, 1))):
+        valid = ((r >= -1) & (r <= 1)).all() if r.dtype.kind in "iu" else np.isin(r, (-1, 0, 1)).all()
+        if not valid:
             raise ValueError("rewards must each be one of -1 (Bad), 0 (No reward), 1 (Good)")
+        self.apply(r.astype(np.int64))
+
+    def apply(self, rewards: np.ndarray) -> None:
+        """:meth:`learn` for rewards already known to be valid: int64 of shape ``(runs,)`` in
+        ``{-1, 0, 1}`` (the run loop's teachers produce nothing else)."""
+        if self._pending is None:
+            raise RuntimeError("learn() called without a pending attempt: call propose() first "
+                               "(one reward per attempt)")
         attempts, self._pending = self._pending, None
-        self._learn(attempts, r.astype(np.int64))
+        self._learn(attempts, rewards)
 
     @property
     def pending(self) -> np.ndarray | None:
@@ -169,7 +178,11 @@ class BatchedLearner:
         name = str(np.asarray(state["learner"]))
         if name != cls.name:
             raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
-        return cls.config_class(**json.loads(str(np.asarray(state["config"]))))
+        fields = json.loads(str(np.asarray(state["config"])))
+        if not isinstance(fields, dict):
+            raise ValueError("state field 'config' must be a JSON object")
+        from_dict = getattr(cls.config_class, "from_dict", None)
+        return from_dict(fields) if from_dict is not None else cls.config_class(**fields)
 
     # -- hooks ----------------------------------------------------------------------------------
     def _propose(self) -> np.ndarray:

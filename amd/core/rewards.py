@@ -5,8 +5,8 @@ within a predetermined bound of the target, so the step size may shrink); **Bad*
 are *relative* to the previous attempt (worse; unchanged or better but not yet within the bound).
 Numerically they are ``+1 / 0 / −1`` in Eq. 1.
 
-The error model (``NOTES §3``, adopted for Table 1): with probability ``p`` the true reward is replaced
-by one of the other two, chosen uniformly. Notebook: ``notebooks/02_reversible_step_size_table1.ipynb``.
+The error model (adopted for Table 1, Chapter 2): with probability ``p`` the true reward is replaced
+by one of the other two, chosen uniformly. Chapter 2, *Reversible step size and Table 1*.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from amd.core.validation import check_choice, check_real
+from amd.core.validation import check_choice
 
-__all__ = ["Reward", "REWARD_LABELS", "parse_reward", "corrupt_rewards", "ERROR_MODELS"]
+__all__ = ["Reward", "REWARD_LABELS", "parse_reward", "corrupt_rewards", "flip_rewards", "ERROR_MODELS"]
 
 
 class Reward(enum.IntEnum):
@@ -99,7 +99,11 @@ def corrupt_rewards(rewards: np.ndarray, error_rate: float | np.ndarray, rng: np
     p = np.asarray(error_rate, dtype=float)
     if np.any(~np.isfinite(p)) or np.any(p < 0) or np.any(p > 1):
         raise ValueError("error_rate must be in [0, 1]")
-    rewards = np.asarray(rewards, dtype=np.int64)
+    return flip_rewards(np.asarray(rewards, dtype=np.int64), p, rng, model)
+
+
+def flip_rewards(rewards: np.ndarray, p: np.ndarray, rng: np.random.Generator, model: str) -> np.ndarray:
+    """:func:`corrupt_rewards` on arguments already checked (int64 rewards, ``p`` in [0, 1])."""
     wrong = rng.random(rewards.shape) < p
     shift = rng.integers(1, 3, size=rewards.shape)
     if model == "uniform":
@@ -107,8 +111,3 @@ def corrupt_rewards(rewards: np.ndarray, error_rate: float | np.ndarray, rng: np
     else:
         flipped = np.where(rewards == 1, 1, -1 - rewards)
     return np.where(wrong, flipped, rewards)
-
-
-def check_error_rate(error_rate: float) -> float:
-    """Validate an error rate ``p ∈ [0, 1]``."""
-    return check_real("error_rate", error_rate, low=0.0, high=1.0)

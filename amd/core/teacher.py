@@ -1,30 +1,31 @@
-"""Synthetic teachers: rewards computed from the distance to a target [JW03, Sec. 3.4, 5.5].
+"""Distance-based teachers: rewards from how far an attempt is from what is wanted [JW03, Sec. 3.4, 5.5].
 
-The paper's synthetic teacher (ST) "has access to the internal parameters" and rewards by the
-Euclidean distance to the target, never altering the parameters itself. Rewards follow Sec. 3.4:
+Every teacher of the book judges by a distance :math:`\\delta` to its target, measured in its own
+space (the HL cube for the paper's synthetic teacher, the ear for the acoustic one). With the
+learner's reference point :math:`p`, the attempt :math:`x` and the Good radius :math:`\\rho`
+(:math:`\\beta d` for a learner with step length :math:`d`, else a fixed ``fallback_radius``):
 
-* **Good** (absolute): the attempt lies within ``β · step_length`` of the target — "close enough for
-  this step size" (``β = 1`` adopted, NOTES §3). A learner without a step length gets Good within the
-  convergence radius (``fallback_radius``).
-* **Bad** (relative): the attempt is not closer to the target than the learner's current point
-  (``≥``; with ``not_better_is_bad=False`` only strictly farther is Bad).
-* **No reward**: otherwise (closer, but not within the bound).
+.. math::
 
-With ``error_rate = p`` the reward is replaced, with probability ``p``, by one of the other two
-(:func:`amd.core.rewards.corrupt_rewards`). Everything is batched over runs. Notebook:
-``notebooks/02_reversible_step_size_table1.ipynb``.
+    r(x) = \\begin{cases} +1\\ \\text{(Good)} & \\delta(x) \\le \\rho \\\\
+                           -1\\ \\text{(Bad)} & \\delta(x) \\ge \\delta(p) \\\\
+                           0\\ \\text{(No reward)} & \\text{otherwise,} \\end{cases}
+
+then with probability ``error_rate`` the answer is replaced by a wrong one
+(:func:`amd.core.rewards.corrupt_rewards`). :class:`DistanceTeacher` holds these rules once;
+a teacher only defines its distance. Everything is batched over runs. Chapter 2.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from amd.core.rewards import ERROR_MODELS, corrupt_rewards
+from amd.core.rewards import ERROR_MODELS, flip_rewards
 from amd.core.validation import check_array, check_choice, check_real
 
-__all__ = ["SyntheticTeacher", "rewards_from_distances"]
+__all__ = ["DistanceTeacher", "SyntheticTeacher", "Judgement", "rewards_from_distances"]
 
 
 def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: np.ndarray,
@@ -33,24 +34,31 @@ def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: n
 
     Good (+1) when the attempt is within ``radius`` (absolute); otherwise Bad (−1) when it is not
     closer than the current point (``≥``, or ``>`` with ``not_better_is_bad=False``); otherwise No
-    reward (0). Shared by the synthetic (HL-space) and the acoustic teacher.
+    reward (0).
     """
     good = d_attempt <= radius
     worse = d_attempt >= d_point if not_better_is_bad else d_attempt > d_point
     return np.where(good, 1, np.where(worse, -1, 0)).astype(np.int64)
 
 
-class SyntheticTeacher:
-    """Distance-based teacher with the reward-error model, batched over runs.
+class Judgement(NamedTuple):
+    """A teacher's answer to one batch of attempts, with the distances it was computed from."""
+
+    true_reward: np.ndarray
+    reward: np.ndarray
+    attempt_distance: np.ndarray
+    point_distance: np.ndarray
+
+
+class DistanceTeacher:
+    """The reward rules of Sec. 3.4 and the error model on a distance that subclasses define.
 
     Parameters
     ----------
-    target : array_like
-        Target point(s) in ``[0, 1]^D``, shape ``(D,)`` or ``(runs, D)``.
     error_rate : float or array_like
         Probability ``p ∈ [0, 1]`` of a wrong reward (scalar or one per run).
     beta : float
-        Good bound factor β > 0: Good when the attempt is within ``β·step_length`` of the target.
+        Good bound factor β > 0: Good when the attempt is within ``β·step_length``.
     not_better_is_bad : bool
         If True (adopted) an attempt exactly as far as the current point is Bad, else No reward.
     error_model : {"uniform", "swap_bad_none"}
@@ -59,14 +67,19 @@ class SyntheticTeacher:
         Good radius for learners without a step length (the convergence radius).
     rng : numpy.random.Generator or int, optional
         Source of the reward errors.
+
+    Notes
+    -----
+    Subclasses implement :meth:`_distance` (rows of points → distances, arguments already checked)
+    and may override :meth:`_check_points`.
     """
 
-    def __init__(self, target: Any, error_rate: Any = 0.0, beta: float = 1.0,
-                 not_better_is_bad: bool = True, error_model: str = "uniform",
-                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None) -> None:
-        self.target = np.atleast_2d(check_array("target", target, low=0.0, high=1.0))
-        if self.target.ndim != 2:
-            raise ValueError(f"target must have shape (D,) or (runs, D), got {np.shape(target)}")
+    #: Message when neither a step length nor a fallback radius gives the Good bound.
+    no_radius_message = "the learner has no step length: give the teacher a fallback_radius"
+
+    def __init__(self, error_rate: Any = 0.0, beta: float = 1.0, not_better_is_bad: bool = True,
+                 error_model: str = "uniform", fallback_radius: Any = None,
+                 rng: np.random.Generator | int | None = None) -> None:
         p = check_array("error_rate", error_rate, low=0.0, high=1.0)
         if p.ndim > 1:
             raise ValueError("error_rate must be a scalar or one value per run")
@@ -80,30 +93,44 @@ class SyntheticTeacher:
                                 else check_array("fallback_radius", fallback_radius, low=0.0))
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
 
-    @property
-    def dim(self) -> int:
-        """Dimension of the target."""
-        return int(self.target.shape[1])
+    # -- the distance ----------------------------------------------------------------------------
+    def distance(self, points: Any) -> np.ndarray:
+        """Distance of each row of ``points`` to its run's target, shape ``(runs,)``."""
+        return self._distance(self._check_points(points))
 
-    def distance(self, points: np.ndarray) -> np.ndarray:
-        """Euclidean distance of each row of ``points`` to its run's target."""
-        points = np.asarray(points, dtype=float)
-        if points.ndim != 2 or points.shape[1] != self.dim:
-            raise ValueError(f"points must have shape (runs, {self.dim}), got {points.shape}")
-        return np.linalg.norm(points - self.target, axis=1)
+    def _check_points(self, points: Any) -> np.ndarray:
+        return np.asarray(points, dtype=float)
+
+    def _distance(self, points: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    # -- the rules -------------------------------------------------------------------------------
+    def radius(self, step_length: np.ndarray | None) -> np.ndarray:
+        """The Good radius: ``β · step_length``, or the fallback radius for learners without one."""
+        if step_length is not None:
+            return self.beta * np.asarray(step_length, dtype=float)
+        if self.fallback_radius is not None:
+            return self.fallback_radius
+        raise ValueError(self.no_radius_message)
+
+    def judge(self, point: np.ndarray, attempt: np.ndarray, step_length: np.ndarray | None,
+              point_distance: np.ndarray | None = None) -> Judgement:
+        """True and received rewards of each attempt, and the distances behind them.
+
+        ``point_distance``, when the caller already knows it (the reference point did not change
+        since it was measured), saves measuring the point again.
+        """
+        d_attempt = self._distance(attempt)
+        d_point = self._distance(point) if point_distance is None else point_distance
+        true = rewards_from_distances(d_attempt, d_point, self.radius(step_length), self.not_better_is_bad)
+        return Judgement(true, self.corrupt(true), d_attempt, d_point)
 
     def true_reward(self, point: np.ndarray, attempt: np.ndarray,
                     step_length: np.ndarray | None) -> np.ndarray:
         """The error-free reward of each attempt [JW03, Sec. 3.4] (ints in {-1, 0, 1})."""
         d_attempt = self.distance(attempt)
         d_point = self.distance(point)
-        if step_length is not None:
-            radius = self.beta * np.asarray(step_length, dtype=float)
-        elif self.fallback_radius is not None:
-            radius = self.fallback_radius
-        else:
-            raise ValueError("the learner has no step length: give the teacher a fallback_radius")
-        return rewards_from_distances(d_attempt, d_point, radius, self.not_better_is_bad)
+        return rewards_from_distances(d_attempt, d_point, self.radius(step_length), self.not_better_is_bad)
 
     def __call__(self, point: np.ndarray, attempt: np.ndarray,
                  step_length: np.ndarray | None) -> np.ndarray:
@@ -112,14 +139,54 @@ class SyntheticTeacher:
 
     def corrupt(self, rewards: np.ndarray) -> np.ndarray:
         """Apply this teacher's error model to true rewards."""
-        return corrupt_rewards(rewards, self.error_rate, self.rng, self.error_model)
+        return flip_rewards(np.asarray(rewards, dtype=np.int64), self.error_rate, self.rng, self.error_model)
 
     def keep(self, mask: np.ndarray) -> None:
-        """Keep only the runs where ``mask`` is true (mirrors :meth:`BatchedLearner.keep`)."""
+        """Keep only the runs where ``mask`` is true (mirrors ``BatchedLearner.keep``)."""
         mask = np.asarray(mask, dtype=bool)
-        if self.target.shape[0] > 1:
-            self.target = self.target[mask]
         if self.error_rate.ndim == 1:
             self.error_rate = self.error_rate[mask]
         if self.fallback_radius is not None and self.fallback_radius.ndim == 1:
             self.fallback_radius = self.fallback_radius[mask]
+
+
+class SyntheticTeacher(DistanceTeacher):
+    """The paper's synthetic teacher: Euclidean distance to a target in the cube [JW03, Sec. 5.5].
+
+    It "has access to the internal parameters" of the learner, which no person has.
+
+    Parameters
+    ----------
+    target : array_like
+        Target point(s) in ``[0, 1]^D``, shape ``(D,)`` or ``(runs, D)``.
+    error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng :
+        As in :class:`DistanceTeacher`.
+    """
+
+    def __init__(self, target: Any, error_rate: Any = 0.0, beta: float = 1.0,
+                 not_better_is_bad: bool = True, error_model: str = "uniform",
+                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None) -> None:
+        self.target = np.atleast_2d(check_array("target", target, low=0.0, high=1.0))
+        if self.target.ndim != 2:
+            raise ValueError(f"target must have shape (D,) or (runs, D), got {np.shape(target)}")
+        super().__init__(error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng)
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the target."""
+        return int(self.target.shape[1])
+
+    def _check_points(self, points: Any) -> np.ndarray:
+        points = np.asarray(points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != self.dim:
+            raise ValueError(f"points must have shape (runs, {self.dim}), got {points.shape}")
+        return points
+
+    def _distance(self, points: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(points - self.target, axis=1)
+
+    def keep(self, mask: np.ndarray) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        if self.target.shape[0] > 1:
+            self.target = self.target[mask]
+        super().keep(mask)

@@ -1,93 +1,41 @@
-r"""Associative memory for contexts: IHDR and a brute-force baseline [JW03, Sec. 5.4].
+r"""IHDR, incremental hierarchical discriminant regression: the memory of contexts [JW03, Sec. 5.4].
 
-The brain stores every context (a vector of hundreds of dimensions: cepstra of the recent sound
-plus the mouth's own parameters) and retrieves, for a new context, the *state* it resembles
-[JW03, Sec. 2, 5.4]. The paper uses IHDR, *Incremental Hierarchical Discriminant Regression*
-(Hwang & Weng 2000; Weng & Hwang 2007), a tree grown one sample at a time and searched coarse to
-fine. Only the abstracts of the IHDR papers could be consulted, so the mechanics below are rebuilt;
-every choice the sources leave open is a named parameter of :class:`IHDR`.
+Chapter 5, *IHDR memory*. :class:`IHDR` stores ``(x, y)`` pairs one at a time in a tree
+(Hwang & Weng 2000; Weng & Hwang 2007) and retrieves, for a new context, the stored prototype it
+resembles. The mechanics are rebuilt from the abstracts of those papers; every choice they leave
+open is a parameter of :class:`IHDR`. The equations of a node and the tree's parts are in
+:mod:`amd.memory.tree`.
 
-**Internal node** (double clustering). A node keeps up to ``q`` *y-clusters* (output space) and,
-paired with them, ``q`` *x-clusters* (input space). The y-clusters give every sample a *virtual
-label* (its nearest y-cluster; the nearest portion ``p`` of them is pulled towards it); the
-x-cluster with that label absorbs the sample. Means and covariances are amnesic averages
-[JW03, Eq. 6-7] (:mod:`amd.core.amnesic`) in the Welford form
+An internal node pairs up to ``q`` y-clusters (virtual labels) with ``q`` x-clusters, whose means
+and covariances (these in the node's MDF subspace, ``z = M(x − c̄)``) are amnesic averages
+[JW03, Eq. 6-7]
 
 .. math::
 
     w = \frac{1+\mu(t)}{t},\quad \bar x_t = \bar x_{t-1} + w\,\delta,\quad
-    \Gamma_t = (1-w)\,(\Gamma_{t-1} + w\,\delta\delta^\top),\quad \delta = x_t - \bar x_{t-1},
+    \Gamma_t = (1-w)\,(\Gamma_{t-1} + w\,\delta\delta^\top),\quad \delta = x_t - \bar x_{t-1}.
 
-which equals the batch mean and (``1/t``) covariance when μ ≡ 0. The *most discriminating feature*
-(MDF) subspace is spanned by the centred x-cluster means ``x̄_i − c̄`` (``c̄`` their unweighted
-mean), orthonormalised by Gram-Schmidt in decreasing order of cluster count with the smallest
-cluster's (linearly dependent) vector left out: ``D ≤ q − 1`` dimensions that contain every
-linear-discriminant direction of the virtual classes, without any ``d × d`` eigenproblem.
-Covariances ``Γ_i`` are kept in that subspace (``D × D``); when the basis moves from ``M`` to ``M'``
-they are carried along as ``Γ ← RΓRᵀ`` with ``R = M'Mᵀ``.
-
-**SDNLL** (sample-size dependent negative log-likelihood). With ``z = M(x − c̄)``,
+A sample goes down to the child of the x-cluster with the smallest SDNLL
 
 .. math::
 
     L_i(x) = \tfrac12 (z-\bar z_i)^\top W_i^{-1}(z-\bar z_i) + \tfrac12\ln|W_i|,\qquad
     W_i = w_e\,\rho^2 I + w_m S_w + w_g\,\Gamma_i,
 
-where ``S_w = Σ n_i Γ_i / Σ n_i`` is the pooled within-cluster scatter, ``ρ² = tr S_w / D`` and the
-weights ``w_* = b_* / (b_e + b_m + b_g)`` are the numbers of samples per parameter of each estimate:
-``b_e = min((n−1)(q−1), n_s)``, ``b_m = min(max(2(n−q)/q, 0), n_s)`` and, per cluster,
-``b_g = max(2(n_i − 1)/q, 0)`` (``= 2(n−q)/q²`` for balanced clusters). Few samples: Euclidean; more:
-pooled Mahalanobis; many: each cluster's own Gaussian (:func:`sdnll_weights`). Samples are routed
-to the child of the x-cluster with the smallest ``L_i``.
-
-**Leaves** hold at most ``leaf_capacity`` *micro-clusters* (prototypes: x-mean, y-mean, count). A
-sample becomes a new micro-cluster unless it lies within ``delta_x`` of the nearest one or the leaf
-is full; then it is merged into it by amnesic average. A leaf that has received ``n`` samples
-*splits* into an internal node with up to ``q`` leaf children as soon as
-``2(n − q)/q² > split_threshold`` (:func:`split_due`; the NSPP rule of Weng & Hwang 2007 as quoted
-in the IHDRLib thesis): the micro-clusters' outputs are clustered into ``q`` virtual labels by
-weighted k-means (deterministic farthest-point start; if the outputs do not separate, the inputs
-are clustered instead), the node's statistics are built from the labelled micro-clusters, and each
-micro-cluster is handed down by the same SDNLL routing that later samples follow. Leaves at
-``max_depth`` never split, so the memory holds at most ``leaf_capacity · q**max_depth`` prototypes.
-
-**Stable routing** (``freeze_depth=0``). A node is built at its split from the
-micro-clusters of the leaf it replaces and is *frozen* from then on: its routing never changes
-again. A frozen node routes updates exactly as retrieval does (children with no micro-cluster are
-skipped), and a micro-cluster whose mean moves when a sample is merged into it is moved to the
-leaf its new mean routes to. Together with the split handing every micro-cluster down by the new
-node's routing, this keeps an invariant: *every prototype lies in the leaf that greedy retrieval
-of its own x-mean reaches*, after any number of later updates and splits (unless that leaf is
-full). Retrieval of a stored prototype's mean therefore returns that prototype, the property the
-brain needs of a state. With ``freeze_depth ≥ 1`` (default 2) a node keeps learning,
-incrementally (double clustering, amnesic statistics, SDNLL weights that follow its count), until a
-leaf ``freeze_depth`` levels below it splits: its routing keeps moving after samples were stored
-under it, so an older context may reach a neighbouring leaf and retrieve a neighbouring prototype.
-That buys accuracy (the root, learning from the whole stream, finds the relevant directions
-better) at the price of unstable ids; the notebook measures both.
-
-**Retrieval** is a coarse-to-fine beam search: every candidate node scores its children by the
-within-node posterior ``softmax(−L_i)``; path scores (sums of log posteriors) keep the ``k`` best
-candidates per level until all are leaves. The answer comes from the best-scoring leaf: its
-micro-clusters are compared by the distance the tree has learnt, the sum over the internal nodes
-``a`` on the path of the pooled-SDNLL Mahalanobis distances in their MDF subspaces,
+with ``S_w = Σ n_i Γ_i / Σ n_i``, ``ρ² = tr S_w / D`` and the weights of
+:func:`~amd.memory.tree.sdnll_weights`. Retrieval is a beam search on the path sums of
+``log softmax(−L_i)``; the reached leaf compares its micro-clusters by the path metric over the
+internal nodes ``a`` above it (``leaf_metric="path"``)
 
 .. math::
 
     \Delta^2(x, \bar x_j) = \sum_a \lVert \bar W_a^{-1/2} M_a (x - \bar x_j) \rVert^2,\qquad
-    \bar W_a = w_e\rho^2 I + (w_m + w_g) S_w,
+    \bar W_a = w_e\rho^2 I + (w_m + w_g) S_w .
 
-because raw Euclidean distance over hundreds of irrelevant dimensions would undo what the tree
-learnt (the root leaf, before any split, uses Euclidean distance). The nearest micro-cluster is the
-retrieved prototype; the output is its y-mean (or the mean over the ``leaf_neighbors`` nearest).
-Cost per query: ``O(depth · k · q · D · d)`` for the descent plus one leaf of at most
-``leaf_capacity`` prototypes: logarithmic in the number stored.
-
-Prototype ids are integers handed out in creation order; a micro-cluster keeps its id when samples
-are merged into it, when its leaf splits and when it moves to another leaf, so the id can serve as
-the brain's discrete state.
-
-Notebook: ``notebooks/05_memory_ihdr.ipynb``.
+**Stable routing** (``freeze_depth=0``). A node frozen when it is built routes updates exactly as
+retrieval does, and a micro-cluster whose mean moves follows it to the leaf the mean now reaches:
+every prototype stays in the leaf that greedy retrieval of its own x-mean reaches (unless that leaf
+is full), so retrieving a stored prototype's mean returns its id.
 
 References
 ----------
@@ -99,25 +47,18 @@ Weng & Hwang (2007), Incremental hierarchical discriminant regression, IEEE TNN 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from amd.core.amnesic import AmnesicSchedule
 from amd.core.validation import check_array, check_choice, check_int, check_real
+from amd.memory.tree import _Leaf, _Node, _weighted_kmeans, gram_schmidt, sdnll_weights, split_due
 
-__all__ = ["IHDR", "BruteForceMemory", "EmptyMemoryError", "sdnll_weights", "gram_schmidt",
-           "split_due", "subspace_capture", "relevant_regression", "stream", "predict",
-           "quality_by_dimension", "growth_trace", "retrieval_timing", "capture_by_node",
-           "QUALITY_COLUMNS",
-           "GROWTH_COLUMNS", "TIMING_COLUMNS", "LEAF_METRICS"]
+__all__ = ["IHDR", "EmptyMemoryError", "LEAF_METRICS"]
 
 #: How a leaf compares its micro-clusters, see :class:`IHDR`.
 LEAF_METRICS = ("path", "euclidean")
-
-#: Relative tolerance under which a Gram-Schmidt residual counts as linearly dependent.
-_RANK_TOL = 1e-10
 
 
 class EmptyMemoryError(RuntimeError, ValueError):
@@ -126,111 +67,6 @@ class EmptyMemoryError(RuntimeError, ValueError):
     A :class:`RuntimeError` (a call out of order, the project's convention) that is also a
     :class:`ValueError`, so either ``except`` clause catches it.
     """
-
-
-# ----------------------------------------------------------------------------------------------
-# Equations as free functions (tested one by one)
-# ----------------------------------------------------------------------------------------------
-
-def sdnll_weights(n: float, q: int, n_s: float,
-                  cluster_counts: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Weights of the Euclidean, pooled-Mahalanobis and Gaussian terms of the SDNLL.
-
-    .. math::
-
-        b_e = \\min\\{(n-1)(q-1), n_s\\},\\quad b_m = \\min\\{\\max\\{2(n-q)/q, 0\\}, n_s\\},\\quad
-        b_g = \\max\\{2(n_i - 1)/q, 0\\},\\quad w_* = b_* / (b_e + b_m + b_g).
-
-    Parameters
-    ----------
-    n : float
-        Samples seen by the node, ≥ 1.
-    q : int
-        Maximum number of clusters of the node, ≥ 2.
-    n_s : float
-        Cap on the samples-per-parameter of the Euclidean and pooled terms, > 0.
-    cluster_counts : array_like, optional
-        Per-cluster sample counts ``n_i``. Without them the balanced value ``n_i = n/q`` is used,
-        i.e. ``b_g = 2(n − q)/q²``.
-
-    Returns
-    -------
-    (w_e, w_m, w_g) : tuple of numpy.ndarray
-        One weight per cluster (shape of ``cluster_counts``, or scalars); they sum to 1.
-    """
-    n = check_real("n", n, low=1.0)
-    q = check_int("q", q, low=2)
-    n_s = check_real("n_s", n_s, low=0.0, low_open=True)
-    counts = (np.asarray(n / q, dtype=float) if cluster_counts is None
-              else np.asarray(cluster_counts, dtype=float))
-    b_e = min((n - 1.0) * (q - 1.0), n_s)
-    b_m = min(max(2.0 * (n - q) / q, 0.0), n_s)
-    b_g = np.maximum(2.0 * (counts - 1.0) / q, 0.0)
-    total = b_e + b_m + b_g
-    if np.any(total <= 0.0):  # a single sample: only the Euclidean term is defined
-        b_e_arr = np.where(total > 0.0, b_e, 1.0)
-        total = np.where(total > 0.0, total, 1.0)
-    else:
-        b_e_arr = np.full_like(b_g, b_e)
-    return b_e_arr / total, np.full_like(b_g, b_m) / total, b_g / total
-
-
-def gram_schmidt(vectors: ArrayLike, tol: float = _RANK_TOL) -> np.ndarray:
-    """Orthonormal basis (rows) of the span of ``vectors`` by modified Gram-Schmidt.
-
-    Vectors are taken in the given order; one whose residual norm is below ``tol`` times its own
-    norm (or zero) is dropped as dependent, so the result has at most ``len(vectors)`` rows.
-
-    Parameters
-    ----------
-    vectors : array_like, shape (m, d)
-        The vectors, one per row.
-    tol : float
-        Relative dependence tolerance.
-
-    Returns
-    -------
-    numpy.ndarray, shape (r, d)
-        Orthonormal rows, ``r ≤ min(m, d)``.
-    """
-    vectors = np.asarray(vectors, dtype=float)
-    basis: list[np.ndarray] = []
-    for v in vectors:
-        norm0 = math.sqrt(float(v @ v))
-        if norm0 == 0.0:
-            continue
-        r = v.copy()
-        for _ in range(2):  # re-orthogonalise once: keeps the basis orthonormal to rounding error
-            for b in basis:
-                r -= (b @ r) * b
-        norm = math.sqrt(float(r @ r))
-        if norm > tol * norm0:
-            basis.append(r / norm)
-    if not basis:
-        return np.zeros((0, vectors.shape[1]))
-    return np.array(basis)
-
-
-def split_due(n: int, q: int, split_threshold: float) -> bool:
-    """The leaf-split rule: ``2(n − q)/q² > split_threshold`` (samples per parameter of a cluster's
-    Gaussian in a ``q − 1``-dimensional subspace exceed the threshold)."""
-    return 2.0 * (n - q) / (q * q) > split_threshold
-
-
-def subspace_capture(basis: ArrayLike, directions: ArrayLike) -> float:
-    """Fraction of the span of ``directions`` that lies inside the span of ``basis``.
-
-    ``‖B Uᵀ‖_F² / r`` with ``B`` the orthonormal basis rows and ``U`` an orthonormal basis (``r``
-    rows) of the directions: 1 when the subspace contains them all, ``D/d`` on average for a random
-    ``D``-dimensional subspace of ``R^d``.
-    """
-    basis = np.atleast_2d(np.asarray(basis, dtype=float))
-    u = gram_schmidt(np.atleast_2d(np.asarray(directions, dtype=float)))
-    if u.shape[0] == 0:
-        raise ValueError("directions must contain at least one non-zero vector")
-    if basis.size == 0:
-        return 0.0
-    return float(np.sum((basis @ u.T) ** 2) / u.shape[0])
 
 
 def _check_pair(x: ArrayLike, y: ArrayLike, input_dim: int, output_dim: int
@@ -248,171 +84,13 @@ def _check_not_empty(size: int) -> None:
                                "retrieving")
 
 
-def _weighted_kmeans(points: np.ndarray, weights: np.ndarray, k: int, iters: int = 20) -> np.ndarray:
-    """Labels of a weighted k-means with a deterministic farthest-point start (empty clusters dropped,
-    labels renumbered 0..c-1)."""
-    centre = np.average(points, axis=0, weights=weights)
-    first = int(np.argmax(np.sum((points - centre) ** 2, axis=1)))
-    centres = [points[first]]
-    d2 = np.sum((points - centres[0]) ** 2, axis=1)
-    for _ in range(1, k):
-        nxt = int(np.argmax(d2))
-        if d2[nxt] <= 0.0:
-            break
-        centres.append(points[nxt])
-        d2 = np.minimum(d2, np.sum((points - points[nxt]) ** 2, axis=1))
-    c = np.array(centres)
-    labels = np.zeros(len(points), dtype=np.intp)
-    for it in range(iters):
-        dist = (np.sum(points ** 2, axis=1)[:, None] - 2.0 * points @ c.T
-                + np.sum(c ** 2, axis=1)[None, :])
-        new = np.argmin(dist, axis=1)
-        if it > 0 and np.array_equal(new, labels):
-            break
-        labels = new
-        for j in range(len(c)):
-            sel = labels == j
-            if np.any(sel):
-                c[j] = np.average(points[sel], axis=0, weights=weights[sel])
-    _, labels = np.unique(labels, return_inverse=True)
-    return labels
-
-
-# ----------------------------------------------------------------------------------------------
-# Tree parts
-# ----------------------------------------------------------------------------------------------
-
-class _Leaf:
-    """Micro-clusters of one leaf in growable arrays (the first ``size`` rows are valid).
-
-    ``frozen_maps`` stacks the metric maps of the leaf's frozen ancestors (they never change
-    again) and ``frozen_proj`` holds every micro-cluster mapped by them, kept in step with each
-    append and merge, so retrieval only maps the micro-clusters through the few plastic ancestors.
-    """
-
-    __slots__ = ("x", "y", "count", "ids", "sqnorm", "size", "n", "depth", "n_protos",
-                 "frozen_maps", "frozen_proj", "n_frozen")
-
-    is_leaf = True
-
-    def __init__(self, input_dim: int, output_dim: int, depth: int, capacity: int = 8) -> None:
-        self.x = np.zeros((capacity, input_dim))
-        self.y = np.zeros((capacity, output_dim))
-        self.count = np.zeros(capacity)
-        self.ids = np.zeros(capacity, dtype=np.int64)
-        self.sqnorm = np.zeros(capacity)
-        self.size = 0
-        self.n = 0
-        self.depth = depth
-        self.n_protos = 0
-        self.frozen_maps: np.ndarray | None = None
-        self.frozen_proj: np.ndarray | None = None
-        self.n_frozen = 0
-
-    def append(self, x: np.ndarray, y: np.ndarray, count: float, pid: int, limit: int) -> None:
-        """Add a micro-cluster (growing the arrays up to ``limit`` rows)."""
-        if self.size == len(self.count):
-            self._grow(min(max(2 * self.size, 1), limit))
-        i = self.size
-        self.x[i], self.y[i], self.count[i], self.ids[i] = x, y, count, pid
-        self.size += 1
-        self.n_protos = self.size
-        self._refresh(i)
-
-    def merge(self, j: int, x: np.ndarray, y: np.ndarray, schedule: AmnesicSchedule) -> None:
-        """Amnesic average of sample ``(x, y)`` into micro-cluster ``j`` [JW03, Eq. 6-7]."""
-        self.count[j] += 1.0
-        w = float(schedule.new_weight(self.count[j]))
-        self.x[j] += w * (x - self.x[j])
-        self.y[j] += w * (y - self.y[j])
-        self._refresh(j)
-
-    def remove(self, j: int) -> None:
-        """Drop micro-cluster ``j`` (the last one takes its row)."""
-        last = self.size - 1
-        for a in (self.x, self.y, self.count, self.ids, self.sqnorm, self.frozen_proj):
-            if a is not None:
-                a[j] = a[last]
-        self.size = last
-        self.n_protos = last
-
-    def extend_frozen(self, maps: np.ndarray, n_frozen: int) -> None:
-        """Add the metric maps of newly frozen ancestors to the cached projections."""
-        proj = self.x @ maps.T
-        if self.frozen_maps is None:
-            self.frozen_maps, self.frozen_proj = maps, proj
-        else:
-            self.frozen_maps = np.vstack([self.frozen_maps, maps])
-            self.frozen_proj = np.hstack([self.frozen_proj, proj])
-        self.n_frozen = n_frozen
-
-    def _refresh(self, i: int) -> None:
-        self.sqnorm[i] = self.x[i] @ self.x[i]
-        if self.frozen_maps is not None:
-            self.frozen_proj[i] = self.frozen_maps @ self.x[i]
-
-    def _grow(self, capacity: int) -> None:
-        for name in ("x", "y", "count", "ids", "sqnorm", "frozen_proj"):
-            old = getattr(self, name)
-            if old is None:
-                continue
-            new = np.zeros((capacity,) + old.shape[1:], dtype=old.dtype)
-            new[: self.size] = old[: self.size]
-            setattr(self, name, new)
-
-    def nbytes(self) -> int:
-        arrays = (self.x, self.y, self.count, self.ids, self.sqnorm, self.frozen_maps,
-                  self.frozen_proj)
-        return sum(a.nbytes for a in arrays if a is not None)
-
-
-class _Node:
-    """Internal node: paired y/x-clusters, MDF basis, subspace covariances, children.
-
-    ``_route_cache`` holds the SDNLL in factored form, ``(A, b, ½ ln|W|)`` with
-    ``A_i = C_i⁻¹M`` and ``b_i = C_i⁻¹(M c̄ + z̄_i)`` for the Cholesky factors ``W_i = C_iC_iᵀ``,
-    so that ``(z − z̄_i)ᵀW_i⁻¹(z − z̄_i) = ‖A_i x − b_i‖²`` costs one matrix-vector product for
-    all clusters. ``_metric`` is ``C̄⁻¹M`` for the pooled matrix of the leaf metric.
-    """
-
-    __slots__ = ("n", "x_mean", "y_mean", "x_count", "y_count", "centre", "basis", "z_mean",
-                 "gamma", "children", "frozen", "depth", "n_protos", "_route_cache", "_metric")
-
-    is_leaf = False
-
-    def __init__(self, depth: int) -> None:
-        self.depth = depth
-        self.frozen = False
-        self.children: list[_Node | _Leaf] = []
-        self._route_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._metric: np.ndarray | None = None
-        self.n_protos = 0
-        self.basis: np.ndarray | None = None
-
-    def nbytes(self) -> int:
-        arrays = (self.x_mean, self.y_mean, self.x_count, self.y_count, self.centre, self.basis,
-                  self.z_mean, self.gamma, self._metric,
-                  *(self._route_cache if self._route_cache is not None else ()))
-        return sum(a.nbytes for a in arrays if a is not None)
-
-    @property
-    def pooled_scatter(self) -> np.ndarray:
-        """``S_w = Σ n_i Γ_i / Σ n_i``."""
-        c, dim = self.gamma.shape[:2]
-        return (self.x_count @ self.gamma.reshape(c, dim * dim)).reshape(dim, dim) / self.x_count.sum()
-
-    def forget_caches(self) -> None:
-        self._route_cache = None
-        self._metric = None
-
-
 class IHDR:
     """Incremental hierarchical discriminant regression memory [JW03, Sec. 5.4; Weng & Hwang 2007].
 
     Stores ``(x, y)`` pairs one at a time in a tree whose internal nodes cluster the outputs (virtual
     labels) and measure input similarity in their most-discriminating-feature subspace with the SDNLL;
     retrieval descends coarse to fine. See the module docstring for the equations and
-    ``notebooks/05_memory_ihdr.ipynb`` for what they do.
+    Chapter 5, *IHDR memory*, for what they do.
 
     Parameters
     ----------
@@ -477,7 +155,7 @@ class IHDR:
     returns ``pid`` after any number of later updates, merges and splits (with ``k=1``; the
     exception is a leaf at ``leaf_capacity`` that cannot take a moving micro-cluster). With
     ``freeze_depth ≥ 1``, while the nodes above it still learn, a stored context may route to a
-    neighbouring leaf and retrieve a neighbouring prototype (measured in the notebook).
+    neighbouring leaf and retrieve a neighbouring prototype (measured in Chapter 5).
 
     Everything is deterministic: there is no random draw.
 
@@ -927,266 +605,3 @@ class IHDR:
             expanded.sort(key=lambda item: -item[0])
             beam = expanded[:k]
         return beam[0][1], beam[0][2]
-
-
-class BruteForceMemory:
-    """Amnesic nearest-prototype memory: the baseline and test oracle for :class:`IHDR`.
-
-    Every sample joins the nearest prototype (Euclidean in the input space) if it lies within
-    ``delta_x`` of it or the memory is full (``max_prototypes``), by amnesic average [JW03, Eq. 6-7];
-    otherwise it becomes a new prototype. With ``delta_x = 0`` and no cap it stores every distinct
-    sample: retrieval is then exact raw-space nearest neighbour. Retrieval scans all prototypes
-    (``O(N d)`` per query). Notebook: ``notebooks/05_memory_ihdr.ipynb``.
-
-    Parameters
-    ----------
-    input_dim, output_dim : int
-        Dimensions of ``x`` and ``y``, ≥ 1.
-    delta_x : float
-        Merge radius, ≥ 0 (default 0).
-    max_prototypes : int or None
-        Cap on the number of prototypes, ≥ 1; ``None`` for no cap.
-    schedule : AmnesicSchedule, optional
-        The amnesic function; ``AmnesicSchedule()`` by default.
-
-    Notes
-    -----
-    Ids, :meth:`update`'s return value and ``retrieve(x, k, return_id=True) -> (y, id, distance)``
-    follow :class:`IHDR`. Here ``k`` is the number of nearest prototypes whose y-means are averaged
-    (``k = 1``: nearest neighbour); the id and distance are those of the nearest.
-    """
-
-    def __init__(self, input_dim: int, output_dim: int, *, delta_x: float = 0.0,
-                 max_prototypes: int | None = None, schedule: AmnesicSchedule | None = None) -> None:
-        self.input_dim = check_int("input_dim", input_dim, low=1)
-        self.output_dim = check_int("output_dim", output_dim, low=1)
-        self.delta_x = check_real("delta_x", delta_x, low=0.0)
-        self.max_prototypes = (None if max_prototypes is None
-                               else check_int("max_prototypes", max_prototypes, low=1))
-        if schedule is not None and not isinstance(schedule, AmnesicSchedule):
-            raise TypeError(f"schedule must be an AmnesicSchedule, got {type(schedule).__name__}")
-        self.schedule = schedule if schedule is not None else AmnesicSchedule()
-        self._leaf = _Leaf(self.input_dim, self.output_dim, 0)
-        self.n_samples = 0
-
-    def __len__(self) -> int:
-        """Number of stored prototypes."""
-        return self._leaf.size
-
-    def update(self, x: ArrayLike, y: ArrayLike) -> int:
-        """Store one sample; return the id of the prototype it created or joined."""
-        x, y = _check_pair(x, y, self.input_dim, self.output_dim)
-        self.n_samples += 1
-        leaf = self._leaf
-        if leaf.size:
-            d2 = self._sq_distances(x)
-            j = int(np.argmin(d2))
-            full = self.max_prototypes is not None and leaf.size >= self.max_prototypes
-            if full or math.sqrt(d2[j]) <= self.delta_x:
-                leaf.merge(j, x, y, self.schedule)
-                return j
-        limit = self.max_prototypes if self.max_prototypes is not None else 2 ** 62
-        leaf.append(x, y, 1.0, leaf.size, limit)
-        return leaf.size - 1
-
-    def retrieve(self, x: ArrayLike, k: int = 1, return_id: bool = False
-                 ) -> np.ndarray | tuple[np.ndarray, int, float]:
-        """Mean y of the ``k`` nearest prototypes (and the nearest's id and distance)."""
-        x = check_array("x", x, shape=(self.input_dim,))
-        k = check_int("k", k, low=1)
-        _check_not_empty(len(self))
-        d2 = self._sq_distances(x)
-        if k == 1:
-            nearest = np.array([int(np.argmin(d2))])
-        else:
-            kk = min(k, len(d2))
-            nearest = np.argpartition(d2, kk - 1)[:kk]
-            nearest = nearest[np.argsort(d2[nearest], kind="stable")]
-        y = self._leaf.y[nearest].mean(axis=0)
-        if not return_id:
-            return y
-        j = int(nearest[0])
-        return y, j, float(np.linalg.norm(x - self._leaf.x[j]))
-
-    def memory_bytes(self) -> int:
-        """Bytes held by the prototype arrays (allocated capacity included)."""
-        return self._leaf.nbytes()
-
-    def prototype(self, prototype_id: int) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(x_mean, y_mean, count)`` of a prototype (copies)."""
-        _check_not_empty(len(self))
-        j = check_int("prototype_id", prototype_id, low=0, high=len(self) - 1)
-        return self._leaf.x[j].copy(), self._leaf.y[j].copy(), float(self._leaf.count[j])
-
-    def _sq_distances(self, x: np.ndarray) -> np.ndarray:
-        leaf = self._leaf
-        m = leaf.size
-        return np.maximum(leaf.sqnorm[:m] - 2.0 * (leaf.x[:m] @ x) + x @ x, 0.0)
-
-
-# ----------------------------------------------------------------------------------------------
-# Experiments of the book chapter (rows of dicts, as everywhere in amd)
-# ----------------------------------------------------------------------------------------------
-
-#: Columns of :func:`quality_by_dimension`.
-QUALITY_COLUMNS = ("input_dim", "ihdr_mse", "nn1_mse", "mean_mse", "ratio_to_nn1", "root_capture",
-                   "random_capture", "depth", "leaves", "prototypes")
-#: Columns of :func:`growth_trace`.
-GROWTH_COLUMNS = ("samples", "prototypes", "leaves", "internal_nodes", "depth", "memory_bytes")
-#: Columns of :func:`retrieval_timing`.
-TIMING_COLUMNS = ("stored", "ihdr_retrieve_us", "brute_retrieve_us", "ihdr_update_us", "depth",
-                  "leaves")
-
-
-def relevant_regression(n: int, input_dim: int, rng: np.random.Generator, noise: float = 0.1
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """The chapter's test problem: ``x ~ N(0, I_d)``, ``y = sin(1.5 x₀) + 0.5 x₁ + ε``.
-
-    Only two of the ``input_dim ≥ 2`` dimensions matter, so raw-space nearest neighbour drowns in the
-    others. ``ε ~ N(0, noise²)``.
-
-    Returns
-    -------
-    (x, y) : tuple of numpy.ndarray
-        Shapes ``(n, input_dim)`` and ``(n, 1)``.
-    """
-    n = check_int("n", n, low=1)
-    input_dim = check_int("input_dim", input_dim, low=2)
-    noise = check_real("noise", noise, low=0.0)
-    x = rng.normal(size=(n, input_dim))
-    y = np.sin(1.5 * x[:, 0]) + 0.5 * x[:, 1] + noise * rng.normal(size=n)
-    return x, y[:, None]
-
-
-def stream(memory: IHDR | BruteForceMemory, x: ArrayLike, y: ArrayLike) -> np.ndarray:
-    """Feed the rows of ``x`` and ``y`` to ``memory.update`` in order; return the prototype ids."""
-    return np.array([memory.update(xi, yi) for xi, yi in zip(np.asarray(x), np.asarray(y))])
-
-
-def predict(memory: IHDR | BruteForceMemory, x: ArrayLike, k: int = 1) -> np.ndarray:
-    """``memory.retrieve`` for every row of ``x``: shape ``(n, output_dim)``."""
-    return np.array([memory.retrieve(xi, k=k) for xi in np.asarray(x)])
-
-
-def quality_by_dimension(input_dims: tuple[int, ...] = (20, 50, 100, 500), n_train: int = 6000,
-                         n_test: int = 400, seed: int = 0, noise: float = 0.1,
-                         **params: Any) -> list[dict[str, Any]]:
-    """Test MSE of IHDR, raw-space 1-NN and the training mean as the input dimension grows.
-
-    For each ``d`` a fresh problem (:func:`relevant_regression`, seeded by ``seed`` and ``d``) is
-    streamed once into :class:`IHDR` (``params``) and into an exact nearest-neighbour memory. The
-    row also reports how much of the relevant plane span{e₀, e₁} the root's MDF subspace captures
-    (:func:`subspace_capture`) against ``D/d`` for a random subspace of the same dimension.
-    """
-    rows = []
-    for d in input_dims:
-        rng = np.random.default_rng([seed, d])
-        x, y = relevant_regression(n_train, d, rng, noise)
-        x_test, y_test = relevant_regression(n_test, d, rng, noise)
-        memory = IHDR(d, 1, **params)
-        stream(memory, x, y)
-        nn1 = _nearest_neighbour(x, y, x_test)
-        ihdr_mse = float(np.mean((predict(memory, x_test) - y_test) ** 2))
-        nn1_mse = float(np.mean((nn1 - y_test) ** 2))
-        bases = memory.mdf_bases()
-        root = bases[0][1] if bases else np.zeros((0, d))
-        rows.append({"input_dim": d, "ihdr_mse": ihdr_mse, "nn1_mse": nn1_mse,
-                     "mean_mse": float(np.mean((y.mean(axis=0) - y_test) ** 2)),
-                     "ratio_to_nn1": ihdr_mse / nn1_mse,
-                     "root_capture": subspace_capture(root, np.eye(d)[:2]) if len(root) else 0.0,
-                     "random_capture": root.shape[0] / d, "depth": memory.depth(),
-                     "leaves": memory.n_leaves(), "prototypes": len(memory)})
-    return rows
-
-
-def growth_trace(input_dim: int = 50, n_train: int = 6000, every: int = 250, seed: int = 0,
-                 noise: float = 0.1, **params: Any) -> list[dict[str, Any]]:
-    """How the tree grows on a stream: its size every ``every`` samples (IHDR with ``params``)."""
-    every = check_int("every", every, low=1)
-    rng = np.random.default_rng(seed)
-    x, y = relevant_regression(n_train, input_dim, rng, noise)
-    memory = IHDR(input_dim, 1, **params)
-    rows = []
-    for i in range(n_train):
-        memory.update(x[i], y[i])
-        if (i + 1) % every == 0 or i + 1 == n_train:
-            rows.append({"samples": i + 1, "prototypes": len(memory), "leaves": memory.n_leaves(),
-                         "internal_nodes": memory.n_internal(), "depth": memory.depth(),
-                         "memory_bytes": memory.memory_bytes()})
-    return rows
-
-
-def retrieval_timing(sizes: tuple[int, ...] = (1000, 3000, 10000), input_dim: int = 500,
-                     n_queries: int = 100, seed: int = 0, **params: Any) -> list[dict[str, Any]]:
-    """Median wall-clock time per retrieval of IHDR and of a brute-force scan, by number stored.
-
-    One stream (:func:`relevant_regression`) grows the memory; at each size the same ``n_queries``
-    fresh queries are timed one by one on both, and the next ``n_queries`` updates too. Medians,
-    because a busy machine adds long outliers. Timings depend on the machine;
-    ``benchmarks/bench_memory.py`` is the reference measurement.
-    """
-    sizes = tuple(sorted(check_int("sizes", s, low=1) for s in sizes))
-    n_queries = check_int("n_queries", n_queries, low=1)
-    rng = np.random.default_rng(seed)
-    total = sizes[-1] + n_queries * len(sizes)
-    x, y = relevant_regression(total, input_dim, rng)
-    queries, _ = relevant_regression(n_queries, input_dim, rng)
-    memory = IHDR(input_dim, 1, **params)
-    stored = np.empty((total, input_dim))
-    sq = np.empty(total)
-    filled = 0
-    rows = []
-    for size in sizes:
-        while filled < size:
-            memory.update(x[filled], y[filled])
-            stored[filled], sq[filled] = x[filled], x[filled] @ x[filled]
-            filled += 1
-        ihdr = _median_seconds(memory.retrieve, queries)
-        brute = _median_seconds(lambda q: int(np.argmin(sq[:filled] - 2.0 * (stored[:filled] @ q))),
-                                queries)
-        update = _median_seconds(lambda i: memory.update(x[i], y[i]),
-                                 range(filled, filled + n_queries))
-        stored[filled:filled + n_queries] = x[filled:filled + n_queries]
-        sq[filled:filled + n_queries] = np.sum(x[filled:filled + n_queries] ** 2, axis=1)
-        filled += n_queries
-        rows.append({"stored": size, "ihdr_retrieve_us": 1e6 * ihdr, "brute_retrieve_us": 1e6 * brute,
-                     "ihdr_update_us": 1e6 * update, "depth": memory.depth(),
-                     "leaves": memory.n_leaves()})
-    return rows
-
-
-def capture_by_node(memory: IHDR, directions: ArrayLike) -> list[dict[str, Any]]:
-    """For every internal node: how much of span(``directions``) its MDF subspace captures
-    (:func:`subspace_capture`), with the expectation ``D/d`` for a random subspace."""
-    directions = np.atleast_2d(np.asarray(directions, dtype=float))
-    rows = []
-    for node in memory._nodes():
-        if node.is_leaf:
-            continue
-        rows.append({"depth": node.depth, "samples": node.n, "dim": node.basis.shape[0],
-                     "capture": subspace_capture(node.basis, directions) if node.basis.size else 0.0,
-                     "random_capture": node.basis.shape[0] / memory.input_dim,
-                     "frozen": node.frozen})
-    return sorted(rows, key=lambda row: (row["depth"], -row["samples"]))
-
-
-def _median_seconds(fn: Any, items: Any) -> float:
-    """Median wall-clock seconds of ``fn(item)`` over ``items``."""
-    import time
-
-    times = []
-    for item in items:
-        start = time.perf_counter()
-        fn(item)
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
-
-
-def _nearest_neighbour(x: np.ndarray, y: np.ndarray, queries: np.ndarray) -> np.ndarray:
-    """Exact raw-space 1-NN outputs for many queries (vectorised, in blocks)."""
-    sq = np.sum(x ** 2, axis=1)
-    out = np.empty((len(queries), y.shape[1]))
-    for start in range(0, len(queries), 256):
-        block = queries[start:start + 256]
-        out[start:start + 256] = y[np.argmin(sq[None, :] - 2.0 * block @ x.T, axis=1)]
-    return out

@@ -23,7 +23,7 @@ def _ax(ax: Axes | None) -> Axes:
 def plot_sdnll_weights(q: int = 4, n_s: float = 20.0, n_max: float = 1e5,
                        ax: Axes | None = None) -> dict[str, Any]:
     """The SDNLL weights w_e, w_m, w_g against the node's sample count n (balanced clusters)
-    (:func:`amd.memory.ihdr.sdnll_weights`)."""
+    (:func:`amd.memory.sdnll_weights`)."""
     ax = _ax(ax)
     ns = np.unique(np.logspace(0, np.log10(n_max), 300).round())
     weights = np.array([[float(w) for w in sdnll_weights(n, q, n_s)] for n in ns])
@@ -40,7 +40,7 @@ def plot_sdnll_weights(q: int = 4, n_s: float = 20.0, n_max: float = 1e5,
 
 def plot_growth(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
     """Leaves, internal nodes (left axis) and depth (right axis) against samples streamed
-    (rows of :func:`amd.memory.ihdr.growth_trace`)."""
+    (rows of :func:`amd.results.memory.growth_trace`)."""
     ax = _ax(ax)
     samples = [r["samples"] for r in rows]
     drawn = {"leaves": ax.plot(samples, [r["leaves"] for r in rows], label="leaves")[0],
@@ -62,7 +62,7 @@ def plot_growth(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> di
 def plot_partition(memory: IHDR, x: np.ndarray, level: int = 1, dims: tuple[int, int] = (0, 1),
                    ax: Axes | None = None) -> Any:
     """Points ``x`` in two input dimensions, coloured by the branch retrieval sends them down to
-    ``level`` levels below the root (:meth:`amd.memory.ihdr.IHDR.branch`): the tree's partition seen
+    ``level`` levels below the root (:meth:`amd.memory.IHDR.branch`): the tree's partition seen
     through those dimensions."""
     ax = _ax(ax)
     branches = [memory.branch(xi)[:level] for xi in x]
@@ -79,7 +79,7 @@ def plot_partition(memory: IHDR, x: np.ndarray, level: int = 1, dims: tuple[int,
 def plot_capture_by_depth(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
     """Capture of the relevant directions by each node's MDF subspace against its depth (marker area
     ∝ samples the node learnt from), with the random-subspace expectation
-    (rows of :func:`amd.memory.ihdr.capture_by_node`)."""
+    (rows of :func:`amd.results.memory.capture_by_node`)."""
     ax = _ax(ax)
     depth = np.array([r["depth"] for r in rows], dtype=float)
     jitter = np.random.default_rng(0).uniform(-0.15, 0.15, len(rows))
@@ -99,7 +99,7 @@ def plot_capture_by_depth(rows: Sequence[Mapping[str, Any]], ax: Axes | None = N
 
 def plot_quality(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
     """Test MSE against input dimension for IHDR, raw-space 1-NN and the mean
-    (rows of :func:`amd.memory.ihdr.quality_by_dimension`)."""
+    (rows of :func:`amd.results.memory.quality_by_dimension`)."""
     ax = _ax(ax)
     dims = [r["input_dim"] for r in rows]
     drawn = {}
@@ -118,7 +118,8 @@ def plot_quality(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> d
 
 def plot_timing(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
     """Retrieval time against the number stored, log-log, for IHDR and a brute-force scan
-    (rows of :func:`amd.memory.ihdr.retrieval_timing`); a dotted line of slope 1 for reference."""
+    (rows of :func:`amd.results.memory.retrieval_timing`); a dotted line of slope 1 for
+    reference."""
     ax = _ax(ax)
     stored = np.array([r["stored"] for r in rows], dtype=float)
     drawn = {"ihdr": ax.loglog(stored, [r["ihdr_retrieve_us"] for r in rows], "o-", label="IHDR")[0],

@@ -1,5 +1,5 @@
 """Figures of the teaching chapter (``notebooks/07_teach_it_yourself.ipynb``) and the panel's live
-progress view (:mod:`amd.teaching.widgets`). Each helper takes ``ax=None`` and returns what it drew.
+progress view (:mod:`amd.app.widgets`). Each helper takes ``ax=None`` and returns what it drew.
 
 The progress view shows the attempts and the learner's reference point in the F1–F2 plane — for a
 vowel the HL parameters ``f1, f2`` *are* the first two formant frequencies [JW03, Sec. 5.1] — and
@@ -15,10 +15,14 @@ from typing import Any, Mapping
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from PIL import Image
+
+from amd.speech.mouth import HL_NAMES, from_normalized
 
 __all__ = ["formants_hz", "session_progress", "plot_formant_path", "plot_distance", "plot_rewards",
-           "ProgressView", "figure_png", "REWARD_COLORS"]
+           "ProgressView", "REWARD_COLORS"]
 
 #: Colours of the rewards, as on the buttons (Good green, No reward grey, Bad red).
 REWARD_COLORS = {1: "tab:green", 0: "0.55", -1: "tab:red"}
@@ -30,8 +34,6 @@ def _ax(ax: Axes | None) -> Axes:
 
 def formants_hz(points: Any) -> np.ndarray:
     """HL ``f1, f2`` in Hz of normalised points, shape ``(n, 2)`` (via ``amd.speech.mouth.from_normalized``)."""
-    from amd.speech.mouth import HL_NAMES, from_normalized
-
     hl = from_normalized(np.atleast_2d(np.asarray(points, dtype=float)))
     return hl[:, [HL_NAMES.index("f1"), HL_NAMES.index("f2")]]
 
@@ -178,8 +180,6 @@ class ProgressView:
 
     def __init__(self, vowels: Mapping[str, np.ndarray] | None = None,
                  figsize: tuple[float, float] = (8.0, 3.0), dpi: float = 72.0) -> None:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-
         self.figure = Figure(figsize=figsize, dpi=dpi)
         self.canvas = FigureCanvasAgg(self.figure)
         self.figure.subplots_adjust(left=0.085, right=0.985, bottom=0.16, top=0.9, wspace=0.28)
@@ -245,8 +245,6 @@ class ProgressView:
 
     def png(self) -> bytes:
         """The last drawn view as PNG bytes."""
-        from PIL import Image
-
         width, height = self.canvas.get_width_height()
         image = Image.frombuffer("RGBA", (width, height), self.canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
         buf = io.BytesIO()
@@ -267,10 +265,3 @@ def _nice_ceiling(value: float) -> float:
     """The smallest ``s · 10^k`` (``s`` in :data:`_NICE_STEPS`) that is at least ``value`` (> 0)."""
     exponent = 10.0 ** np.floor(np.log10(value))
     return float(next(s * exponent for s in (*_NICE_STEPS, 10.0) if s * exponent >= value * (1 - 1e-12)))
-
-
-def figure_png(fig: Figure, dpi: float = 72.0) -> bytes:
-    """Render a figure to PNG bytes (for an ``ipywidgets.Image``)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
-    return buf.getvalue()

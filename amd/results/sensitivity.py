@@ -1,9 +1,9 @@
 """Which unstated choices decide Table 1? One-at-a-time variations around the adopted DUDC.
 
-The paper [JW03, Sec. 3.3-3.4, 5.5, Table 1] leaves most of DUDC's mechanics unstated; NOTES §3
-fixes each of them (:class:`amd.core.dudc.DUDCConfig`, :class:`amd.results.table1.Task`). This module varies one
+The paper [JW03, Sec. 3.3-3.4, 5.5, Table 1] leaves most of DUDC's mechanics unstated; Chapter 2
+fixes each of them (:class:`amd.core.dudc.DUDCConfig`, :class:`amd.core.task.Task`). This module varies one
 choice at a time, keeping every other at its adopted value, reruns all 18 cells of Table 1 and
-scores each variant against the paper's numbers (:func:`amd.data.paper_table1`) with
+scores each variant against the paper's numbers (:func:`amd.core.tables.paper_table1`) with
 
 .. math::
 
@@ -13,7 +13,7 @@ scores each variant against the paper's numbers (:func:`amd.data.paper_table1`) 
 
 (:func:`amd.results.table1.table1_summary`). A choice *matters* when one of its alternative values
 moves the number of cells within ×2 by at least :data:`MATTERS_CELLS`, or caps a fraction of the
-runs at least :data:`MATTERS_CAPPED` larger than the adopted value does. Notebook: ``notebooks/08_beyond_table1.ipynb``.
+runs at least :data:`MATTERS_CAPPED` larger than the adopted value does. Chapter 8.
 """
 
 from __future__ import annotations
@@ -22,11 +22,14 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from amd.core.dudc import DUDCConfig
-from amd.results.table1 import Task, compare_table1, table1, table1_summary
+from amd.core.task import Task
 from amd.core.validation import check_int
+from amd.results.base import Option, Result, RUNS, SEED
+from amd.results.table1 import compare_table1, table1, table1_summary
 
 __all__ = ["Variation", "VARIATIONS", "SENSITIVITY_COLUMNS", "EFFECT_COLUMNS", "MATTERS_CELLS",
-           "MATTERS_CAPPED", "variation_config", "score_variation", "sensitivity", "choice_effects"]
+           "MATTERS_CAPPED", "variation_config", "score_variation", "sensitivity", "choice_effects",
+           "RESULTS"]
 
 #: Columns of :func:`sensitivity`.
 SENSITIVITY_COLUMNS = ("choice", "value", "adopted", "mean_abs_log_ratio", "cells_within_x2",
@@ -192,3 +195,17 @@ def choice_effects(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
                     "mean_abs_log_min": min(logs), "mean_abs_log_max": max(logs),
                     "capped_max": capped, "matters": bool(matters)})
     return out
+
+
+def _effects(runs: int = 100, seed: int = 0, cap: int | None = None) -> list[dict[str, Any]]:
+    return choice_effects(sensitivity(runs=runs, seed=seed, cap=cap))
+
+
+_CHAPTER = "08_beyond_table1"
+_CAP = Option("cap", help="step cap (default the adopted 10 000)")
+RESULTS: tuple[Result, ...] = (
+    Result("sensitivity", _CHAPTER, sensitivity, SENSITIVITY_COLUMNS,
+           "Table 1's sensitivity to each unstated choice", (RUNS, SEED)),
+    Result("sensitivity-effects", _CHAPTER, _effects, EFFECT_COLUMNS,
+           "Which unstated choices matter: the range of each score per choice", (RUNS, SEED, _CAP)),
+)

@@ -1,207 +1,33 @@
-"""Experiments: one function per result of the paper, returning rows [JW03, Sec. 5].
+"""Table 1: steps to converge of a learner on the synthetic teacher [JW03, Sec. 5.5, Table 1].
 
-The command line (``python -m amd reproduce NAME``), the notebooks and the tests all call these
-functions, so a number in the book is the number the CLI prints.
-
-Table 1 protocol (NOTES §3): the unit cube ``[0, 1]^D``, start at the corner ``0``; targets
-*center* ``(½,…,½)``, *boundary* the opposite corner ``(1,…,1)``, *random* ``U[0,1]^D``; a run has
-converged at the first attempt whose distance to the target is at most the initial distance / 20
-(the paper's "factor of 20"); 100 runs per cell; runs still going after 10 000 steps are *capped*,
-counted at the cap and reported. Runs are **batched**: all runs of all cells of one dimension advance
-together as numpy arrays, and finished runs are dropped from the batch.
+All runs of all cells of one dimension advance together as one batch (:func:`amd.core.loop.converge`);
+targets and starts are drawn from a stream that depends only on ``(seed, D, cell)``, so every
+learner and every specification meets the same targets. 100 runs per cell; a run still going after
+the step cap is counted at the cap and reported as *capped*. Chapter 2 (and Chapter 8 for the
+other learners).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from amd.core.dudc import DUDC
+from amd.core.tables import paper_table1
+from amd.algorithms.registry import LEARNERS, TABLE1_LEARNERS, make_learner
+from amd.core.dudc import DUDCConfig
 from amd.core.learner import BatchedLearner
-from amd.core.rewards import ERROR_MODELS
+from amd.core.loop import Convergence, Teacher, converge, trace
+from amd.core.task import TARGETS, Task, start_points, target_points
 from amd.core.teacher import SyntheticTeacher
-from amd.core.validation import check_choice, check_int, check_real
+from amd.core.validation import check_int
+from amd.results.base import Option, Result, RUNS, SEED
 
-__all__ = ["TARGETS", "STARTS", "Task", "LEARNERS", "register_learner", "make_learner",
-           "target_points", "start_points", "BOUNDARY_PLACEMENTS", "steps_to_converge", "table1", "trace_run",
-           "TABLE1_COLUMNS", "TABLE1_LEARNERS", "compare_table1",
-           "table1_summary", "run_cells"]
+__all__ = ["TABLE1_COLUMNS", "RULE_COLUMNS", "LITERAL_COLUMNS", "run_cells", "table1", "trace_run",
+           "compare_table1", "table1_summary", "reversible_rule", "literal_reading", "RESULTS"]
 
-TARGETS = ("center", "boundary", "random")
-STARTS = ("corner", "center", "random")
-#: Where a *boundary* target lies: the corner opposite the start (adopted) or a uniform point on
-#: one of the D faces ``x_i = 1`` opposite the start corner.
-BOUNDARY_PLACEMENTS = ("corner", "face")
 TABLE1_COLUMNS = ("learner", "dim", "error_rate", "target", "runs", "mean_steps", "median_steps",
                   "capped")
-
-LearnerFactory = Callable[..., BatchedLearner]
-#: Learners by name; other modules add theirs with :func:`register_learner`.
-LEARNERS: dict[str, LearnerFactory] = {"dudc": DUDC}
-#: The learners that ``reproduce table1 --learner all`` compares.
-TABLE1_LEARNERS: list[str] = ["dudc"]
-
-
-def register_learner(name: str, factory: LearnerFactory, in_table1: bool = True) -> None:
-    """Make ``factory(dim, runs, config=None, rng=None, start=None)`` available by ``name``.
-
-    ``in_table1`` adds it to the learners compared by ``--learner all``.
-    """
-    LEARNERS[name] = factory
-    if in_table1 and name not in TABLE1_LEARNERS:
-        TABLE1_LEARNERS.append(name)
-
-
-def make_learner(name: str, dim: int, runs: int, rng: np.random.Generator,
-                 start: np.ndarray | None = None, config: Any = None) -> BatchedLearner:
-    """Build a registered learner by name."""
-    _load_optional_learners()
-    if name not in LEARNERS:
-        raise ValueError(f"learner must be one of {tuple(LEARNERS)}, got {name!r}")
-    return LEARNERS[name](dim, runs, config=config, rng=rng, start=start)
-
-
-def _load_optional_learners() -> None:
-    """Import modules that register further learners (HCGS, peers) if they exist."""
-    import importlib
-
-    for module in ("amd.algorithms.hcgs", "amd.algorithms.peers"):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-
-
-@dataclass(frozen=True)
-class Task:
-    """The synthetic-teacher task of Table 1 and its unstated choices (NOTES §3).
-
-    Parameters
-    ----------
-    dim : int
-        Dimension ``D ≥ 1``.
-    target : {"center", "boundary", "random"}
-        Where the target lies.
-    error_rate : float
-        Reward error probability in ``[0, 1]``.
-    start : {"corner", "center", "random"}
-        Start point: the corner ``0`` (adopted), the centre, or uniform.
-    convergence_factor : float
-        Converged when the distance is at most the initial distance / this (> 1; paper 20).
-    cap : int
-        Step cap (≥ 1; adopted 10 000).
-    beta : float
-        Good bound factor β of the teacher (> 0; adopted 1).
-    not_better_is_bad : bool
-        Equal distance counts as Bad (adopted True).
-    error_model : {"uniform", "swap_bad_none"}
-        How a wrong reward is chosen.
-    boundary_placement : {"corner", "face"}
-        The boundary target: the opposite corner (adopted) or a uniform point on a far face.
-    """
-
-    dim: int
-    target: str = "center"
-    error_rate: float = 0.0
-    start: str = "corner"
-    convergence_factor: float = 20.0
-    cap: int = 10_000
-    beta: float = 1.0
-    not_better_is_bad: bool = True
-    error_model: str = "uniform"
-    boundary_placement: str = "corner"
-
-    def __post_init__(self) -> None:
-        check_int("dim", self.dim, low=1)
-        check_choice("target", self.target, TARGETS)
-        check_real("error_rate", self.error_rate, low=0.0, high=1.0)
-        check_choice("start", self.start, STARTS)
-        check_real("convergence_factor", self.convergence_factor, low=1.0, low_open=True)
-        check_int("cap", self.cap, low=1)
-        check_real("beta", self.beta, low=0.0, low_open=True)
-        check_choice("error_model", self.error_model, ERROR_MODELS)
-        check_choice("boundary_placement", self.boundary_placement, BOUNDARY_PLACEMENTS)
-
-
-def target_points(kind: str, dim: int, runs: int, rng: np.random.Generator,
-                  boundary_placement: str = "corner") -> np.ndarray:
-    """Targets of one cell, shape ``(runs, dim)`` (NOTES §3)."""
-    check_choice("target", kind, TARGETS)
-    check_choice("boundary_placement", boundary_placement, BOUNDARY_PLACEMENTS)
-    if kind == "center":
-        return np.full((runs, dim), 0.5)
-    if kind == "boundary":
-        if boundary_placement == "corner":
-            return np.ones((runs, dim))
-        points = rng.random((runs, dim))
-        points[np.arange(runs), rng.integers(0, dim, runs)] = 1.0
-        return points
-    return rng.random((runs, dim))
-
-
-def start_points(kind: str, dim: int, runs: int, rng: np.random.Generator) -> np.ndarray:
-    """Start points of one cell, shape ``(runs, dim)``."""
-    check_choice("start", kind, STARTS)
-    if kind == "corner":
-        return np.zeros((runs, dim))
-    if kind == "center":
-        return np.full((runs, dim), 0.5)
-    return rng.random((runs, dim))
-
-
-@dataclass
-class BatchResult:
-    """Steps to converge per run (capped runs hold the cap) and which runs were capped."""
-
-    steps: np.ndarray
-    capped: np.ndarray
-
-
-def steps_to_converge(learner: BatchedLearner, teacher: SyntheticTeacher, goal: np.ndarray,
-                      cap: int) -> BatchResult:
-    """Run learner and teacher until every run has converged or reached ``cap`` steps.
-
-    Parameters
-    ----------
-    learner : BatchedLearner
-        A fresh learner holding ``runs`` runs (consumed: finished runs are dropped from it).
-    teacher : SyntheticTeacher
-        The teacher of those runs (also consumed).
-    goal : numpy.ndarray, shape (runs,)
-        Convergence radius of each run.
-    cap : int
-        Step cap.
-
-    Returns
-    -------
-    BatchResult
-        Step ``n`` is the ``n``-th attempt; a run converges at the first attempt within its goal,
-        even if a wrong Bad then reverts it (NOTES §3).
-    """
-    runs = learner.runs
-    steps = np.full(runs, cap, dtype=np.int64)
-    capped = np.ones(runs, dtype=bool)
-    active = np.arange(runs)
-    goal = np.asarray(goal, dtype=float).copy()
-    for n in range(1, cap + 1):
-        point = learner.point
-        attempt = learner.propose()
-        reward = teacher(point, attempt, learner.step_length)
-        learner.learn(reward)
-        done = teacher.distance(attempt) <= goal
-        if done.any():
-            steps[active[done]] = n
-            capped[active[done]] = False
-            keep = ~done
-            if not keep.any():
-                break
-            active, goal = active[keep], goal[keep]
-            learner.keep(keep)
-            teacher.keep(keep)
-    return BatchResult(steps, capped)
 
 
 def _cell_rng(seed: int, *key: int) -> np.random.Generator:
@@ -209,8 +35,8 @@ def _cell_rng(seed: int, *key: int) -> np.random.Generator:
 
 
 def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
-              config: Any = None) -> list[BatchResult]:
-    """Run several cells of the same dimension in one batch; one :class:`BatchResult` per task.
+              config: Any = None) -> list[Convergence]:
+    """Run several cells of the same dimension in one batch; one :class:`~amd.core.loop.Convergence` per task.
 
     Targets and starts are drawn from a stream that depends only on ``(seed, dim, cell index)``, so
     every learner meets the same targets.
@@ -244,8 +70,8 @@ def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
     teacher = SyntheticTeacher(np.concatenate(targets), np.concatenate(rates), beta=beta,
                                not_better_is_bad=nbb, error_model=model, fallback_radius=goal,
                                rng=rng)
-    res = steps_to_converge(lrn, teacher, goal, cap)
-    return [BatchResult(res.steps[i * runs:(i + 1) * runs], res.capped[i * runs:(i + 1) * runs])
+    res = converge(lrn, teacher, goal, cap)
+    return [Convergence(res.steps[i * runs:(i + 1) * runs], res.capped[i * runs:(i + 1) * runs])
             for i in range(len(tasks))]
 
 
@@ -290,9 +116,9 @@ def table1(runs: int = 100, seed: int = 0, learner: str = "dudc", dims: Iterable
 
 def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = None,
               steps: int | None = None,
-              record: Callable[[BatchedLearner, SyntheticTeacher], dict[str, float]] | None = None,
+              record: Callable[[BatchedLearner, Teacher], dict[str, float]] | None = None,
               ) -> dict[str, np.ndarray]:
-    """Trace a single run step by step (for the notebooks' figures).
+    """Trace a single run step by step (for the chapters' figures).
 
     Returns arrays over steps: ``distance`` (of the current point after the step), ``attempt_distance``,
     ``step_length`` (before the step; NaN for learners without one), ``true_reward``, ``reward``
@@ -309,26 +135,9 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
     teacher = SyntheticTeacher(tgt, task.error_rate, beta=task.beta,
                                not_better_is_bad=task.not_better_is_bad,
                                error_model=task.error_model, fallback_radius=goal, rng=rng)
-    out: dict[str, list[float]] = {k: [] for k in ("distance", "attempt_distance", "step_length",
-                                                   "true_reward", "reward")}
-    limit = task.cap if steps is None else steps
-    for _ in range(limit):
-        point, step = lrn.point, lrn.step_length
-        attempt = lrn.propose()
-        true = teacher.true_reward(point, attempt, step)
-        received = teacher.corrupt(true)
-        lrn.learn(received)
-        a_dist = float(teacher.distance(attempt)[0])
-        out["attempt_distance"].append(a_dist)
-        out["distance"].append(float(teacher.distance(lrn.point)[0]))
-        out["step_length"].append(np.nan if step is None else float(step[0]))
-        out["true_reward"].append(int(true[0]))
-        out["reward"].append(int(received[0]))
-        for key, value in (record(lrn, teacher) if record else {}).items():
-            out.setdefault(key, []).append(value)
-        if steps is None and a_dist <= goal:
-            break
-    result = {k: np.asarray(v) for k, v in out.items()}
+    log = trace(lrn, teacher, task.cap if steps is None else steps,
+                goal=np.array([goal]) if steps is None else None, record=record)
+    result = {k: (v[:, 0] if v.ndim > 1 else v) for k, v in log.arrays().items()}
     result["goal"] = np.asarray(goal)
     result["start_distance"] = np.asarray(goal * task.convergence_factor)
     return result
@@ -338,8 +147,6 @@ def compare_table1(rows: Iterable[dict[str, Any]],
                    paper: dict[tuple[int, float, str], float] | None = None) -> list[dict[str, Any]]:
     """Add the paper's mean steps, the ratio ours/paper and whether it is within ×2 to Table 1 rows."""
     if paper is None:
-        from amd.data import paper_table1
-
         paper = paper_table1()
     out = []
     for r in rows:
@@ -378,3 +185,50 @@ def table1_summary(compared: Iterable[dict[str, Any]]) -> dict[str, Any]:
         "boundary_fastest": bool(boundary_fastest),
         "rising_with_dim": bool(rising),
     }
+
+
+RULE_COLUMNS = ("rule", "dim", "error_rate", "target", "runs", "mean_steps", "median_steps", "capped")
+LITERAL_COLUMNS = TABLE1_COLUMNS
+
+
+def reversible_rule(runs: int = 100, seed: int = 0, dims: Iterable[int] = (2, 5, 10),
+                    error_rates: Iterable[float] = (0.0, 0.25),
+                    targets: Iterable[str] = ("center", "random")) -> list[dict[str, Any]]:
+    """Table 1 with the reversible step-size rule on and off [JW03, Sec. 3.3] (Chapter 2).
+
+    Rows :data:`RULE_COLUMNS`; ``rule`` is ``"on"`` (adopted) or ``"off"`` (``d`` only shrinks).
+    """
+    dims, error_rates, targets = tuple(dims), tuple(error_rates), tuple(targets)
+    return [{"rule": name, **row}
+            for name, cfg in (("on", DUDCConfig()), ("off", DUDCConfig(reversible=False)))
+            for row in table1(runs=runs, seed=seed, config=cfg, dims=dims, error_rates=error_rates,
+                              targets=targets)]
+
+
+def literal_reading(runs: int = 50, seed: int = 0, cap: int = 10_000) -> list[dict[str, Any]]:
+    """Table 1 with the paper read literally (:meth:`~amd.core.dudc.DUDCConfig.literal`), Chapter 2.
+
+    The point always moves to the attempt and ``C`` is not renormalised; runs drift into corners for
+    ``D ≥ 5`` and reach the step ``cap``.
+    """
+    return table1(runs=runs, seed=seed, config=DUDCConfig.literal(), cap=check_int("cap", cap, low=1))
+
+
+def _table1_all(runs: int = 100, seed: int = 0, learner: str = "dudc") -> list[dict[str, Any]]:
+    names = list(TABLE1_LEARNERS) if learner == "all" else [learner]
+    return [row for name in names for row in table1(runs=runs, seed=seed, learner=name)]
+
+
+_CHAPTER = "02_reversible_step_size_table1"
+RESULTS: tuple[Result, ...] = (
+    Result("table1", _CHAPTER, _table1_all, TABLE1_COLUMNS,
+           "Table 1: steps to converge (Sec. 5.5)",
+           (Option("runs", default=100, help="runs per cell (paper: 100)"), SEED,
+            Option("learner", kind="str", default="dudc", choices=("all", *LEARNERS),
+                   help="a learner name or 'all'"))),
+    Result("reversible-rule", _CHAPTER, reversible_rule, RULE_COLUMNS,
+           "Table 1 with the reversible step-size rule on and off (Sec. 3.3)", (RUNS, SEED)),
+    Result("literal", _CHAPTER, literal_reading, LITERAL_COLUMNS,
+           "Table 1 with the paper read literally (no return after Bad, C not renormalised)",
+           (RUNS, SEED, Option("cap", help="step cap"))),
+)

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from amd.core.atomic import atomic_write
-from amd.data import DATA_DIR
+from amd.core.tables import DATA_DIR
 from amd.speech.ear import Ear, EarConfig, FrameQueue
 from amd.speech.mouth import Mouth, from_normalized, to_normalized
 from amd.core.validation import check_array, check_int, check_real

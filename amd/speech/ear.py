@@ -39,8 +39,9 @@ from typing import Any
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from amd.speech import lpc as _lpc
 from amd.core.validation import check_array, check_choice, check_int, check_real
+from amd.speech import lpc as _lpc
+from amd.speech.mouth import DEFAULT_FS
 
 __all__ = ["EarConfig", "Ear", "FrameQueue", "EAR_KINDS", "TAPERS", "LISTENING_EAR", "check_signal",
            "frame_signal", "pre_emphasize", "lpc_to_cepstrum", "lpc_cepstra", "hz_to_mel", "mel_to_hz",
@@ -98,7 +99,7 @@ class EarConfig:
         Capacity of the frame queue (≥ 1; adopted 100 = one 1 s tick).
     """
 
-    fs: int = 16000
+    fs: int = DEFAULT_FS
     window: float = 0.020
     hop: float = 0.010
     kind: str = "lpc"

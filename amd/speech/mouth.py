@@ -87,8 +87,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.fft as sfft
-from scipy.signal import lfilter
 
 from amd.core.atomic import atomic_write
 from amd.core.validation import check_array, check_int, check_real
@@ -96,8 +94,8 @@ from amd.core.validation import check_array, check_int, check_real
 __all__ = ["HL_NAMES", "HL_UNITS", "HL_BOUNDS", "FORMANT_NAMES", "MIN_FORMANT_GAP", "FRAME_SECONDS",
            "DEFAULT_FS", "check_hl", "to_normalized", "from_normalized", "klatt_parameters",
            "klglott88_flow", "klglott88_source", "resonator", "antiresonator", "tilt_pole",
-           "klatt_sections", "tv_cascade", "tv_cascade_per_sample", "Mouth", "FORMANT_VALIDATION_COLUMNS",
-           "formant_validation", "write_wav", "read_wav"]
+           "klatt_sections", "tv_cascade", "Mouth",
+           "write_wav", "read_wav"]
 
 #: The ten HL parameters, in the order of the action vector [JW03, Sec. 5.1, 5.3].
 HL_NAMES: tuple[str, ...] = ("f0", "f1", "f2", "f3", "f4", "ag", "al", "ab", "an", "ue")
@@ -421,6 +419,8 @@ def tv_cascade(x: Any, sections: Any, frame_length: int) -> np.ndarray:
     numpy.ndarray, shape (N,)
         Equal to :func:`tv_cascade_per_sample` up to rounding.
     """
+    import scipy.fft as sfft  # scipy.signal and scipy.fft load on first use (~1 s)
+    from scipy.signal import lfilter
     x, sections, length = _check_cascade(x, sections, frame_length)
     n = len(x)
     n_frames = len(sections)
@@ -459,6 +459,7 @@ def tv_cascade(x: Any, sections: Any, frame_length: int) -> np.ndarray:
 
 
 def _all_pole_constant(v: np.ndarray, a1: float, a2: float) -> np.ndarray:
+    from scipy.signal import lfilter
     if a1 == 0 and a2 == 0:
         return v
     return lfilter([1.0], [1.0, a1, a2], v.ravel())
@@ -484,6 +485,7 @@ def _impulse_responses(a1: np.ndarray, a2: np.ndarray, length: int) -> np.ndarra
 
 def _all_pole(v: np.ndarray, a1: np.ndarray, a2: np.ndarray, g: np.ndarray,
               g_spectrum: np.ndarray) -> np.ndarray:
+    import scipy.fft as sfft
     n_frames, length = v.shape
     out = sfft.irfft(sfft.rfft(v, 2 * length, axis=-1) * g_spectrum, 2 * length,
                      axis=-1)[:, :length]
@@ -505,24 +507,6 @@ def _all_pole(v: np.ndarray, a1: np.ndarray, a2: np.ndarray, g: np.ndarray,
     e1 = (-a2 * c1)[:, None]
     out += e0 * g
     out[:, 1:] += e1 * g[:, :-1]
-    return out
-
-
-def tv_cascade_per_sample(x: Any, sections: Any, frame_length: int) -> np.ndarray:
-    """Reference implementation of :func:`tv_cascade`: the direct-form-I recursion sample by sample
-    in plain Python (about 100 times slower; used by the tests and the benchmark)."""
-    x, sections, length = _check_cascade(x, sections, frame_length)
-    coeffs = sections.tolist()
-    state = [[0.0, 0.0, 0.0, 0.0] for _ in range(sections.shape[1])]  # x1, x2, y1, y2
-    out = np.empty(len(x))
-    for i, value in enumerate(x.tolist()):
-        frame = coeffs[i // length]
-        for (b0, b1, b2, a1, a2), st in zip(frame, state):
-            x1, x2, y1, y2 = st
-            y = b0 * value + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
-            st[0], st[1], st[2], st[3] = value, x1, y, y1
-            value = y
-        out[i] = value
     return out
 
 
@@ -659,6 +643,7 @@ class Mouth:
         return self._synthesize(arr, len(arr) * self.frame_length, seed, fade)
 
     def _synthesize(self, hl_frames: np.ndarray, n: int, seed: int | None, fade: float) -> np.ndarray:
+        from scipy.signal import lfilter
         seed = self.seed if seed is None else check_int("seed", seed, low=0)
         fade = check_real("fade", fade, low=0.0)
         k = klatt_parameters(hl_frames)
@@ -684,49 +669,6 @@ class Mouth:
         if peak > PEAK_LIMIT:
             out *= PEAK_LIMIT / peak
         return out
-
-
-# -- validation -------------------------------------------------------------------------------
-#: Columns of :func:`formant_validation`.
-FORMANT_VALIDATION_COLUMNS = ("vowel", "formant", "requested", "measured", "error")
-
-
-def formant_validation(vowels: Mapping[str, Any], mouth: Mouth | None = None, duration: float = 0.5,
-                       n_formants: int = 3) -> list[dict[str, Any]]:
-    """Speak each vowel and measure its formants independently (:func:`amd.speech.lpc.lpc_formants`,
-    LPC roots over the middle half, default analysis settings).
-
-    Parameters
-    ----------
-    vowels : mapping
-        ``name -> HL values`` (e.g. :func:`amd.data.vowel_targets`).
-    mouth : Mouth, optional
-        Default ``Mouth()``.
-    duration : float
-        Seconds per vowel.
-    n_formants : int
-        Compare F1 … F_n (1–4).
-
-    Returns
-    -------
-    list of dict
-        One row per vowel and formant with the columns :data:`FORMANT_VALIDATION_COLUMNS`
-        (Hz; ``error = measured - requested``).
-    """
-    from amd.speech.lpc import lpc_formants
-
-    mouth = Mouth() if mouth is None else mouth
-    n_formants = check_int("n_formants", n_formants, low=1, high=4)
-    rows = []
-    for name, hl in vowels.items():
-        values = mouth.check(hl)
-        measured = lpc_formants(mouth.speak(values, duration=duration), mouth.fs,
-                                n_formants=n_formants).frequencies
-        for k in range(n_formants):
-            requested = float(values[1 + k])
-            rows.append({"vowel": name, "formant": f"F{k + 1}", "requested": requested,
-                         "measured": float(measured[k]), "error": float(measured[k] - requested)})
-    return rows
 
 
 # -- WAV files --------------------------------------------------------------------------------

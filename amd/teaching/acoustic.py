@@ -23,9 +23,7 @@ closer than the current point, else **No reward** — the rules of
 
 The ear barely hears some HL parameters of a vowel (the areas ``al``, ``ab`` above 30 mm² do not move
 the formants; f0 moves the cepstral envelope little), so the acoustic teacher cannot teach them:
-those coordinates stay wherever the search leaves them, and the HL distance stays large while the
-formants and the sound get closer (some vowels stall). :func:`compare_teachers` measures all three.
-Notebook: ``notebooks/06_vowel_learning.ipynb``.
+those coordinates stay wherever the search leaves them. Chapter 6 measures it.
 """
 
 from __future__ import annotations
@@ -35,22 +33,16 @@ from typing import Any
 
 import numpy as np
 
+from amd.core.teacher import DistanceTeacher
+from amd.core.validation import check_array, check_int, check_real
 from amd.speech.context import DEFAULT_FRAMES, ContextStats, load_context_stats
 from amd.speech.ear import LISTENING_EAR, Ear
 from amd.speech.mouth import Mouth
-from amd.core.rewards import ERROR_MODELS, corrupt_rewards
-from amd.core.teacher import rewards_from_distances
-from amd.core.validation import check_array, check_choice, check_int, check_real
 
-__all__ = ["AcousticTeacher", "compare_teachers", "TEACHER_COLUMNS", "FORMANT_DIMS"]
-
-#: Coordinates of f1…f4 in the 10 HL parameters (``amd.speech.mouth.HL_NAMES``).
-FORMANT_DIMS = (1, 2, 3, 4)
-TEACHER_COLUMNS = ("teacher", "vowel", "iteration", "distance", "formant_distance",
-                   "acoustic_distance", "runs")
+__all__ = ["AcousticTeacher"]
 
 
-class AcousticTeacher:
+class AcousticTeacher(DistanceTeacher):
     """A teacher that listens to the robot [JW03, Sec. 3.4 rules on an acoustic distance].
 
     Parameters
@@ -88,13 +80,8 @@ class AcousticTeacher:
         self.mouth = Mouth(fs=self.ear.config.fs) if mouth is None else mouth
         self.duration = check_real("duration", duration, low=0.0, low_open=True)
         self.frames = check_int("frames", frames, low=1)
-        self.error_rate = check_real("error_rate", error_rate, low=0.0, high=1.0)
-        self.beta = check_real("beta", beta, low=0.0, low_open=True)
-        if not isinstance(not_better_is_bad, bool):
-            raise TypeError("not_better_is_bad must be a bool")
-        self.not_better_is_bad = not_better_is_bad
-        self.error_model = check_choice("error_model", error_model, ERROR_MODELS)
-        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        check_real("error_rate", error_rate, low=0.0, high=1.0)
+        super().__init__(error_rate, beta, not_better_is_bad, error_model, None, rng)
         self.cache_size = check_int("cache", cache, low=1)
         self._cache: OrderedDict[bytes, float] = OrderedDict()
         self.template = self.mean_cepstrum(target_sound)
@@ -111,11 +98,15 @@ class AcousticTeacher:
         """Acoustic distance δ of an utterance to the teacher's vowel, in HL units."""
         return float(np.linalg.norm(self.mean_cepstrum(sound) - self.template) * self.scale)
 
-    def distance(self, points: Any) -> np.ndarray:
+    no_radius_message = "the acoustic teacher needs a learner with a step length"
+
+    def _check_points(self, points: Any) -> np.ndarray:
+        return np.atleast_2d(check_array("points", points, low=0.0, high=1.0))
+
+    def _distance(self, points: np.ndarray) -> np.ndarray:
         """δ of the robot's utterance of each point (rows of ``[0, 1]^10``), shape ``(runs,)``."""
-        pts = np.atleast_2d(check_array("points", points, low=0.0, high=1.0))
-        out = np.empty(pts.shape[0])
-        for i, p in enumerate(pts):
+        out = np.empty(points.shape[0])
+        for i, p in enumerate(points):
             key = p.tobytes()
             if key in self._cache:
                 self._cache.move_to_end(key)
@@ -126,61 +117,3 @@ class AcousticTeacher:
             if len(self._cache) > self.cache_size:
                 self._cache.popitem(last=False)
         return out
-
-    def true_reward(self, point: np.ndarray, attempt: np.ndarray,
-                    step_length: np.ndarray | None) -> np.ndarray:
-        """Error-free rewards: Good within ``β·d`` (acoustically), Bad if not closer, else None."""
-        if step_length is None:
-            raise ValueError("the acoustic teacher needs a learner with a step length")
-        return rewards_from_distances(self.distance(attempt), self.distance(point),
-                                      self.beta * np.asarray(step_length, dtype=float),
-                                      self.not_better_is_bad)
-
-    def __call__(self, point: np.ndarray, attempt: np.ndarray,
-                 step_length: np.ndarray | None) -> np.ndarray:
-        """The reward the learner receives (after the error model)."""
-        return corrupt_rewards(self.true_reward(point, attempt, step_length), self.error_rate,
-                               self.rng, self.error_model)
-
-
-def compare_teachers(iterations: int = 600, runs: int | None = None, seed: int = 0,
-                     vowels: tuple[str, ...] | None = None, every: int = 50) -> list[dict[str, Any]]:
-    """Vowel learning with the synthetic (HL) teacher and with the acoustic teacher, side by side.
-
-    Both run the brain of :func:`amd.teaching.brain.fig9` (``context="ear"``) with the same seeds; only the
-    judge differs. Every ``every`` iterations the brain's answers are measured three ways: distance
-    in normalised HL space over all 10 parameters (``distance``), over f1–f4 only
-    (``formant_distance``), and the acoustic distance δ of their sound to the vowel
-    (``acoustic_distance``, as the acoustic teacher hears it).
-
-    Returns
-    -------
-    list of dict
-        Rows with the keys of :data:`TEACHER_COLUMNS` (means over ``runs``, default 3).
-    """
-    from amd.teaching.brain import VOWELS, fig9_points
-
-    iterations = check_int("iterations", iterations, low=1)
-    runs = 3 if runs is None else check_int("runs", runs, low=1)
-    every = check_int("every", every, low=1)
-    vowels = VOWELS if vowels is None else tuple(vowels)
-    checkpoints = list(range(0, iterations + 1, every))
-    rows = []
-    listeners: dict[str, AcousticTeacher] = {}
-    for judge in ("hl", "acoustic"):
-        res = fig9_points(iterations, runs, seed, vowels=vowels, judge=judge)
-        for vowel in res["vowels"]:
-            pts, target = res[vowel][:, checkpoints], res[f"{vowel}/target"]
-            if vowel not in listeners:
-                mouth = Mouth()
-                listeners[vowel] = AcousticTeacher(mouth.speak_normalized(target, duration=0.3),
-                                                   mouth=mouth)
-            diff = pts - target
-            full = np.linalg.norm(diff, axis=-1).mean(axis=0)
-            formant = np.linalg.norm(diff[..., list(FORMANT_DIMS)], axis=-1).mean(axis=0)
-            heard = np.array([listeners[vowel].distance(pts[:, k]).mean() for k in range(len(checkpoints))])
-            rows.extend({"teacher": judge, "vowel": vowel, "iteration": n, "distance": float(full[k]),
-                         "formant_distance": float(formant[k]), "acoustic_distance": float(heard[k]),
-                         "runs": runs}
-                        for k, n in enumerate(checkpoints))
-    return rows

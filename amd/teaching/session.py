@@ -38,33 +38,29 @@ from typing import Any
 
 import numpy as np
 
+from amd.algorithms.registry import LEARNERS, SESSION_DUDC_D0, learner_class, make_learner
+from amd.algorithms.registry import default_config as _registry_default
 from amd.core.atomic import atomic_write
-from amd.core.dudc import DUDCConfig
-from amd.results.table1 import LEARNERS, make_learner
 from amd.core.learner import BatchedLearner
+from amd.core.loop import Trace
 from amd.core.rewards import Reward, parse_reward
+from amd.core.task import CONVERGENCE_FACTOR
 from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_array, check_choice, check_int, check_real
+from amd.speech.mouth import Mouth
+from amd.speech.vowels import VOICES, VOWELS, vowel_point
 
 __all__ = ["Session", "Step", "SessionFileError", "StaleAttemptError", "FORMAT_NAME",
-           "FORMAT_VERSION", "ACTION_DIM", "VOWELS", "VOICES", "vowel_point",
+           "FORMAT_VERSION", "READABLE_VERSIONS", "ACTION_DIM", "VOWELS", "VOICES", "vowel_point",
            "default_config", "SESSION_DUDC_D0", "DEFAULT_DURATION"]
 
-#: Name and version written into every session file.
+#: Name and version written into every session file. Version 2 nests HCGS's amnesic schedule in
+#: its config; version-1 files still load.
 FORMAT_NAME = "amd-session"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 #: The mouth's ten HL parameters, normalised to the unit cube [JW03, Sec. 5.1].
 ACTION_DIM = 10
-#: Vowels a session can be taught towards (``amd.data.vowel_targets``).
-VOWELS = ("a", "e", "i", "o", "u")
-VOICES = ("male", "female")
-#: DUDC's initial step in a session: half the cube's side, so a person's first attempts stay near the
-#: neutral start (Table 1's adopted ``d0 = 4`` starts at a corner and makes the first ~40 attempts
-#: extreme sounds: every coordinate clipped to 0 or 1).
-SESSION_DUDC_D0 = 0.5
-#: The convergence radius convention of Table 1: initial distance / 20 (used by the hint for
-#: learners without a step length).
-_CONVERGENCE_FACTOR = 20.0
 #: Length of each attempt's sound in seconds (the paper's system works in steps of one second,
 #: [JW03, Sec. 5.1]; half a second keeps a lesson brisk).
 DEFAULT_DURATION = 0.5
@@ -110,23 +106,10 @@ class Step:
     distance: float
 
 
-def vowel_point(vowel: str, voice: str = "male") -> np.ndarray:
-    """The target vowel as a point of ``[0, 1]^10`` (``mouth.to_normalized(vowel_targets()[v])``)."""
-    check_choice("vowel", vowel, VOWELS)
-    check_choice("voice", voice, VOICES)
-    from amd import data
-    from amd.speech import mouth
-
-    return np.asarray(mouth.to_normalized(data.vowel_targets(voice=voice)[vowel]), dtype=float)
-
-
 def default_config(learner: str) -> Any:
-    """The learner configuration a session uses when none is given.
-
-    DUDC gets the adopted specification with ``d0 =`` :data:`SESSION_DUDC_D0`; other learners
-    their own default (``None``).
-    """
-    return DUDCConfig(d0=SESSION_DUDC_D0) if learner == "dudc" else None
+    """The learner configuration a session uses when none is given (the registry's ``"session"`` use;
+    DUDC: ``d0 =`` :data:`~amd.algorithms.registry.SESSION_DUDC_D0`)."""
+    return _registry_default(learner, "session")
 
 
 class Session:
@@ -138,7 +121,7 @@ class Session:
         The vowel the teacher has in mind (only for the progress view, the hint and *Play target*;
         the learner never sees it), a point of ``[0, 1]^10``, or ``None``.
     learner : str
-        A registered learner (:data:`amd.results.table1.LEARNERS`), default ``"dudc"``.
+        A learner of :data:`amd.algorithms.registry.LEARNERS`, default ``"dudc"``.
     seed : int
         Seed (≥ 0) of the learner's random generator: same seed, same attempts.
     voice : {"male", "female"}
@@ -173,7 +156,7 @@ class Session:
                        else check_array("start", start, shape=(ACTION_DIM,), low=0.0, high=1.0))
         config = default_config(learner) if config is None else config
         lrn = make_learner(learner, ACTION_DIM, 1, np.random.default_rng(self._seed),
-                           start_point, config)
+                           start_point, config, use="session")
         self._start_point = start_point
         self._set_state(learner, lrn, _empty_history())
         self._learner.propose()
@@ -187,12 +170,12 @@ class Session:
     @property
     def attempt_id(self) -> int:
         """Index of the current attempt; equals the number of rewards given so far."""
-        return len(self._rewards)
+        return len(self._log)
 
     @property
     def iteration(self) -> int:
         """Number of rewards given so far (the learner's iteration)."""
-        return len(self._rewards)
+        return len(self._log)
 
     @property
     def step_length(self) -> float | None:
@@ -250,25 +233,24 @@ class Session:
     @property
     def rewards_given(self) -> dict[Reward, int]:
         """How many of each reward have been given."""
-        counts = Counter(int(r) for r in self._rewards)
+        counts = Counter(int(r) for r in self._log.column("rewards"))
         return {r: counts.get(int(r), 0) for r in (Reward.GOOD, Reward.NONE, Reward.BAD)}
 
     @property
     def history(self) -> tuple[Step, ...]:
         """The reward log, one :class:`Step` per rewarded attempt."""
         return tuple(Step(i, a.copy(), p.copy(), Reward(int(r)), float(s), float(d))
-                     for i, (a, p, r, s, d) in enumerate(zip(self._attempts, self._points, self._rewards,
-                                                             self._step_lengths, self._distances)))
+                     for i, (a, p, r, s, d) in enumerate(zip(*(self._log.column(f) for f in _HISTORY_FIELDS))))
 
     def history_arrays(self) -> dict[str, np.ndarray]:
         """The reward log as arrays: ``attempts`` and ``points`` ``(n, 10)``, ``rewards``,
         ``step_lengths``, ``distances`` (of the attempts to the target) ``(n,)``."""
         return {
-            "attempts": np.array(self._attempts, dtype=float).reshape(-1, ACTION_DIM),
-            "points": np.array(self._points, dtype=float).reshape(-1, ACTION_DIM),
-            "rewards": np.array(self._rewards, dtype=np.int64),
-            "step_lengths": np.array(self._step_lengths, dtype=float),
-            "distances": np.array(self._distances, dtype=float),
+            "attempts": np.array(self._log.column("attempts"), dtype=float).reshape(-1, ACTION_DIM),
+            "points": np.array(self._log.column("points"), dtype=float).reshape(-1, ACTION_DIM),
+            "rewards": np.array(self._log.column("rewards"), dtype=np.int64),
+            "step_lengths": np.array(self._log.column("step_lengths"), dtype=float),
+            "distances": np.array(self._log.column("distances"), dtype=float),
         }
 
     # -- sound ----------------------------------------------------------------------------------
@@ -315,11 +297,8 @@ class Session:
                                         f"is {self.attempt_id}")
         attempt, point, step, dist = self.attempt, self.point, self.step_length, self.distance()
         self._learner.learn(np.array([int(reward)]))
-        self._attempts.append(attempt)
-        self._points.append(point)
-        self._rewards.append(int(reward))
-        self._step_lengths.append(np.nan if step is None else step)
-        self._distances.append(np.nan if dist is None else dist)
+        self._log.append(attempts=attempt, points=point, rewards=int(reward),
+                         step_lengths=np.nan if step is None else step, distances=np.nan if dist is None else dist)
         self._learner.propose()
         return self.attempt_id
 
@@ -331,7 +310,7 @@ class Session:
         """
         if self._target_point is None:
             return None
-        radius = np.linalg.norm(self._start_point - self._target_point) / _CONVERGENCE_FACTOR
+        radius = np.linalg.norm(self._start_point - self._target_point) / CONVERGENCE_FACTOR
         teacher = SyntheticTeacher(self._target_point, 0.0, fallback_radius=radius)
         r = teacher.true_reward(self._learner.point, self._learner.pending, self._learner.step_length)
         return Reward(int(r[0]))
@@ -381,18 +360,15 @@ class Session:
     def _set_state(self, learner: str, lrn: BatchedLearner, history: dict[str, np.ndarray]) -> None:
         self._learner_name = learner
         self._learner = lrn
-        self._attempts = [np.array(a) for a in history["attempts"]]
-        self._points = [np.array(p) for p in history["points"]]
-        self._rewards = [int(r) for r in history["rewards"]]
-        self._step_lengths = [float(s) for s in history["step_lengths"]]
-        self._distances = [float(d) for d in history["distances"]]
+        self._log = Trace(_HISTORY_FIELDS)
+        for a, p, r, s, d in zip(*(history[f] for f in _HISTORY_FIELDS)):
+            self._log.append(attempts=np.array(a), points=np.array(p), rewards=int(r), step_lengths=float(s),
+                             distances=float(d))
         self._audio_cache: tuple[int, np.ndarray] | None = None
         self._mouth_obj: Any = None
 
     def _mouth(self) -> Any:
         if self._mouth_obj is None:
-            from amd.speech.mouth import Mouth
-
             self._mouth_obj = Mouth()
         return self._mouth_obj
 
@@ -417,16 +393,15 @@ class Session:
     def _from_file_parts(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> "Session":
         _require(meta.get("format") == FORMAT_NAME, f"not an amd session file (format {meta.get('format')!r})")
         version = meta.get("version")
-        _require(version == FORMAT_VERSION,
-                 f"format version {version!r} is not supported (this amd reads version {FORMAT_VERSION})")
+        _require(isinstance(version, int) and not isinstance(version, bool) and version in READABLE_VERSIONS,
+                 f"format version {version!r} is not supported (this amd reads versions {READABLE_VERSIONS})")
         for key, kind in (("target", (str, type(None))), ("voice", str), ("learner", str),
                           ("seed", int), ("duration", (int, float)), ("attempt_id", int),
                           ("learner_scalars", dict), ("learner_arrays", list)):
             _require(key in meta and isinstance(meta[key], kind) and not isinstance(meta[key], bool),
                      f"field {key!r} is missing or has the wrong type")
         name = meta["learner"]
-        _require(name in LEARNERS and hasattr(LEARNERS[name], "from_state"),
-                 f"learner {name!r} is not available (known: {tuple(LEARNERS)})")
+        _require(name in LEARNERS, f"learner {name!r} is not available (known: {tuple(LEARNERS)})")
         names = [str(n) for n in meta["learner_arrays"]]
         missing = [k for k in (*(f"{_LEARNER_PREFIX}{n}" for n in names),
                                *(f"history.{f}" for f in _HISTORY_FIELDS), "start_point") if k not in arrays]
@@ -438,7 +413,7 @@ class Session:
         n = meta["attempt_id"]
         _check_history(history, n)
         try:
-            lrn = LEARNERS[name].from_state(state)
+            lrn = learner_class(name).from_state(state)
             obj = cls.__new__(cls)
             obj._voice = check_choice("voice", meta["voice"], VOICES)
             obj._seed = check_int("seed", meta["seed"], low=0)

@@ -17,7 +17,7 @@ notes it and changes nothing.
 Callbacks are plain functions of their arguments (:func:`give_reward`, :func:`play_attempt`,
 :func:`play_target`, :func:`save_session`, :func:`load_session`, :func:`show_hint`) bound with
 :func:`functools.partial`; nothing depends on notebook globals. Notebook:
-``notebooks/07_teach_it_yourself.ipynb``; app: ``app/teach.ipynb`` (:mod:`amd.teaching.app`).
+``notebooks/07_teach_it_yourself.ipynb``; app: ``app/teach.ipynb`` (:mod:`amd.app.server`).
 """
 
 from __future__ import annotations
@@ -33,8 +33,11 @@ import ipywidgets as widgets
 import numpy as np
 from IPython.display import Audio
 
+from amd.algorithms.registry import learner_names
 from amd.core.rewards import REWARD_LABELS, Reward, parse_reward
-from amd.teaching.session import VOWELS, Session, SessionFileError, StaleAttemptError, vowel_point
+from amd.plots.teaching import ProgressView, formants_hz
+from amd.speech.vowels import VOWELS, vowel_point
+from amd.teaching.session import Session, SessionFileError, StaleAttemptError
 
 __all__ = ["TeachingPanel", "give_reward", "play_attempt", "play_target", "save_session",
            "load_session", "show_hint", "new_session", "audio_html", "status_text", "REWARD_BUTTON_STYLES",
@@ -195,8 +198,6 @@ class TeachingPanel:
     def _progress_view(self) -> Any:
         voice = self.session.voice
         if self._view is None or self._view_voice != voice:
-            from amd.plots.teaching import ProgressView, formants_hz
-
             vowels = {v: formants_hz(vowel_point(v, voice))[0] for v in VOWELS}
             self._view, self._view_voice = ProgressView(vowels=vowels), voice
         return self._view
@@ -227,10 +228,7 @@ def _close_tree(widget: widgets.Widget) -> None:
 
 
 def _learner_names() -> list[str]:
-    from amd.results.table1 import LEARNERS, _load_optional_learners
-
-    _load_optional_learners()
-    return list(LEARNERS)
+    return list(learner_names())
 
 
 # -- callbacks: plain functions of their arguments ---------------------------------------------

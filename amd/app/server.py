@@ -1,4 +1,4 @@
-"""The teaching app: the panel of :mod:`amd.teaching.widgets` served by Voilà on 127.0.0.1 [JW03, Sec. 5.2].
+"""The teaching app: the panel of :mod:`amd.app.widgets` served by Voilà on 127.0.0.1 [JW03, Sec. 5.2].
 
 ``python -m amd teach --port N [--no-browser]`` (and ``make teach``) call :func:`serve`, which runs
 

@@ -1,0 +1,101 @@
+"""Every learner of the book by name, with its default configuration for each use.
+
+One table, written out: nothing registers itself on import. A use is where a learner runs —
+``"table1"`` (the cube of Table 1, Chapter 2 and 8), ``"brain"`` (one learner per state of the brain,
+Chapter 6) or ``"session"`` (a person teaching, Chapter 7). DUDC's initial step differs by use:
+Table 1's ``d0 = 4`` is larger than the cube's diagonal, so the first Goods come at once [JW03,
+Sec. 5.5]; in the 10-D HL cube, where the target is about 1 away from the neutral start, a small
+first step (brain 0.2, session 0.5) climbs with No-reward moves and shrinks only near the target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from amd.algorithms.bisection import GaussianBisection
+from amd.algorithms.hcgs import HCGS
+from amd.algorithms.peers import ConfirmedES, OnePlusOneES, RankedCMA
+from amd.core.dudc import DUDC, DUDCConfig
+from amd.core.learner import BatchedLearner
+from amd.core.validation import check_choice
+
+__all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "BRAIN_DUDC_D0", "SESSION_DUDC_D0",
+           "learner_class", "default_config", "make_learner", "learner_names"]
+
+#: Where a learner runs.
+USES = ("table1", "brain", "session")
+#: DUDC's initial step size in the brain (Chapter 6 compares 0.2, 0.5 and Table 1's 4).
+BRAIN_DUDC_D0 = 0.2
+#: DUDC's initial step in a teaching session: half the cube's side, so a person's first attempts stay
+#: near the neutral start (with ``d0 = 4`` the first ~40 attempts are extreme sounds).
+SESSION_DUDC_D0 = 0.5
+
+
+@dataclass(frozen=True)
+class LearnerSpec:
+    """A learner and its default configuration per use.
+
+    Parameters
+    ----------
+    cls : type
+        The :class:`~amd.core.learner.BatchedLearner` subclass.
+    defaults : dict
+        Use → configuration (an instance of ``cls.config_class``); a use not listed gets the
+        class's own default configuration.
+    in_table1 : bool
+        Compared by ``python -m amd reproduce table1 --learner all`` and in Chapter 8.
+    summary : str
+        One line for listings.
+    """
+
+    cls: type
+    defaults: dict[str, Any] = field(default_factory=dict)
+    in_table1: bool = True
+    summary: str = ""
+
+    def config(self, use: str) -> Any:
+        """The default configuration for ``use``."""
+        check_choice("use", use, USES)
+        return self.defaults.get(use, self.cls.config_class())
+
+
+LEARNERS: dict[str, LearnerSpec] = {
+    "dudc": LearnerSpec(DUDC, {"brain": DUDCConfig(d0=BRAIN_DUDC_D0),
+                               "session": DUDCConfig(d0=SESSION_DUDC_D0)},
+                        summary="DUDC with EMMP and the reversible step size [JW03, Sec. 3]"),
+    "hcgs": LearnerSpec(HCGS, in_table1=False,
+                        summary="HCGS: micro-clusters, DSKI and conjugate gradients [JW03, Sec. 4]"),
+    "es": LearnerSpec(OnePlusOneES, summary="(1+1)-ES with the 1/5th success rule"),
+    "es-confirm": LearnerSpec(ConfirmedES, summary="(1+1)-ES that confirms a success before moving"),
+    "cma": LearnerSpec(RankedCMA, summary="CMA-ES ranking by the teacher's comparisons"),
+    "bisect": LearnerSpec(GaussianBisection, summary="Gaussian bisection of the target's belief (ours)"),
+}
+#: The learners compared on Table 1, in the book's order.
+TABLE1_LEARNERS: tuple[str, ...] = tuple(n for n, s in LEARNERS.items() if s.in_table1)
+
+
+def learner_names() -> tuple[str, ...]:
+    """All learner names."""
+    return tuple(LEARNERS)
+
+
+def learner_class(name: str) -> type:
+    """The learner class of ``name``."""
+    return LEARNERS[check_choice("learner", name, tuple(LEARNERS))].cls
+
+
+def default_config(name: str, use: str = "table1") -> Any:
+    """The default configuration of learner ``name`` for ``use`` (see :data:`USES`)."""
+    return LEARNERS[check_choice("learner", name, tuple(LEARNERS))].config(use)
+
+
+def make_learner(name: str, dim: int, runs: int, rng: np.random.Generator,
+                 start: np.ndarray | None = None, config: Any = None,
+                 use: str = "table1") -> BatchedLearner:
+    """Build learner ``name``; ``config=None`` takes its default for ``use``."""
+    cls = learner_class(name)
+    return cls(dim, runs, config=default_config(name, use) if config is None else config, rng=rng,
+               start=start)
