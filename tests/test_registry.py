@@ -1,0 +1,107 @@
+"""The learner registry: every learner listed once, with its default configuration per use, and no
+import side effects — a saved session of any learner loads in a fresh process."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from amd.algorithms.registry import (BRAIN_DUDC_D0, LEARNERS, SESSION_DUDC_D0, TABLE1_LEARNERS, USES,
+                                     default_config, learner_class, make_learner)
+from amd.core.dudc import DUDCConfig
+from amd.teaching.session import Session
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _fresh(code: str) -> str:
+    """Run ``code`` in a new interpreter (nothing imported beforehand) and return its stdout."""
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def test_every_learner_is_known_without_importing_it_first() -> None:
+    names = json.loads(_fresh("import json; from amd.algorithms.registry import LEARNERS; "
+                              "print(json.dumps(list(LEARNERS)))"))
+    assert names == ["dudc", "hcgs", "es", "es-confirm", "cma", "bisect"] == list(LEARNERS)
+    assert TABLE1_LEARNERS == ("dudc", "es", "es-confirm", "cma", "bisect")
+
+
+def test_default_configs_per_use() -> None:
+    assert default_config("dudc", "table1") == DUDCConfig()
+    assert default_config("dudc", "brain") == DUDCConfig(d0=BRAIN_DUDC_D0)
+    assert default_config("dudc", "session") == DUDCConfig(d0=SESSION_DUDC_D0)
+    for name, spec in LEARNERS.items():
+        for use in USES:
+            assert isinstance(default_config(name, use), spec.cls.config_class)
+    with pytest.raises(ValueError, match="use"):
+        default_config("dudc", "party")
+    with pytest.raises(ValueError, match="learner"):
+        learner_class("sgd")
+
+
+def test_make_learner_uses_the_default_of_its_use() -> None:
+    rng = np.random.default_rng(0)
+    assert make_learner("dudc", 3, 2, rng).config.d0 == 4.0
+    assert make_learner("dudc", 3, 2, rng, use="brain").config.d0 == BRAIN_DUDC_D0
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_a_saved_session_of_every_learner_loads_in_a_fresh_process(name: str, tmp_path: Path) -> None:
+    session = Session(target="o", learner=name, seed=3)
+    for _ in range(7):
+        session.reward(session.hint())
+    path = session.save(tmp_path / f"{name}.npz")
+    expected = []
+    for _ in range(5):
+        expected.append(session.attempt.tolist())
+        session.reward(session.hint())
+    code = ("import json; from amd.session import Session\n"
+            f"s = Session.load({str(path)!r}); out = []\n"
+            "for _ in range(5):\n    out.append(s.attempt.tolist()); s.reward(s.hint())\n"
+            "print(json.dumps([s.learner_name, s.iteration, out]))")
+    learner, iteration, attempts = json.loads(_fresh(code))
+    assert (learner, iteration) == (name, 12)
+    assert attempts == expected  # bit-identical: JSON keeps every float exactly
+
+
+def test_importing_the_command_line_for_table1_loads_no_scipy() -> None:
+    code = ("import io, sys, contextlib; import amd.cli\n"
+            "with contextlib.redirect_stdout(io.StringIO()): amd.cli.main(['reproduce', 'table1', '--runs', '1'])\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('scipy', 'matplotlib', 'ipywidgets')))")
+    assert _fresh(code).strip() == "[]"
+
+
+def test_a_version_1_file_with_the_flat_hcgs_schedule_still_loads(tmp_path: Path) -> None:
+    session = Session(target="a", learner="hcgs", seed=1)
+    for _ in range(4):
+        session.reward(session.hint())
+    path = session.save(tmp_path / "v2.npz")
+    with zipfile.ZipFile(path) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    meta = json.loads(members["session.json"])
+    assert meta["version"] == 2
+    config = json.loads(meta["learner_scalars"]["config"])
+    schedule = config.pop("schedule")
+    config.update({f"amnesic_{k}": v for k, v in schedule.items()})  # the version-1 layout
+    meta["learner_scalars"]["config"] = json.dumps(config)
+    meta["version"] = 1
+    members["session.json"] = json.dumps(meta).encode()
+    old = tmp_path / "v1.npz"
+    with zipfile.ZipFile(old, "w") as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+    restored = Session.load(old)
+    assert restored.learner.config == session.learner.config
+    for _ in range(5):
+        assert np.array_equal(restored.attempt, session.attempt)
+        hint = session.hint()
+        session.reward(hint)
+        restored.reward(hint)
