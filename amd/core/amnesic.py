@@ -1,28 +1,20 @@
 """Amnesic averaging: a running mean that keeps weighting new samples [JW03, Sec. 4.1, Eq. 6–7].
 
-With the plain incremental mean the newest of ``n`` samples weighs ``1/n``, so after many updates a
-micro-cluster (or an IHDR cluster) can no longer move. The amnesic mean gives the newest sample the
-weight ``(1 + μ(n))/n`` with the schedule
+The newest of ``n`` samples weighs ``(1 + μ(n))/n`` instead of ``1/n``:
 
 .. math::
 
+    \\bar x_n = \\frac{n-1-\\mu(n)}{n}\\bar x_{n-1} + \\frac{1+\\mu(n)}{n} x_n, \\qquad
     \\mu(n) = \\begin{cases} 0 & n \\le n_1 \\\\
               c\\,(n - n_1)/(n_2 - n_1) & n_1 < n \\le n_2 \\\\
               c + (n - n_2)/m & n > n_2 \\end{cases}
 
-and :math:`\\bar x_n = \\frac{n-1-\\mu(n)}{n}\\bar x_{n-1} + \\frac{1+\\mu(n)}{n} x_n`. The paper prints
-``c = 2``; its values of ``n1, n2, m`` are not given, so the defaults are those of Weng's CCIPCA
-(``n1 = 20, n2 = 500, m = 1000``), where the same schedule comes from. ``μ`` is clamped to
-``n − 1`` so the weight on the old mean never turns negative (only matters for tiny ``n1``).
-
-Unrolling the recursion, the sample ``i`` of ``n`` keeps the weight
-:math:`w_i \\prod_{j>i}(1 - w_j)` with :math:`w_j = (1 + \\mu(j))/j` (:func:`sample_weights`); the
-*effective memory window* is the Kish effective sample size :math:`1/\\sum_i w_i^2`
-(:func:`effective_window`): ``n`` for the plain mean; for the amnesic one it tends to about
-``2m − 1``, because the newest weight ``1/m + (3 − n2/m)/n`` (for ``n > n2``, ``c = 2``) tends to ``1/m``.
-
-Shared by the AVQ micro-clusters (HCGS) and the IHDR memory.
-Notebook: ``notebooks/03_amnesic_averaging.ipynb``.
+with the paper's ``c = 2`` and the ``n1 = 20, n2 = 500, m = 1000`` of Weng's CCIPCA (Weng, Zhang &
+Hwang 2003), ``μ`` clamped to ``n − 1``. Sample ``i`` of ``n`` keeps the weight
+:math:`a_i = w_i \\prod_{j>i}(1 - w_j)`, :math:`w_j = (1 + \\mu(j))/j` (:func:`sample_weights`); the
+effective memory window is :math:`1/\\sum_i a_i^2` (:func:`effective_window`), ``n`` for the plain
+mean and about ``2m − 1`` for large ``n``. Shared by the AVQ micro-clusters (HCGS) and the IHDR
+memory. Chapter 3, *Amnesic averaging*.
 """
 
 from __future__ import annotations

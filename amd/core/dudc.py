@@ -12,10 +12,10 @@ this step size) shrinks ``d`` and restarts EMMP; Bad rewards are counted and, wh
 the threshold ``T``, ``d`` grows again and EMMP restarts, so a false Good cannot freeze the search.
 
 The paper leaves most of the mechanics unstated. :class:`DUDCConfig` makes each choice a named
-field whose default is the specification adopted in ``NOTES §3`` (it reproduces Table 1), and
+field whose default is the specification adopted in Chapter 2 (it reproduces Table 1), and
 :meth:`DUDCConfig.literal` is the paper read literally (the point always moves to the attempt, as in
 Fig. 2, and ``C`` is never renormalised), which drifts into corners for ``D ≥ 5``.
-Notebook: ``notebooks/02_reversible_step_size_table1.ipynb``.
+Chapter 2, *Reversible step size and Table 1*.
 """
 
 from __future__ import annotations
@@ -25,9 +25,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from amd.core.emmp import TAU, perturb, random_unit_vectors
+from amd.core.emmp import TAU, perturb_checked, random_unit_vectors
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_choice, check_int, check_real
+from amd.core.vectors import row_norms
 
 __all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS"]
 
@@ -37,7 +38,7 @@ BAD_COUNTER_RESETS = ("growth", "good", "never")
 
 @dataclass(frozen=True)
 class DUDCConfig:
-    """The DUDC learner's parameters; defaults are the adopted specification (NOTES §3).
+    """The DUDC learner's parameters; defaults are the adopted specification (Chapter 2).
 
     Parameters
     ----------
@@ -156,36 +157,43 @@ class DUDC(BatchedLearner):
         return self.d.copy()
 
     def _propose(self) -> np.ndarray:
-        self._c_prime = perturb(self.c, self.t, self.rng, self.config.tau)
-        return np.clip(self.position + self.d[:, None] * self._c_prime, 0.0, 1.0)
+        # t ≥ 0 by construction: the maturity κ(t) = ln(1 + t/τ) needs no check here (Eq. 2)
+        self._c_prime = perturb_checked(self.c, np.log1p(self.t / self.config.tau), self.rng)
+        return np.minimum(np.maximum(self.position + self.d[:, None] * self._c_prime, 0.0), 1.0)  # clip
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
         r = rewards.astype(float)[:, None]
-        self.c = self.c + cfg.learning_rate * r * (self._c_prime - self.c)  # Eq. 1
+        c = self.c + cfg.learning_rate * r * (self._c_prime - self.c)  # Eq. 1
         if cfg.renormalize:
-            norm = np.linalg.norm(self.c, axis=1, keepdims=True)
+            norm = row_norms(c, keepdims=True)
             degenerate = norm[:, 0] == 0
-            if np.any(degenerate):  # C' = 2C can cancel C exactly only with probability zero
-                self.c[degenerate] = random_unit_vectors(self.rng, int(degenerate.sum()), self.dim)
+            if degenerate.any():  # C' = 2C can cancel C exactly only with probability zero
+                c[degenerate] = random_unit_vectors(self.rng, int(degenerate.sum()), self.dim)
                 norm[degenerate] = 1.0
-            self.c = self.c / norm
+            c = c / norm
         good = rewards == 1
         bad = rewards == -1
         moves = ~bad if cfg.return_after_bad else np.ones_like(bad)
-        self.position[moves] = attempts[moves]
+        np.copyto(self.position, attempts, where=moves[:, None])
+        self.moved_to_attempt = moves
         self.t += 1.0
-        self.bad_count[bad] += 1
-        if cfg.bad_counter_reset == "good":
+        self.bad_count += bad
+        any_good = good.any()
+        if any_good and cfg.bad_counter_reset == "good":
             self.bad_count[good] = 0
-        # Good takes precedence over growth within one step.
-        grow = bad & (self.bad_count > cfg.bad_threshold) & ~good & cfg.reversible
-        self.d[good] *= cfg.shrink
-        self.d[grow] = np.minimum(self.d[grow] * cfg.grow_factor, cfg.max_step_factor * cfg.d0)
-        if cfg.bad_counter_reset != "never":
-            self.bad_count[grow] = 0
-        restart = grow | (good if cfg.restart_on_good else np.zeros_like(good))
-        n_restart = int(restart.sum())
-        if n_restart:
+        if any_good:
+            self.d = np.where(good, self.d * cfg.shrink, self.d)
+        # A reward is Good or Bad, never both: growth only ever follows Bad.
+        grow = bad & (self.bad_count > cfg.bad_threshold) if cfg.reversible else None
+        if grow is not None and grow.any():
+            self.d = np.where(grow, np.minimum(self.d * cfg.grow_factor, cfg.max_step_factor * cfg.d0), self.d)
+            if cfg.bad_counter_reset != "never":
+                self.bad_count[grow] = 0
+            restart = grow | good if cfg.restart_on_good else grow
+        else:
+            restart = good if cfg.restart_on_good else None
+        if restart is not None and restart.any():
             self.t[restart] = 0.0
-            self.c[restart] = random_unit_vectors(self.rng, n_restart, self.dim)
+            c[restart] = random_unit_vectors(self.rng, int(restart.sum()), self.dim)
+        self.c = c

@@ -10,7 +10,7 @@ The learner's direction cosines ``C`` (a unit vector) are perturbed before every
 At ``t = 0`` the direction is purely random; as the maturity κ grows the noise ``e`` (whose norm is
 about ``√(D/3)``) is outweighed by ``κC`` and ``C'`` settles on ``C``. ``τ = 40`` in the paper.
 Everything here is batched: ``C`` has shape ``(runs, D)`` and ``t`` shape ``(runs,)``.
-Notebook: ``notebooks/01_emmp_maturation.ipynb``.
+Chapter 1, *EMMP maturation*.
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from amd.core.validation import check_real
+from amd.core.vectors import row_norms
 
-__all__ = ["TAU", "maturity", "perturb", "random_unit_vectors", "angle_between", "perturbation_angles"]
+__all__ = ["TAU", "maturity", "perturb", "perturb_checked", "random_unit_vectors", "angle_between", "perturbation_angles"]
 
 #: The paper's maturation constant τ [JW03, Eq. 2].
 TAU = 40.0
@@ -63,19 +64,30 @@ def perturb(c: np.ndarray, t: ArrayLike, rng: np.random.Generator, tau: float = 
         Unit vectors ``C' = V/‖V‖`` with ``V = e + κ(t) C``.
     """
     c = np.atleast_2d(np.asarray(c, dtype=float))
-    kappa = np.broadcast_to(maturity(t, tau), c.shape[:1])[:, None]
-    v = rng.uniform(-1.0, 1.0, size=c.shape) + kappa * c
-    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    kappa = np.broadcast_to(maturity(t, tau), c.shape[:1])
+    return perturb_checked(c, kappa, rng)
+
+
+def perturb_checked(c: np.ndarray, kappa: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """:func:`perturb` on checked arguments: ``c`` float ``(runs, D)``, maturity ``kappa`` ``(runs,)``."""
+    # e ~ U(-1, 1) as Generator.uniform draws it (-1 + 2u, the same doubles), without its overhead
+    v = (-1.0 + 2.0 * rng.random(c.shape)) + kappa[:, None] * c
+    norm = row_norms(v, keepdims=True)
+    positive = norm > 0
+    if positive.all():
+        return v / norm
     # ‖V‖ = 0 has probability zero; guard it so a unit vector is always returned.
-    return np.where(norm > 0, v / np.where(norm > 0, norm, 1.0), c)
+    return np.where(positive, v / np.where(positive, norm, 1.0), c)
 
 
 def random_unit_vectors(rng: np.random.Generator, runs: int, dim: int) -> np.ndarray:
     """``runs`` independent uniformly distributed unit vectors in ``R^dim`` (normalised normal draws)."""
     v = rng.standard_normal((runs, dim))
-    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    norm = row_norms(v, keepdims=True)
+    if (norm > 0).all():
+        return v / norm
     v[norm[:, 0] == 0] = 1.0  # probability zero; keeps the result a unit vector
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
+    return v / row_norms(v, keepdims=True)
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

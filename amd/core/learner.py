@@ -53,6 +53,9 @@ class BatchedLearner:
     name: ClassVar[str] = "learner"
     _run_arrays: ClassVar[tuple[str, ...]] = ()
     config_class: ClassVar[type] = object
+    #: After :meth:`learn`, the runs whose reference point is now exactly their attempt (a learner
+    #: that knows sets it; ``None``: unknown). The run loop then reuses the attempt's distance.
+    moved_to_attempt: np.ndarray | None = None
 
     def __init__(self, dim: int, runs: int = 1, config: Any = None,
                  rng: np.random.Generator | int | None = None) -> None:
@@ -77,13 +80,16 @@ class BatchedLearner:
         return np.broadcast_to(s, (self.runs, self.dim)).copy()
 
     # -- protocol -------------------------------------------------------------------------------
-    def propose(self) -> np.ndarray:
-        """Return the next attempt of every run, shape ``(runs, dim)``, inside ``[0, 1]^dim``."""
+    def propose(self, copy: bool = True) -> np.ndarray:
+        """Return the next attempt of every run, shape ``(runs, dim)``, inside ``[0, 1]^dim``.
+
+        ``copy=False`` returns the pending array itself (the run loop, which never writes to it).
+        """
         if self._pending is not None:
             raise RuntimeError("propose() called twice: reward the pending attempt with learn() first")
         attempts = self._propose()
         self._pending = attempts
-        return attempts.copy()
+        return attempts.copy() if copy else attempts
 
     def learn(self, rewards: Any) -> None:
         """Apply the teacher's rewards (``(runs,)`` in ``{-1, 0, 1}``) to the pending attempts."""
@@ -135,6 +141,8 @@ class BatchedLearner:
             setattr(self, name, getattr(self, name)[mask])
         if self._pending is not None:
             self._pending = self._pending[mask]
+        if self.moved_to_attempt is not None:
+            self.moved_to_attempt = self.moved_to_attempt[mask]
         self.runs = int(mask.sum())
 
     # -- exact state ----------------------------------------------------------------------------

@@ -62,7 +62,7 @@ def step(learner: BatchedLearner, teacher: Teacher, point_distance: np.ndarray |
     measured it already (after the previous step).
     """
     point = learner.point
-    attempt = learner.propose()
+    attempt = learner.propose(copy=False)
     step_length = learner.step_length
     j = teacher.judge(point, attempt, step_length, point_distance)
     learner.apply(j.reward)
@@ -95,8 +95,11 @@ def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int) -> 
     steps = np.full(runs, cap, dtype=np.int64)
     capped = np.ones(runs, dtype=bool)
     active = np.arange(runs)
+    point_distance = None
     for n in range(1, cap + 1):
-        done = step(learner, teacher).attempt_distance <= goal
+        s = step(learner, teacher, point_distance)
+        point_distance = _next_point_distance(learner, s)
+        done = s.attempt_distance <= goal
         if done.any():
             steps[active[done]] = n
             capped[active[done]] = False
@@ -106,7 +109,16 @@ def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int) -> 
             active, goal = active[keep], goal[keep]
             learner.keep(keep)
             teacher.keep(keep)
+            if point_distance is not None:
+                point_distance = point_distance[keep]
     return Convergence(steps, capped)
+
+
+def _next_point_distance(learner: BatchedLearner, s: StepResult) -> np.ndarray | None:
+    """The teacher's distance of the learner's new point, if it follows from this step's distances:
+    runs that moved to their attempt are as far as the attempt, the others as far as before."""
+    moved = learner.moved_to_attempt
+    return None if moved is None else np.where(moved, s.attempt_distance, s.point_distance)
 
 
 class Trace:

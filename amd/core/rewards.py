@@ -106,6 +106,8 @@ def flip_rewards(rewards: np.ndarray, p: np.ndarray, rng: np.random.Generator, m
     """:func:`corrupt_rewards` on arguments already checked (int64 rewards, ``p`` in [0, 1])."""
     wrong = rng.random(rewards.shape) < p
     shift = rng.integers(1, 3, size=rewards.shape)
+    if not wrong.any():  # both draws are made all the same: the stream does not depend on the answers
+        return rewards
     if model == "uniform":
         flipped = (rewards + 1 + shift) % 3 - 1
     else:

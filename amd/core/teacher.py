@@ -24,8 +24,12 @@ import numpy as np
 
 from amd.core.rewards import ERROR_MODELS, flip_rewards
 from amd.core.validation import check_array, check_choice, check_real
+from amd.core.vectors import row_norms
 
 __all__ = ["DistanceTeacher", "SyntheticTeacher", "Judgement", "rewards_from_distances"]
+
+
+_GOOD, _NONE, _BAD = np.int64(1), np.int64(0), np.int64(-1)
 
 
 def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: np.ndarray,
@@ -38,7 +42,7 @@ def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: n
     """
     good = d_attempt <= radius
     worse = d_attempt >= d_point if not_better_is_bad else d_attempt > d_point
-    return np.where(good, 1, np.where(worse, -1, 0)).astype(np.int64)
+    return np.where(good, _GOOD, np.where(worse, _BAD, _NONE))
 
 
 class Judgement(NamedTuple):
@@ -183,7 +187,7 @@ class SyntheticTeacher(DistanceTeacher):
         return points
 
     def _distance(self, points: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points - self.target, axis=1)
+        return row_norms(points - self.target)
 
     def keep(self, mask: np.ndarray) -> None:
         mask = np.asarray(mask, dtype=bool)

@@ -199,9 +199,9 @@ class _LearnerClock:
     def step_length(self) -> np.ndarray | None:
         return self.learner.step_length
 
-    def propose(self) -> np.ndarray:
+    def propose(self, copy: bool = True) -> np.ndarray:
         t0 = time.perf_counter()
-        out = self.learner.propose()
+        out = self.learner.propose(copy)
         self.spent += time.perf_counter() - t0
         return out
 
