@@ -17,7 +17,7 @@ the top-``k`` clusters by Q and frees the other slots (:func:`top_k_mask`).
 
 Everything is batched over runs: centres have shape ``(runs, nm, D)`` and the per-cluster fields
 ``(runs, nm)``; ``active`` marks the used slots. The functions update the arrays **in place** where
-they say so. Notebook: ``notebooks/04_dski_cg_hcgs.ipynb``.
+they say so. Chapter 4, *DSKI, CG and HCGS*.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ A step of fixed length ``h`` replaces the line search. It is **accepted** only i
 otherwise the point stays, ``h`` is multiplied by ``shrink`` and the direction restarts from the
 steepest descent ``−g`` (also when ``p`` stops being a descent direction, and every ``D`` accepted
 steps, the usual Fletcher–Reeves restart). ``Π_S`` clips to the search box. Batched over rows.
-Notebook: ``notebooks/04_dski_cg_hcgs.ipynb``.
+Chapter 4, *DSKI, CG and HCGS*.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@
 and, once the port accepts connections, opens the browser on ``http://127.0.0.1:N/``. The server
 listens on the loopback interface only; it never retries another port, so the URL printed is the one
 served. Readiness is checked by connecting to the port, not by an HTTP request (each page request
-starts a kernel). Notebook: ``notebooks/07_teach_it_yourself.ipynb`` (how to teach live).
+starts a kernel). Chapter 7 shows how to teach live.
 """
 
 from __future__ import annotations

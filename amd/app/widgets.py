@@ -17,7 +17,7 @@ notes it and changes nothing.
 Callbacks are plain functions of their arguments (:func:`give_reward`, :func:`play_attempt`,
 :func:`play_target`, :func:`save_session`, :func:`load_session`, :func:`show_hint`) bound with
 :func:`functools.partial`; nothing depends on notebook globals. Notebook:
-``notebooks/07_teach_it_yourself.ipynb``; app: ``app/teach.ipynb`` (:mod:`amd.app.server`).
+Chapter 7; app: ``app/teach.ipynb`` (:mod:`amd.app.server`).
 """
 
 from __future__ import annotations

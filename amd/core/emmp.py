@@ -103,7 +103,7 @@ def perturbation_angles(dim: int, t: float, samples: int, rng: np.random.Generat
     """Angles (degrees) between random unit directions ``C`` and their perturbations ``C'`` at age ``t``.
 
     How far EMMP strays from the learned direction as the learner matures [JW03, Sec. 3.2]; used by
-    ``notebooks/01_emmp_maturation.ipynb``.
+    Chapter 1.
     """
     c = random_unit_vectors(rng, samples, dim)
     return angle_between(c, perturb(c, np.full(samples, float(t)), rng, tau))

@@ -48,7 +48,7 @@ _ALIASES: dict[str, Reward] = {
 }
 
 #: Error models: ``uniform`` (adopted) replaces a reward by either other one; ``swap_bad_none`` only
-#: exchanges Bad and No reward (a reading that makes D = 10 diverge, NOTES §3).
+#: exchanges Bad and No reward (a reading that makes D = 10 diverge, Chapter 8).
 ERROR_MODELS = ("uniform", "swap_bad_none")
 
 
@@ -87,7 +87,7 @@ def corrupt_rewards(rewards: np.ndarray, error_rate: float | np.ndarray, rng: np
     rng : numpy.random.Generator
         Source of randomness; exactly two draws of shape ``(runs,)`` are consumed.
     model : {"uniform", "swap_bad_none"}
-        ``uniform``: a wrong reward is one of the two others with probability ½ each (NOTES §3).
+        ``uniform``: a wrong reward is one of the two others with probability ½ each (adopted, Chapter 2).
         ``swap_bad_none``: Bad ↔ No reward, Good unchanged.
 
     Returns

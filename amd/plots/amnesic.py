@@ -1,4 +1,4 @@
-"""Figures of the chapter *Amnesic averaging* (``notebooks/03_amnesic_averaging.ipynb``) [JW03, Eq. 6–7].
+"""Figures of the chapter *Amnesic averaging* (Chapter 3) [JW03, Eq. 6–7].
 
 Each helper takes ``ax=None`` (a new figure is made) and returns what it drew.
 """

@@ -1,4 +1,4 @@
-"""Figures of the chapter "Beyond Table 1" (``notebooks/08_beyond_table1.ipynb``).
+"""Figures of the chapter "Beyond Table 1" (Chapter 8).
 
 Each helper takes ``ax=None`` (or ``axes=None``) and returns what it drew.
 """

@@ -1,5 +1,5 @@
-"""Figures of the DUDC chapters (``notebooks/01_emmp_maturation.ipynb``,
-``notebooks/02_reversible_step_size_table1.ipynb``). Each helper takes ``ax=None`` (or ``axes``) and
+"""Figures of the DUDC chapters (Chapter 1,
+Chapter 2). Each helper takes ``ax=None`` (or ``axes``) and
 returns what it drew."""
 
 from __future__ import annotations

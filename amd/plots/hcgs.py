@@ -1,4 +1,4 @@
-"""Figures of the chapter *DSKI plus CG, and HCGS* (``notebooks/04_dski_cg_hcgs.ipynb``)
+"""Figures of the chapter *DSKI plus CG, and HCGS* (Chapter 4)
 [JW03, Sec. 4, 5.6, Fig. 10].
 
 Each helper takes ``ax=None`` (a new figure is made) and returns what it drew.

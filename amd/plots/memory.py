@@ -1,4 +1,4 @@
-"""Figures of the IHDR memory chapter (``notebooks/05_memory_ihdr.ipynb``). Each helper takes
+"""Figures of the IHDR memory chapter (Chapter 5). Each helper takes
 ``ax=None`` and returns what it drew."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Figures of the mouth (``notebooks/06_vowel_learning.ipynb``): waveforms, spectra with the LPC
+"""Figures of the mouth (Chapter 6): waveforms, spectra with the LPC
 envelope and the requested formants, the KLGLOTT88 pulse, the vowels in the F1–F2 plane, and the
 formant-validation errors. Each helper takes ``ax=None`` and returns what it drew."""
 

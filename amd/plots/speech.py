@@ -1,4 +1,4 @@
-"""Figures of the speech chapter (``notebooks/06_vowel_learning.ipynb``): Fig. 9 convergence curves,
+"""Figures of the speech chapter (Chapter 6): Fig. 9 convergence curves,
 the vowels' contexts in two PCA dimensions (Fig. 8), tokens in the F1–F2 plane, the ear's cepstra,
 context-based learning and the two teachers. Each helper takes ``ax=None`` (or ``axes``) and
 returns what it drew."""

@@ -1,4 +1,4 @@
-"""Figures of the teaching chapter (``notebooks/07_teach_it_yourself.ipynb``) and the panel's live
+"""Figures of the teaching chapter (Chapter 7) and the panel's live
 progress view (:mod:`amd.app.widgets`). Each helper takes ``ax=None`` and returns what it drew.
 
 The progress view shows the attempts and the learner's reference point in the F1–F2 plane — for a
