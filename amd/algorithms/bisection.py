@@ -1,89 +1,29 @@
-"""Gaussian bisection: a Bayesian learner that needs fewer of the teacher's rewards.
+"""Gaussian bisection: each answer of the teacher cuts a Gaussian belief (Chapter 8, *Beyond Table 1*).
 
-Our own learner for the book's "Beyond Table 1" chapter. It keeps a *belief* about where the
-target lies and turns every answer of the teacher into a cut of that belief, so that No reward is
-used as information (DUDC ignores it: ``r = 0`` in [JW03, Sec. 3.1, Eq. 1]) and wrong answers are
-weighed instead of obeyed.
+The belief about the target ``t`` is ``N(μ, Σ)``, from the prior ``N(x₀, s₀² I)`` at the start. The
+answer to the attempt ``a`` against the reference ``x`` (the previous attempt) [JW03, Sec. 3.4] is a cut,
 
-The answer as a cut
--------------------
-The teacher's relative answer compares the attempt ``a`` with the learner's reference ``x`` (here
-always the previous attempt) [JW03, Sec. 3.4]: the attempt is closer to the target ``t`` exactly
-when ``t`` lies on ``a``'s side of the bisecting hyperplane of ``x`` and ``a``,
+.. math:: \\lVert a - t \\rVert < \\lVert x - t \\rVert \\iff n^\\top t > c, \\quad n = a - x, \\quad
+          c = \\tfrac12 (\\lVert a \\rVert^2 - \\lVert x \\rVert^2).
 
-.. math::
-
-    \\lVert a - t \\rVert < \\lVert x - t \\rVert \\iff n^\\top t > c, \\qquad
-    n = a - x, \\quad c = \\tfrac12 (\\lVert a \\rVert^2 - \\lVert x \\rVert^2).
-
-No reward says "closer", Bad "not closer". The learner has no step length, so the teacher's Good
-means "within the convergence radius"; under the error model (a wrong answer is either other answer
-with probability ``p/2`` each) a Good before convergence is an error that is equally likely on both
-sides of the cut, so it carries no information and is only counted (see below).
-
-The belief and its update (assumed-density filtering)
------------------------------------------------------
-The belief is a Gaussian ``N(μ, Σ)``, the prior ``N(x₀, s₀² I)`` centred on the start point (the
-learner knows where it is and the size of its action range, nothing about the targets). An answer
-with error rate ``p`` has the likelihood ``1`` on its side of the cut and ``ε = (p/2)/(1 − p)``
-on the other. Projected on the cut normal, ``z = nᵀt ~ N(m, v)`` with ``m = nᵀμ, v = nᵀΣn``; with
-``α = (m − c)/√v`` and the standardised ``y = (z − m)/√v``, the posterior of the "closer" side is
-the mixture ``∝ ε φ(y) + (1 − ε) φ(y) 1[y > −α]`` whose moments are
+No reward says "closer", Bad "not closer" (a Good before convergence is an error). With likelihood 1
+on the answer's side and ``ε = (p/2)/(1 − p)`` on the other, ``v = nᵀΣn``, ``α = (nᵀμ − c)/√v`` and
+``y = (nᵀt − nᵀμ)/√v`` (``α, y → −α, −y`` for "not closer"), assumed-density filtering matches
 
 .. math::
 
     Z = \\varepsilon + (1-\\varepsilon)\\Phi(\\alpha), \\quad
     \\mathbb E[y] = \\frac{(1-\\varepsilon)\\varphi(\\alpha)}{Z}, \\quad
-    \\mathbb E[y^2] = \\frac{\\varepsilon + (1-\\varepsilon)
-    (\\Phi(\\alpha) - \\alpha\\varphi(\\alpha))}{Z}
+    \\mathbb E[y^2] = \\frac{\\varepsilon + (1-\\varepsilon)(\\Phi(\\alpha) - \\alpha\\varphi(\\alpha))}{Z},
+    \\qquad \\mu \\leftarrow \\mu + \\Sigma n \\frac{\\mathbb E[y]}{\\sqrt v}, \\quad
+    \\Sigma \\leftarrow \\Sigma + \\Sigma n\\, n^\\top \\Sigma \\, \\frac{\\operatorname{Var}[y] - 1}{v}.
 
-(the "not closer" side is the mirror image, ``α → −α``, ``y → −y``). Matching a Gaussian to them
-(assumed-density filtering, as in probit regression and TrueSkill) changes the belief only along
-``Σn``:
-
-.. math::
-
-    \\mu \\leftarrow \\mu + \\Sigma n \\frac{\\mathbb E[y]}{\\sqrt v}, \\qquad
-    \\Sigma \\leftarrow \\Sigma + \\Sigma n\\, n^\\top \\Sigma \\,
-    \\frac{\\operatorname{Var}[y] - 1}{v}.
-
-A surprising answer (``α ≪ 0``) moves the belief little and can *widen* it (``Var[y] > 1``): wrong
-answers are outvoted by later ones instead of being obeyed.
-
-Choosing the next attempt
--------------------------
-``candidates`` points are drawn from ``N(μ, spread² Σ)`` (clipped to the cube), plus the mean
-``μ`` itself. Each is scored by the expected reduction of the belief's total variance ``tr Σ`` that
-its answer brings (an A-optimal design): over the three answers, with ``q = Φ(α)`` the belief's
-probability that the candidate is closer,
-
-.. math::
-
-    \\mathbb E[\\Delta \\operatorname{tr}\\Sigma] = \\frac{\\lVert\\Sigma n\\rVert^2}{v}
-    \\left(P_{\\text{none}}\\,\\mathbb E_{\\text{none}}[y]^2 + P_{\\text{bad}}\\,
-    \\mathbb E_{\\text{bad}}[y]^2\\right), \\quad
-    P_{\\text{none}} = (1-p)q + \\tfrac p2 (1-q), \\;
-    P_{\\text{bad}} = \\tfrac p2 q + (1-p)(1-q).
-
-The mean's score is multiplied by ``1 + mean_bonus`` (it is the best single guess, so showing it
-also has the best chance of reaching the target). The best candidate is the attempt.
-
-Three safeguards
-----------------
-* **Error rate.** ``p`` is estimated from the Goods: before convergence every Good is an error and
-  errors are Goods with probability ½, so ``p̂ = 2·(Goods + w p₀/2)/(answers + w)`` (prior guess
-  ``p₀`` worth ``w`` answers), kept in ``[error_floor, ½]``. (Under an error model that never
-  produces a false Good, ``p̂`` stays at the floor.)
-* **Action range.** The target is an action, so the mean is kept inside the cube widened by
-  ``mean_margin`` marginal standard deviations (outside it every clipped attempt would coincide).
-* **Resolution.** A Gaussian belief loses the tails that would let many later answers overrule a
-  few early wrong ones. When its largest standard deviation falls below ``resolution`` (finer than
-  any teacher can judge), the belief is widened by the factor ``widen``; if it was right it
-  contracts again within a few answers.
-
-Nothing here depends on where the benchmark's targets lie: the prior is centred on the start and
-the candidates on the belief. Registered as ``"bisect"`` by :mod:`amd.algorithms.peers`, so that the peers come
-first in ``--learner all``. Notebook: ``notebooks/08_beyond_table1.ipynb``.
+The next attempt is, of ``candidates`` draws from ``N(μ, spread² Σ)`` and ``μ`` itself (whose score is
+multiplied by ``1 + mean_bonus``), the one with the largest expected reduction of ``tr Σ``,
+:math:`\\lVert\\Sigma n\\rVert^2/v \\cdot (P_{none}\\,\\mathbb E_{none}[y]^2 + P_{bad}\\,\\mathbb E_{bad}[y]^2)`.
+``p̂ = 2 (Goods + w p₀/2)/(answers + w)`` is kept in ``[error_floor, ½]``, the mean within
+``mean_margin`` standard deviations of the cube, and a belief narrower than ``resolution`` is widened
+by ``widen``.
 """
 
 from __future__ import annotations

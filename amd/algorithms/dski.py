@@ -1,22 +1,16 @@
 """Density Sensitive Kernel Interpolation (DSKI) of Q over the action space [JW03, Sec. 4.2, Eq. 8–10].
 
-CG search needs a smooth surface with one well-defined optimum, but the micro-clusters only give Q
-at a few scattered actions. DSKI interpolates them: for a query ``x`` with its ``n`` nearest samples
-``x_1..x_n`` (values ``y_i``),
+For a query ``x`` with its ``n`` nearest samples ``x_1..x_n`` (values ``y_i``),
 
 .. math::
 
     G(x) = \\sum_{i=1}^{n} w_i(x)\\, y_i, \\qquad
     s^2 = \\frac{k}{n}\\sum_{i=1}^{n}\\lVert x_i - x\\rVert^2, \\qquad
-    w_i = C \\exp\\Big(-\\frac{\\lVert x - x_i\\rVert^2}{2 s^2}\\Big),\\quad \\sum_i w_i = 1,
+    w_i = C \\exp\\Big(-\\frac{\\lVert x - x_i\\rVert^2}{2 s^2}\\Big),\\quad \\sum_i w_i = 1
 
-(Eq. 8, 9, 10). The kernel width follows the local *sparseness* ``s`` (the reciprocal of the sample
-density), so the surface is equally smooth where samples are dense or sparse; a larger kernel
-variance factor ``k`` gives a flatter ``G``. The weights depend only on the *ratios* of the
-distances, so ``G`` is scale-free; ``G(x_i) ≈ y_i`` when ``k`` is small. The paper uses ``n = 3``
-among the top-11 of about 30 micro-clusters (:func:`top_ranked`).
-
-With the neighbour set fixed, writing ``d_i = x − x_i``, ``D_i = ‖d_i‖²``, ``S = Σ D_i`` and
+(Eq. 8, 9, 10): the kernel width follows the local sparseness ``s``; ``k`` is the kernel variance
+factor. The paper uses ``n = 3`` among the top 11 of about 30 micro-clusters (:func:`top_ranked`).
+With the neighbour set fixed, ``d_i = x − x_i``, ``D_i = ‖d_i‖²``, ``S = Σ D_i`` and
 ``e_i = −n D_i/(2kS)``, the analytic gradient is
 
 .. math::
@@ -24,9 +18,7 @@ With the neighbour set fixed, writing ``d_i = x − x_i``, ``D_i = ‖d_i‖²``
     \\nabla G = \\sum_i w_i (y_i - G)\\,\\nabla e_i, \\qquad
     \\nabla e_i = -\\frac{n}{kS}\\Big(d_i - \\frac{D_i}{S}\\sum_j d_j\\Big).
 
-``G`` is smooth inside a region where the ``n`` nearest samples stay the same and jumps where that
-set changes (unless ``n`` covers all samples). All functions broadcast over leading axes (runs,
-query points). Notebook: ``notebooks/04_dski_cg_hcgs.ipynb``.
+All functions broadcast over leading axes (runs, query points). Chapter 4, *DSKI plus CG, and HCGS*.
 """
 
 from __future__ import annotations

@@ -1,54 +1,27 @@
 """HCGS: High-dimensional Conjugate Gradient Search [JW03, Sec. 4, 5.6, Eq. 6–13, Fig. 4, Fig. 10].
 
-For one context, HCGS keeps a bounded list of action micro-clusters (AVQ, :mod:`amd.algorithms.avq`) with
-Q-values, interpolates Q over the action space with DSKI (:mod:`amd.algorithms.dski`), climbs that surface with
-conjugate gradients without line minimisation (:mod:`amd.algorithms.cg`), and mixes the CG action with random
-exploration by a Boltzmann choice. One iteration of :class:`HCGS`:
+For one context, :class:`HCGS` keeps a bounded list of action micro-clusters with Q-values (AVQ,
+:mod:`amd.algorithms.avq`, Sec. 4.1), interpolates Q over the action space with DSKI
+(:mod:`amd.algorithms.dski`, Sec. 4.2), climbs that surface by conjugate gradients without line
+minimisation (:mod:`amd.algorithms.cg`) and mixes the CG action with a uniform one in the search box
+by a Boltzmann choice (Sec. 4.4); with ``φ`` the fill fraction of the list and ``κ(t) = ln(1 + t/τ)``
+the maturity (Eq. 2),
 
-1. **Propose** (Sec. 4.2, 4.4). With probability ``P_rand`` the action is uniform in the current
-   search box ``S``; otherwise CG starts at the current point, takes its initial step from the local
-   sparseness ``s`` there (Eq. 9: ``h_0 = step_factor · s``) and climbs ``G`` built from the ``n``
-   nearest of the top-ranked micro-clusters (default 3 of the top 11) for ``cg_iterations`` steps.
-   The Boltzmann choice gives the two options the values ``κ(t)·φ`` (exploit) and ``1`` (explore),
-   with ``φ`` the fill fraction of the list and ``κ(t) = ln(1 + t/τ)`` the maturity (Eq. 2):
+.. math:: P_{rand} = \\frac{e^{1/T}}{e^{1/T} + e^{\\kappa(t)\\varphi/T}}
+          = \\frac{1}{1 + \\exp\\big((\\kappa(t)\\varphi - 1)/T\\big)} .
 
-   .. math:: P_{rand} = \\frac{e^{1/T}}{e^{1/T} + e^{\\kappa(t)\\varphi/T}}
-             = \\frac{1}{1 + \\exp\\big((\\kappa(t)\\varphi - 1)/T\\big)} .
+Q is learnt over the Prototype Updating Queue, the clusters of the last actions, newest first
+(Sec. 4.3, Eq. 11, whose reward term was lost in the paper's extraction, as read in Chapter 4):
 
-   So a young or empty list explores (``P_rand ≈ 0.73`` at ``t = 0``) and a full, mature one mostly
-   exploits (``P_rand ≈ 0.09`` after 1000 iterations at ``T = 1``). An empty list always explores.
-2. **Learn** (Sec. 4.1, 4.3, 4.5). The action joins its micro-cluster (a new one beyond the
-   distance threshold ``new_cluster_distance × diagonal of S`` while the list has room, else the
-   nearest centre moves by the amnesic average). The Prototype Updating Queue (PUQ) holds the
-   clusters of the last ``queue_length`` actions, newest first; Eq. 11, whose reward term was lost in
-   the paper's extraction, is read as (NOTES §2)
+.. math::
 
-   .. math::
+    Q(a_0) \\leftarrow (1-\\alpha)Q(a_0) + \\alpha\\,(r + \\gamma \\max_i Q(i)), \\qquad
+    Q(a_j) \\leftarrow (1-\\alpha)Q(a_j) + \\alpha\\,\\gamma\\, Q(a_{j-1}),\\; j \\ge 1 .
 
-       Q(a_0) \\leftarrow (1-\\alpha)Q(a_0) + \\alpha\\,(r + \\gamma V), \\quad
-       V = \\max_i Q(i) ;\\qquad
-       Q(a_j) \\leftarrow (1-\\alpha)Q(a_j) + \\alpha\\,\\gamma\\, Q(a_{j-1}),\\; j = 1, 2, \\dots
-
-   (``V`` of the currently retrieved state, here the same context after the action has been
-   assigned; the older entries back up the freshly updated value of the entry after them, without
-   the reward). The point moves to the action unless the reward is Bad (the DUDC specification of
-   NOTES §3).
-3. **Reorganise** (Sec. 4.5, optional, the paper's future work), every ``reorganize_every``
-   iterations of the context: ``"pull"`` applies Eq. 12–13, shrinks ``S`` to enclose the new
-   centres (:func:`amd.algorithms.avq.enclosing_box`) and resets ``f = 0``, ``Q = 0``, the amnesic counts to 1
-   (a pulled centre counts as one sample), the PUQ and the maturity ``t``; ``"top_k"`` keeps the
-   ``keep_top`` clusters with the highest Q (their ``f`` and Q kept), frees the other slots and
-   shrinks ``S`` around the kept ones.
-
-HCGS has no step length (``step_length`` is ``None``), so the synthetic teacher gives Good within
-its fallback radius (the convergence radius) and Bad when an action is not closer than the point.
-
-**Fig. 10** (:func:`fig10`): the paper varies ``nm`` from 10 to 100 with "the testing framework
-similar to the one used in DUDC with the use of ST" and shows ``nm = 30`` and ``nm = 100``; the axes
-and the task are not printed. Our task: ``D = 10`` (like the 10 HL parameters), the unit cube, start
-at the corner 0, a random target ``U[0,1]^10`` per run, error-free rewards, the convergence radius
-(Good) = start distance / 20 as in Table 1; we record the mean distance of the learner's point to the
-target after every iteration over the runs. Notebook: ``notebooks/04_dski_cg_hcgs.ipynb``.
+The optional reorganisation (Sec. 4.5, Eq. 12–13, the paper's future work) pulls the centres towards
+their visit-weighted mean and shrinks the search box. Every choice the paper leaves open is a field
+of :class:`HCGSConfig`; the adopted values, and the Fig. 10 task of :mod:`amd.results.hcgs`, are
+stated in Chapter 4, *DSKI plus CG, and HCGS*.
 """
 
 from __future__ import annotations
@@ -206,7 +179,7 @@ def boltzmann_exploration(fill: np.ndarray, t: np.ndarray, temperature: float = 
 
 def puq_backup(q_values: np.ndarray, queue: np.ndarray, rewards: np.ndarray, value: np.ndarray,
                learning_rate: float, discount: float) -> None:
-    """Q-learning over the Prototype Updating Queue, in place [JW03, Sec. 4.3, Eq. 11 as read in NOTES §2].
+    """Q-learning over the Prototype Updating Queue, in place [JW03, Sec. 4.3, Eq. 11 as read in Chapter 4].
 
     Parameters
     ----------
@@ -355,7 +328,7 @@ class HCGS(BatchedLearner):
                 self.reorganize(np.flatnonzero(due))
 
     def reorganize(self, rows: np.ndarray | None = None) -> None:
-        """Reorganise the micro-clusters of ``rows`` now (Sec. 4.5; see the module docstring)."""
+        """Reorganise the micro-clusters of ``rows`` now (Sec. 4.5, Eq. 12–13, as specified in Chapter 4)."""
         cfg = self.config
         rows = np.arange(self.runs) if rows is None else np.asarray(rows)
         active = self.active[rows]

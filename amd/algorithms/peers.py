@@ -1,51 +1,25 @@
 """Modern peers of DUDC on the same teacher: (1+1)-ES, ES with confirmation, CMA-ES by rankings.
 
-The paper's DUDC [JW03, Sec. 3] learns from the teacher's three answers only. These peers are
-classical comparison-based optimisers fitted to the same protocol (:mod:`amd.core.learner`): each attempt
-shown to the teacher is one step, and the only thing a learner ever receives is the (possibly wrong)
-answer Good / No reward / Bad [JW03, Sec. 3.4] about that attempt.
+Comparison-based optimisers fitted to the protocol of :mod:`amd.core.learner`: each attempt shown to
+the teacher is one step, and a learner only receives the (possibly wrong) answer Good / No reward /
+Bad about it [JW03, Sec. 3.4]. None has a step length, so Good means "within the convergence radius"
+(``SyntheticTeacher.fallback_radius``); Bad means "not closer than the learner's reference
+``point``"; Good and No reward both read as "not worse". Every peer is batched over runs.
 
-The teacher's answers to these learners
----------------------------------------
-None of the peers has a step length in the sense of DUDC, so the teacher's absolute answer Good
-means "within the convergence radius" (``SyntheticTeacher.fallback_radius``); before convergence every
-Good a peer receives is therefore a wrong answer. The relative answers carry the information:
-Bad means that the attempt is not closer to the target than the learner's reference ``point``, No
-reward that it is closer. All three peers read both Good and No reward as "not worse".
+``"es"``, (1+1)-ES with the 1/5th success rule [Rechenberg 1973]: the offspring
+``y = clip(x + σ z)``, ``z ~ N(0, I)``, replaces the parent unless the answer is Bad, and
 
-(1+1)-ES with the 1/5th success rule (``"es"``)
-    The parent ``x`` is the reference; the offspring ``y = clip(x + σ z)``, ``z ~ N(0, I)``, is kept
-    unless the answer is Bad (a success), and after every offspring
+.. math::
 
-    .. math::
+    \\sigma \\leftarrow \\sigma \\exp\\left(\\frac{s - p_t}{d\\,(1 - p_t)}\\right),
+    \\qquad s \\in \\{0, 1\\},\\; p_t = 1/5,\\; d = 1 + D/2 .
 
-        \\sigma \\leftarrow \\sigma \\exp\\left(\\frac{s - p_t}{d\\,(1 - p_t)}\\right),
-        \\qquad s \\in \\{0, 1\\},\\; p_t = 1/5,\\; d = 1 + D/2,
-
-    so that σ is stationary at a success rate of 1/5 (Rechenberg's rule in the smoothed form used by
-    Auger & Hansen). Under 25 % reward errors a worse offspring is kept with probability 1/4, which
-    alone exceeds the target success rate, so σ grows and the search diverges for ``D ≥ 5``.
-ES with confirmation (``"es-confirm"``)
-    The same, but every offspring is shown twice and kept only when neither answer is Bad: a worse
-    offspring survives with probability ``(p)²`` instead of ``p`` (for ``p = 0.25``: 1/16).
-CMA-ES by rankings (``"cma"``)
-    pycma's ``tell()`` uses only the ranking of the candidates it is given [Hansen 2016, the CMA-ES
-    tutorial]. A generation of λ candidates is ranked by binary insertion sort with the teacher as
-    the comparison: to compare candidate B with the already ranked candidate A, the learner's
-    ``point`` is A and its attempt is B; No reward (or Good) says B is closer than A, Bad that it is
-    not. Inserting candidate ``k`` costs ``⌈log₂(k + 1)⌉`` attempts, a generation about
-    ``λ log₂ λ`` (25 attempts for λ = 10). The first candidate of a generation is only ever a
-    reference, never an attempt. With a human teacher the reference would have to be played again
-    before each comparison; the synthetic teacher judges against ``point`` directly, so one
-    comparison is one step here.
-
-Every peer is batched over runs (the ES variants entirely in numpy; CMA-ES keeps one pycma
-object per run and sorts all runs' generations in lock step). Chapter 8, *Beyond Table 1*.
-
-References
-----------
-.. [JW03] A. Joshi, J. Weng (2003), Neural Networks 16, 701-710.
-.. [Hansen 2016] N. Hansen, "The CMA Evolution Strategy: A Tutorial", arXiv:1604.00772.
+``"es-confirm"``: the same, each offspring shown twice and kept only when neither answer is Bad.
+``"cma"``: CMA-ES (pycma; N. Hansen 2016, "The CMA Evolution Strategy: A Tutorial",
+arXiv:1604.00772), whose ``tell()`` uses only the ranking of a generation,
+ranked by binary insertion sort with the teacher as the comparison (``point`` = the ranked candidate
+A, attempt = B; No reward or Good: B is closer), ``⌈log₂(k + 1)⌉`` attempts for candidate ``k``.
+Chapter 8, *Beyond Table 1*.
 """
 
 from __future__ import annotations

@@ -1,33 +1,20 @@
 """The context: what the brain senses, each block normalised by its variance [JW03, Sec. 5.3, Fig. 7].
 
-The context vector joins two sensations [JW03, Sec. 5.3]:
-
-* the **ear block** (external): the cepstra of the ``F`` most recent frames of the ear's queue
-  (``F = 20`` frames × 12 coefficients = 240 dimensions by default, "hundreds of dimensions");
-* the **somatic block** (internal): the mouth's own 10 HL parameters, as the point of ``[0, 1]^10``
-  (:func:`amd.speech.mouth.to_normalized`).
-
-"To ensure that the desired importance is given to each set of parameters in deciding the context,
-both the sensory parameters are normalized using their variance obtained from a sample data set"
-[JW03, Sec. 5.3]. With per-coordinate means :math:`\\mu_j` and variances :math:`\\sigma_j^2` measured
-on the sample, block ``b`` (coordinates :math:`j \\in b`) becomes
+The context vector joins the **ear block**, the cepstra of the ``F`` most recent frames of the ear's
+queue (``F = 20`` frames × 12 coefficients = 240 dimensions by default), and the **somatic block**,
+the mouth's own 10 HL parameters as the point of ``[0, 1]^10`` (:func:`amd.speech.mouth.to_normalized`).
+"Both the sensory parameters are normalized using their variance obtained from a sample data set"
+[JW03, Sec. 5.3]: with the per-coordinate means :math:`\\mu_j` and variances :math:`\\sigma_j^2` of
+the sample (all frames share the statistics of their coefficient), block ``b`` becomes
 
 .. math::
 
     \\tilde x_b = w_b\\, \\frac{x_b - \\mu_b}{\\sqrt{\\sum_{j\\in b} \\sigma_j^2}},
-    \\qquad \\mathbb E\\,\\lVert \\tilde x_b \\rVert^2 = w_b^2 \\text{ on the sample,}
+    \\qquad \\mathbb E\\,\\lVert \\tilde x_b \\rVert^2 = w_b^2 \\text{ on the sample}
 
-so that, with the weights ``w_b = 1`` adopted, each block contributes equally to a Euclidean distance
-however many dimensions it has (240 cepstral values would otherwise swamp 10 HL values). All frames
-of the ear block share the per-coefficient statistics (frames are exchangeable). Dividing by the
-block's total variance, rather than z-scoring every coordinate, keeps the cepstrum's natural
-weighting inside the block (low quefrencies carry the formant envelope and the most variance).
-
-The **sample data set** is random babbling (:func:`babble`): postures drawn uniformly in
-``[0, 1]^10``, spoken by the mouth and heard by the ear — the one situation in which the robot senses
-both blocks varying together. ``scripts/make_context_stats.py`` computes it deterministically from
-a seed and stores the statistics in ``data/context_stats.json`` (:func:`load_context_stats`).
-Notebook: ``notebooks/06_vowel_learning.ipynb``.
+(adopted ``w_b = 1``). The sample is random babbling (:func:`babble`); ``scripts/make_context_stats.py``
+stores its statistics in ``data/context_stats.json`` (:func:`load_context_stats`). Chapter 6,
+*Vowel learning*.
 """
 
 from __future__ import annotations

@@ -1,33 +1,27 @@
 """The ear: cepstral parameters of 20 ms windows, kept in a frame queue [JW03, Sec. 5.1, 5.3, Fig. 7].
 
-"The raw speech is converted into cepstral parameters which are then used by the brain. A set of
-cepstral parameters corresponds to the sound acquired in a time window of 20 ms. The ear
+"A set of cepstral parameters corresponds to the sound acquired in a time window of 20 ms. The ear
 continuously keeps converting the incoming raw speech into the cepstral parameters and maintains a
-queue" [JW03, Sec. 5.3]. The paper does not say which cepstrum; two are offered (NOTES §6):
+queue" [JW03, Sec. 5.3]. Frames are 20 ms long every 10 ms, vectorised over frames. The paper does
+not say which cepstrum; both common ones are offered (Chapter 6, *Vowel learning*):
 
-**LPC cepstrum** (default). Each pre-emphasised, Hamming-windowed frame is modelled as the output
-of the all-pole filter :math:`H(z) = G / A(z)`, :math:`A(z) = 1 + \\sum_{k=1}^{p} a_k z^{-k}`,
-fitted by the autocorrelation method (:mod:`amd.speech.lpc`). The cepstrum
-:math:`\\ln H(z) = \\sum_{n\\ge 0} c_n z^{-n}` of a minimum-phase ``H`` follows from ``a`` by the
-recursion (differentiate :math:`\\ln H = \\ln G - \\ln A` with respect to :math:`z^{-1}`)
+**LPC cepstrum** (default): each pre-emphasised, Hamming-windowed frame is fitted with
+:math:`H(z) = G / A(z)`, :math:`A(z) = 1 + \\sum_{k=1}^{p} a_k z^{-k}` (:mod:`amd.speech.lpc`), and
+:math:`\\ln H(z) = \\sum_{n\\ge 0} c_n z^{-n}` follows from ``a`` by the recursion
 
 .. math::
 
     c_0 = \\ln G, \\qquad
     c_n = -a_n - \\sum_{k=1}^{n-1} \\frac{k}{n}\\, c_k\\, a_{n-k} \\quad (n \\ge 1,\\; a_j = 0
-    \\text{ for } j > p).
+    \\text{ for } j > p),
 
-For poles :math:`z_i` (:math:`A(z) = \\prod_i (1 - z_i z^{-1})`) this gives the closed form
-:math:`c_n = \\sum_i z_i^n / n`, which the tests use as the analytic oracle.
+i.e. :math:`c_n = \\sum_i z_i^n / n` for the poles :math:`z_i` (the tests' analytic oracle).
 
-**MFCC**: power spectrum :math:`|X_k|^2 / N_{fft}`, triangular filters equally spaced on the mel
-scale :math:`m = 2595 \\log_{10}(1 + f/700)`, log, orthonormal DCT-II, sinusoidal lifter
-:math:`1 + \\tfrac{L}{2}\\sin(\\pi n / L)`.
+**MFCC** (Davis & Mermelstein 1980): power spectrum :math:`|X_k|^2 / N_{fft}`, triangular filters
+equally spaced on the mel scale :math:`m = 2595 \\log_{10}(1 + f/700)`, log, orthonormal DCT-II,
+sinusoidal lifter :math:`1 + \\tfrac{L}{2}\\sin(\\pi n / L)`.
 
-Frames are 20 ms long with a 10 ms hop (100 frames per second). Everything is vectorised over
-frames. The brain and the acoustic teacher listen with :data:`LISTENING_EAR` (MFCC of Hann-windowed
-frames), which separates vowel tokens best (measured in the notebook).
-Notebook: ``notebooks/06_vowel_learning.ipynb``.
+The brain and the acoustic teacher listen with :data:`LISTENING_EAR` (MFCC of Hann-windowed frames).
 """
 
 from __future__ import annotations
@@ -73,7 +67,7 @@ class EarConfig:
     kind : {"lpc", "mfcc"}
         Which cepstrum.
     order : int
-        LPC order ``p`` (1 … 40; adopted 12, NOTES §6: 12–16).
+        LPC order ``p`` (1 … 40; adopted 12, Chapter 6).
     n_ceps : int
         Number of cepstral coefficients returned (≥ 1): ``c_1 … c_n``, or ``c_0 … c_{n-1}`` with
         ``include_c0``.

@@ -1,24 +1,15 @@
 """Linear prediction: autocorrelation LPC by Levinson–Durbin, and formants from the LPC roots.
 
-Shared by the ear (LPC cepstra, [JW03, Sec. 5.3]) and by the validation of the mouth
-(:mod:`amd.speech.mouth`, [JW03, Sec. 5.1]). Notebook: ``notebooks/06_vowel_learning.ipynb``.
-
 A frame :math:`x_0 … x_{N-1}` is modelled as the output of the all-pole filter
-:math:`H(z) = G / A(z)` with the *prediction-error polynomial*
-
-.. math::
-
-    A(z) = \\sum_{k=0}^{p} a_k z^{-k}, \\qquad a_0 = 1,
-
-i.e. the prediction :math:`\\hat x_n = -\\sum_{k=1}^{p} a_k x_{n-k}`. The autocorrelation method
-minimises the error power over the (windowed) frame; its normal equations are the Toeplitz system
+:math:`H(z) = G / A(z)`, :math:`A(z) = \\sum_{k=0}^{p} a_k z^{-k}`, :math:`a_0 = 1`. The
+autocorrelation method solves the normal equations
 
 .. math::
 
     \\sum_{k=1}^{p} a_k\\, r_{|i-k|} = -r_i \\quad (i = 1 … p), \\qquad
     r_k = \\sum_{n=k}^{N-1} x_n x_{n-k},
 
-solved in :math:`O(p^2)` by the Levinson–Durbin recursion (order :math:`m = 1 … p`)
+by the Levinson–Durbin recursion (order :math:`m = 1 … p`, from :math:`E_0 = r_0`)
 
 .. math::
 
@@ -26,15 +17,11 @@ solved in :math:`O(p^2)` by the Levinson–Durbin recursion (order :math:`m = 1 
     a_j^{(m)} = a_j^{(m-1)} + k_m a_{m-j}^{(m-1)}, \\quad a_m^{(m)} = k_m, \\quad
     E_m = E_{m-1}(1 - k_m^2),
 
-from :math:`E_0 = r_0`; :math:`E_p = G^2` is the final prediction-error power and
-:math:`|k_m| < 1` for every positive definite :math:`r` (then :math:`A` is minimum phase).
-
-Formants are read from the roots :math:`z_i = \\rho_i e^{j\\theta_i}` of :math:`A`: frequency
-:math:`F_i = \\theta_i f_s / 2\\pi` and 3 dB bandwidth :math:`B_i = -\\ln(\\rho_i) f_s / \\pi`
-(the pole of a second-order resonator with bandwidth :math:`B` lies at radius
-:math:`e^{-\\pi B / f_s}`).
-
-:func:`autocorrelation`, :func:`levinson` and :func:`lpc` are vectorised over leading axes (frames).
+with :math:`E_p = G^2` and :math:`|k_m| < 1` (``A`` minimum phase) for a positive definite ``r``. A
+root :math:`z_i = \\rho_i e^{j\\theta_i}` of :math:`A` gives a formant :math:`F_i = \\theta_i f_s / 2\\pi`
+of bandwidth :math:`B_i = -\\ln(\\rho_i) f_s / \\pi`. Vectorised over leading axes (frames). Used by
+the ear's LPC cepstra [JW03, Sec. 5.3] and to check the mouth [JW03, Sec. 5.1]; Chapter 6, *Vowel
+learning*.
 """
 
 from __future__ import annotations

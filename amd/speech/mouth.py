@@ -1,80 +1,26 @@
 """The mouth: a Klatt cascade formant synthesizer driven by 10 HLsyn-style high-level parameters.
 
-"The mouth is implemented with HL parameters obtained from the Klatt model" [JW03, Sec. 5.1]. The
-robot acts by choosing a point of the normalised action space :math:`[0, 1]^{10}`
-(:func:`from_normalized`); the ten **HL parameters** (Stevens & Bickley 1991, HLsyn) are
+"The mouth is implemented with HL parameters obtained from the Klatt model" [JW03, Sec. 5.1]. A point
+of :math:`[0, 1]^{10}` maps linearly (:func:`from_normalized`) onto the HL parameters of Stevens &
+Bickley (1991, HLsyn): f0, the natural frequencies f1–f4 (:math:`f_1 < f_2 < f_3 < f_4`, at least
+:data:`MIN_FORMANT_GAP` apart), the glottal, lip, blade and nasal areas ``ag, al, ab, an`` and the
+rate of increase of the tract volume ``ue`` (:data:`HL_BOUNDS`, :data:`HL_UNITS`).
+:func:`klatt_parameters` maps them onto Klatt parameters, e.g. :math:`F_1 = 180 + (f_1 - 180)
+\\sqrt{a_c/30}` Hz for a constriction :math:`a_c = \\min(a_l, a_b) < 30` mm² and the voicing
+amplitude :math:`AV = 30 \\log_{10}(p_s - p_m) + 33` dB. :class:`Mouth` synthesizes at 16 kHz with
+parameters updated every 5 ms (Klatt 1980; Klatt & Klatt 1990): KLGLOTT88 voicing
+:math:`U(\\tau) = \\tfrac{27}{4} \\tau^2 (1 - \\tau)`, :math:`\\tau = t / (OQ\\,T_0)`, spectral tilt,
+aspiration, then the cascade of nasal zero, nasal pole and :math:`F_5 … F_1` resonators
 
-=====  =================================  ==========  ==============
-name   meaning                            unit        bounds
-=====  =================================  ==========  ==============
-f0     fundamental frequency              Hz          80 – 200
-f1–f4  natural frequencies of the tract   Hz          200–900, 600–2600, 1500–3500, 3000–4500
-ag     glottal area                       mm²         0 – 20 (modal 4)
-al     lip opening area                   mm²         0 – 100
-ab     tongue-blade constriction area     mm²         0 – 100
-an     velopharyngeal (nasal) port area   mm²         0 – 30
-ue     rate of increase of tract volume   cm³/s       −100 – 100 (0 for vowels)
-=====  =================================  ==========  ==============
+.. math::
 
-with :math:`f_1 < f_2 < f_3 < f_4`, consecutive formants at least :data:`MIN_FORMANT_GAP` apart.
+    y_n = A x_n + B y_{n-1} + C y_{n-2}, \\quad C = -e^{-2\\pi B_w T}, \\quad
+    B = 2 e^{-\\pi B_w T}\\cos(2\\pi F T), \\quad A = 1 - B - C
 
-**HL → Klatt mapping** (:func:`klatt_parameters`; facts of HLsyn 2.2 as collected in the project
-notes, the rest chosen here and marked *choice*):
-
-* formants: :math:`F_1 … F_4 = f_1 … f_4` for an open tract; a lip or blade area
-  :math:`a_c = \\min(a_l, a_b) < 30` mm² pulls :math:`F_1` down,
-  :math:`F_1 = 180 + (f_1 - 180)\\sqrt{a_c/30}` Hz (*choice*: a Helmholtz-like
-  :math:`\\sqrt{\\text{area}}` law, 180 Hz at closure); :math:`F_5 = \\max(4500, f_4 + 500)` Hz
-  (4500 fixed, raised only to stay above :math:`F_4`, *choice*);
-* bandwidths 80/90/150/350/500 Hz, :math:`B_1` and :math:`B_2` widening by 10 and 5 Hz per mm² of
-  :math:`a_g` above modal (glottal loss; slopes are a *choice*);
-* voicing amplitude :math:`AV = 30 \\log_{10} \\Delta p + 33` dB with the transglottal pressure
-  :math:`\\Delta p = p_s - p_m`, :math:`p_s = 8` cm H₂O, so relative to the open-tract level the
-  voicing gain is :math:`(\\Delta p / p_s)^{1.5}`; the oral pressure :math:`p_m` builds up behind a
-  constriction, :math:`p_m = \\min(p_s,\\, p_s\\, c\\,(1 - u_e/200))` with
-  :math:`c = \\max(0, 1 - a_c/30)` (*choice*: a quasi-static model in which expanding the tract,
-  :math:`u_e > 0`, relieves the pressure and sustains voicing; for a vowel :math:`c = 0` and
-  :math:`u_e` has no effect);
-* voicing stops when :math:`a_g < 1` or :math:`a_g > 15` mm² (fades over 1 mm² inside these
-  limits so that the sound is a continuous function of :math:`a_g`, *choice*);
-* open quotient :math:`OQ = 50 + 3.3 (a_g - 4)` % (clipped to 10–95 %), spectral tilt
-  :math:`TL = 5 + 1.5 (a_g - 4)` dB at 3 kHz (clipped to 0–40 dB);
-* aspiration amplitude grows with the glottal area, :math:`0.055\\,(a_g/20)^2` times the pressure
-  gain (*choice*; measured on /ɑ/: 32 dB below the voicing at modal :math:`a_g = 4`, 5 dB at
-  :math:`a_g = 12`; the voiceless :math:`a_g = 20` is 6 dB below the modal vowel);
-* :math:`a_n > 0` opens the nasal pole–zero pair: pole 270 Hz, zero
-  :math:`270 + 180\\,a_n/30` Hz, both 100 Hz wide (*choice*); at :math:`a_n = 0` they coincide and
-  cancel exactly.
-
-**Synthesis** (Klatt 1980; Klatt & Klatt 1990), 16 kHz, parameters updated every 5 ms:
-
-1. KLGLOTT88 voicing: glottal flow :math:`U(\\tau) = \\tfrac{27}{4} \\tau^2 (1 - \\tau)` over the
-   open phase :math:`0 \\le \\tau = t / (OQ\\,T_0) \\le 1` (flow derivative
-   :math:`\\propto 2\\tau - 3\\tau^2`), zero while closed; pitch-synchronous (period, OQ and amplitude
-   latched at the start of each period);
-2. spectral tilt: one-pole low-pass :math:`y_n = (1-p)x_n + p\\,y_{n-1}` attenuating ``TL`` dB at
-   3 kHz;
-3. aspiration: seeded Gaussian noise, low-passed by :math:`1/(1 - 0.9 z^{-1})` (so that it is about
-   flat after radiation, as Klatt low-passes his noise), halved during the closed phase of voicing;
-4. cascade: nasal zero, nasal pole, :math:`F_5 … F_1`. Resonator (Klatt 1980)
-   :math:`y_n = A x_n + B y_{n-1} + C y_{n-2}` with :math:`C = -e^{-2\\pi B_w T}`,
-   :math:`B = 2 e^{-\\pi B_w T}\\cos(2\\pi F T)`, :math:`A = 1 - B - C` (unit gain at DC);
-   antiresonator :math:`y_n = (x_n - B x_{n-1} - C x_{n-2}) / A`, its exact inverse;
-5. radiation at the lips: :math:`y_n = x_n - x_{n-1}`;
-6. output: a fixed gain (:data:`OUTPUT_GAIN`), 5 ms raised-cosine fades at both ends, and an
-   utterance whose peak would exceed :data:`PEAK_LIMIT` is scaled down as a whole, so that
-   :math:`|x| \\le 1` for every valid HL vector without clipping distortion.
-
-**Coefficient changes without clicks.** Every section keeps its own two past *inputs and outputs*
-(direct form I); when the coefficients change at a frame boundary the new difference equation
-continues from those samples — the classic Klatt resonator. (Carrying ``scipy``'s transposed-form
-state ``zi`` across a change instead mixes the old coefficients into the new state: about 1 %
-off on a formant glide.) :func:`tv_cascade` computes
-exactly this recursion, vectorised over frames (superposition of each frame's zero-state response
-and the response to the carried samples); :func:`tv_cascade_per_sample` is the plain per-sample loop
-that the tests use as the oracle.
-
-Notebook: ``notebooks/06_vowel_learning.ipynb``.
+(antiresonators are their exact inverses), radiation :math:`y_n = x_n - x_{n-1}` and a fixed gain
+with 5 ms fades. Sections run in direct form I, so coefficients change at frame boundaries without
+clicks; :func:`tv_cascade` vectorises that recursion over frames and :func:`tv_cascade_per_sample` is
+the per-sample oracle of the tests. Every choice of the mapping: Chapter 6, *Vowel learning*.
 """
 
 from __future__ import annotations
@@ -121,7 +67,7 @@ _HIGH = np.array([HL_BOUNDS[n][1] for n in HL_NAMES])
 _FORMANTS = slice(1, 5)  # f1..f4 in the HL vector
 _AG, _AL, _AB, _AN, _UE = 5, 6, 7, 8, 9
 
-# -- HL -> Klatt constants (see the module docstring) ---------------------------------------------
+# -- HL -> Klatt constants (the mapping is stated in Chapter 6) ------------------------------------
 MODAL_AG = 4.0                      # mm²
 SUBGLOTTAL_PRESSURE = 8.0           # cm H2O
 VOICING_AG = (1.0, 15.0)            # voicing only between these glottal areas (mm²)

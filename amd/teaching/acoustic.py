@@ -1,29 +1,20 @@
 """The acoustic teacher: rewards from what the robot's answer *sounds* like (beyond [JW03]).
 
-The paper's synthetic teacher reads the robot's internal HL parameters [JW03, Sec. 5.5]. A human
-teacher only hears the sound. :class:`AcousticTeacher` does what a listening human does: it hears
-the robot's utterance of an attempt through the ear (:mod:`amd.speech.ear`), compares it with its own
-vowel, and applies the reward rules of Sec. 3.4 to that acoustic distance.
-
-The acoustic distance of an utterance ``s`` to the teacher's vowel ``s*`` is the distance between
-their mean cepstra over the last ``F`` frames, heard with :data:`amd.speech.ear.LISTENING_EAR` (with LPC
-cepstra of Hamming frames it is not even monotonic in F1), expressed in units of the normalised HL
-space by the babbling statistics of :mod:`amd.speech.context`:
+The paper's synthetic teacher reads the robot's HL parameters [JW03, Sec. 5.5]. :class:`AcousticTeacher`
+hears the utterance of an attempt instead, through :data:`amd.speech.ear.LISTENING_EAR`, and applies
+the reward rules of [JW03, Sec. 3.4] to its acoustic distance to the teacher's vowel ``s*``: the
+distance of their mean cepstra over the last ``F`` frames, expressed in units of the normalised HL
+space by the babbling variances of the somatic and the ear block (:mod:`amd.speech.context`),
 
 .. math::
 
     \\delta(s) = \\lVert \\bar c(s) - \\bar c(s^*) \\rVert \\,
-                 \\sqrt{\\frac{\\sum_j \\sigma^2_{s,j}}{\\sum_k \\sigma^2_{e,k}}} ,
+                 \\sqrt{\\frac{\\sum_j \\sigma^2_{\\mathrm{som},j}}{\\sum_k \\sigma^2_{\\mathrm{ear},k}}} .
 
-so that over random babbling pairs the mean squared acoustic distance about equals the mean squared
-HL distance (both are twice the block's total variance; the frames of a held posture barely
-differ). Then, with the learner's step length ``d``: **Good** if :math:`\\delta(\\text{attempt}) \\le \\beta d`, else **Bad** if the attempt does not sound
-closer than the current point, else **No reward** — the rules of
-:class:`amd.core.teacher.SyntheticTeacher` with the HL distance replaced by δ.
-
-The ear barely hears some HL parameters of a vowel (the areas ``al``, ``ab`` above 30 mm² do not move
-the formants; f0 moves the cepstral envelope little), so the acoustic teacher cannot teach them:
-those coordinates stay wherever the search leaves them. Chapter 6 measures it.
+With the learner's step length ``d``: **Good** if :math:`\\delta(\\text{attempt}) \\le \\beta d`, else
+**Bad** if the attempt does not sound closer than the current point, else **No reward** — the rules
+of :class:`amd.core.teacher.SyntheticTeacher` with the HL distance replaced by δ. Chapter 6,
+*Vowel learning*.
 """
 
 from __future__ import annotations

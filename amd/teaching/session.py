@@ -8,21 +8,13 @@ A :class:`Session` holds one learner of the ten normalised HL parameters (a batc
     r_n = \\text{reward}(x_n) \\in \\{+1, 0, -1\\}, \\qquad
     \\text{learn}(r_n), \\qquad x_{n+1} = \\text{propose}()
 
-applies exactly one reward to the attempt ``x_n`` it was shown for and makes the next attempt. The
-rewards mean what they mean for the synthetic teacher [JW03, Sec. 3.4]: **Good** (absolute) — close
-enough for the current step size, so the step may shrink; **Bad** (relative) — worse than before;
-**No reward** — unchanged or better, but not yet close enough. The learner never sees the target: a
-person may teach any sound, and ``target=None`` is allowed [JW03, Sec. 5.2: "the internal
-parameters are never controlled by the teacher"]. A known target only feeds the progress view
-(distance in the unit cube) and the optional synthetic-teacher hint (:class:`amd.core.teacher.SyntheticTeacher`,
-error-free).
-
-Sessions are saved to one file (a ZIP in the ``.npz`` layout): a ``session.json`` member (format name,
-version, target, learner name, seed, the learner's scalar state including the exact
-``numpy.random.Generator`` state) beside ``.npy`` members for the learner's arrays and the reward
-log. Files are written atomically and read with ``allow_pickle=False``; after :meth:`Session.load` the
-next attempts are bit-identical to those of the session that was never saved. Notebook:
-``notebooks/07_teach_it_yourself.ipynb``.
+applies exactly one reward to the attempt ``x_n`` it was shown for and makes the next attempt; the
+rewards mean what they mean for the synthetic teacher [JW03, Sec. 3.4]. The learner never sees the
+target (``target=None`` is allowed); a known target only feeds the progress view and the error-free
+hint (:class:`amd.core.teacher.SyntheticTeacher`). A session is written atomically to one ``.npz``
+ZIP (``session.json`` with the learner's scalar state and exact generator state, ``.npy`` members for
+its arrays and the reward log) and read with ``allow_pickle=False``; after :meth:`Session.load` the
+next attempts are bit-identical. Chapter 7, *Teach it yourself*.
 """
 
 from __future__ import annotations
