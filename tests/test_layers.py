@@ -7,12 +7,16 @@ sibling modules at any depth.
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+import amd
 
 ROOT = Path(__file__).resolve().parent.parent
 LINT = Path(sys.executable).with_name("lint-imports")
@@ -45,3 +49,12 @@ def test_a_deliberate_violation_breaks_the_contract(tmp_path: Path, module: str,
     assert out.returncode != 0
     broken_lines = [l for l in out.stdout.splitlines() if l.rstrip().endswith("BROKEN")]
     assert any(broken in l for l in broken_lines), out.stdout
+
+
+def test_every_module_imports() -> None:
+    """Each module of the package imports on its own (a broken import in a module no test uses
+    would otherwise surface only when a chapter runs)."""
+    names = [m.name for m in pkgutil.walk_packages(amd.__path__, "amd.")]
+    assert len(names) > 50
+    for name in names:
+        importlib.import_module(name)
