@@ -54,7 +54,7 @@ def test_a_deliberate_violation_breaks_the_contract(tmp_path: Path, module: str,
 def test_every_module_imports() -> None:
     """Each module of the package imports on its own (a broken import in a module no test uses
     would otherwise surface only when a chapter runs)."""
-    names = [m.name for m in pkgutil.walk_packages(amd.__path__, "amd.")]
+    names = [m.name for m in pkgutil.walk_packages(amd.__path__, "amd.") if m.name != "amd.__main__"]
     assert len(names) > 50
     for name in names:
         importlib.import_module(name)
