@@ -377,3 +377,13 @@ def test_plot_helpers_draw_and_return_their_artists():
         assert set(bars["bars"]) == {"F1", "F2", "F3"}
     finally:
         plt.close(fig)
+
+
+def test_every_point_of_a_large_uniform_sample_speaks():
+    """Issue #12 (12): ``f_k + 50`` rounded to a gap of 49.99999999999977 Hz for 21 of these 10^5
+    points, so ``check_hl`` (and ``speak_normalized``) refused them."""
+    points = np.random.default_rng(0).random((100_000, 10))
+    hl = mouth.from_normalized(points)
+    mouth.check_hl(hl, fs=FS)
+    assert np.all(np.diff(hl[:, 1:5], axis=1) >= mouth.MIN_FORMANT_GAP)
+    assert np.all((hl >= mouth._LOW) & (hl <= mouth._HIGH))

@@ -243,7 +243,8 @@ def from_normalized(a: Any) -> np.ndarray:
 
     Each coordinate is scaled linearly onto its bounds. The four formants are then **sorted** and
     each is raised, if needed, to :data:`MIN_FORMANT_GAP` above the previous one,
-    :math:`f_{k+1} \\leftarrow \\max(f_{k+1}, f_k + 50)`. Because the lower and the upper bounds both
+    :math:`f_{k+1} \\leftarrow \\max(f_{k+1}, f_k + 50)`, the gap checked in floating point as
+    :func:`check_hl` checks it (:func:`_raise_to_gap`). Because the lower and the upper bounds both
     increase from f1 to f4 (and the upper bounds are more than 50 Hz apart), the k-th smallest of
     the four values lies within the k-th formant's bounds and the raise never leaves them: every
     point of the cube maps to a valid HL vector. The map is continuous and piecewise linear, and is
@@ -255,9 +256,23 @@ def from_normalized(a: Any) -> np.ndarray:
     hl = _LOW + arr * (_HIGH - _LOW)
     f = np.sort(hl[..., _FORMANTS], axis=-1)
     for k in range(1, f.shape[-1]):
-        f[..., k] = np.maximum(f[..., k], f[..., k - 1] + MIN_FORMANT_GAP)
+        f[..., k] = _raise_to_gap(f[..., k - 1], f[..., k])
     hl[..., _FORMANTS] = f
     return hl
+
+
+def _raise_to_gap(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``upper`` where ``upper - lower >= MIN_FORMANT_GAP`` already holds, else the smallest float
+    ``u`` with ``u - lower >= MIN_FORMANT_GAP`` *as computed in floating point* (the test of
+    :func:`check_hl`). ``lower + 50`` alone can round so that the difference is 49.99999999999977
+    (about 28 points in 10^5 of the cube); one or two steps of ``nextafter`` fix that. The
+    result exceeds ``lower + 50`` by at most a few ulps, far inside the formant bounds."""
+    raised = np.where(upper - lower >= MIN_FORMANT_GAP, upper, lower + MIN_FORMANT_GAP)
+    short = raised - lower < MIN_FORMANT_GAP
+    while np.any(short):
+        raised = np.where(short, np.nextafter(raised, np.inf), raised)
+        short = raised - lower < MIN_FORMANT_GAP
+    return raised
 
 
 # -- HL -> Klatt ------------------------------------------------------------------------------
