@@ -171,3 +171,24 @@ def test_keep_drops_runs():
     lrn.keep(np.array([True, False, True, False, False]))
     assert lrn.runs == 2 and lrn.point.shape == (2, 3)
     lrn.learn([0, 1])
+
+
+def test_many_goods_do_not_freeze_the_step_in_subnormals():
+    """Issue #12 (13): 20 000 Goods used to drive d to 5e-324, where d / 0.95 rounds back to d, so
+    Bads could never make the step grow again. d now stops at min_step_factor · d0."""
+    cfg = DUDCConfig(d0=4.0)
+    lrn = _centered(cfg)
+    for _ in range(20_000):
+        lrn.propose(); lrn.learn([1])
+    low, high = cfg.step_bounds
+    assert lrn.d[0] == low == 4e-9
+    for _ in range(21 * 50):  # 50 growths: T = 20 Bads and one more each
+        lrn.propose(); lrn.learn([-1])
+    assert lrn.d[0] == pytest.approx(low / 0.95 ** 50, rel=1e-9)
+    assert low <= lrn.d[0] <= high
+
+
+@pytest.mark.parametrize("value", [0.0, -1e-9, 1.5, np.nan])
+def test_min_step_factor_out_of_range(value):
+    with pytest.raises(ValueError, match="min_step_factor"):
+        DUDCConfig(min_step_factor=value)

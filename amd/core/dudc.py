@@ -54,6 +54,11 @@ class DUDCConfig:
         Factor on ``d`` when the Bad counter exceeds ``T``, > 1; ``None`` means ``1/shrink``.
     max_step_factor : float
         ``d`` never exceeds ``max_step_factor · d0`` (≥ 1; adopted 4).
+    min_step_factor : float
+        ``d`` never falls below ``min_step_factor · d0``, in (0, 1] (default 1e-9, a numerical
+        guard, not part of the paper: without it a long run of Goods drives ``d`` into the
+        subnormal numbers, where ``d / 0.95`` rounds back to ``d`` and the step can never grow
+        again. Table 1's runs converge at ``d ≈ 0.2 d0`` at the smallest and never reach it).
     bad_threshold : int
         ``T``: ``d`` grows when the Bad count *exceeds* it (≥ 1; adopted 20).
     bad_counter_reset : {"growth", "good", "never"}
@@ -78,6 +83,7 @@ class DUDCConfig:
     shrink: float = 0.95
     grow: float | None = None
     max_step_factor: float = 4.0
+    min_step_factor: float = 1e-9
     bad_threshold: int = 20
     bad_counter_reset: str = "growth"
     return_after_bad: bool = True
@@ -93,11 +99,17 @@ class DUDCConfig:
         if self.grow is not None:
             check_real("grow", self.grow, low=1.0, low_open=True)
         check_real("max_step_factor", self.max_step_factor, low=1.0)
+        check_real("min_step_factor", self.min_step_factor, low=0.0, high=1.0, low_open=True)
         check_int("bad_threshold", self.bad_threshold, low=1)
         check_choice("bad_counter_reset", self.bad_counter_reset, BAD_COUNTER_RESETS)
         for flag in ("return_after_bad", "renormalize", "reversible", "restart_on_good"):
             if not isinstance(getattr(self, flag), bool):
                 raise TypeError(f"{flag} must be a bool")
+
+    @property
+    def step_bounds(self) -> tuple[float, float]:
+        """``(min_step_factor · d0, max_step_factor · d0)``: the range ``d`` always stays in."""
+        return self.min_step_factor * self.d0, self.max_step_factor * self.d0
 
     @property
     def grow_factor(self) -> float:
@@ -130,7 +142,7 @@ class DUDC(BatchedLearner):
     -----
     One iteration: ``propose`` draws ``C' = EMMP(C, t)`` and returns ``clip(p + d C', 0, 1)``; ``learn``
     applies Eq. 1 with the received reward, then (Good) shrinks ``d`` and restarts, or (Bad) counts
-    and, past ``T``, grows ``d`` and restarts. ``t`` counts iterations since the last restart.
+    and, past ``T``, grows ``d`` and restarts; ``d`` stays within :attr:`DUDCConfig.step_bounds`. ``t`` counts iterations since the last restart.
     """
 
     name: ClassVar[str] = "dudc"
@@ -180,8 +192,9 @@ class DUDC(BatchedLearner):
             self.bad_count[good] = 0
         # Good takes precedence over growth within one step.
         grow = bad & (self.bad_count > cfg.bad_threshold) & ~good & cfg.reversible
-        self.d[good] *= cfg.shrink
-        self.d[grow] = np.minimum(self.d[grow] * cfg.grow_factor, cfg.max_step_factor * cfg.d0)
+        low, high = cfg.step_bounds
+        self.d[good] = np.maximum(self.d[good] * cfg.shrink, low)
+        self.d[grow] = np.minimum(self.d[grow] * cfg.grow_factor, high)
         if cfg.bad_counter_reset != "never":
             self.bad_count[grow] = 0
         restart = grow | (good if cfg.restart_on_good else np.zeros_like(good))
