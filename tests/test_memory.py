@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -406,3 +407,42 @@ def test_scalar_output_accepted_for_one_dimensional_y():
     memory = IHDR(2, 1)
     assert memory.update([0.0, 1.0], 3.0) == 0
     assert memory.retrieve([0.0, 1.0])[0] == 3.0
+
+
+# -- extreme magnitudes (issue #12, item 14) ---------------------------------------------------
+@pytest.mark.parametrize("memory_class", [IHDR, BruteForceMemory])
+def test_huge_inputs_are_refused_with_the_allowed_range(memory_class):
+    """1e300 used to overflow (RuntimeWarnings, retrieval distance inf); now a clear error."""
+    from amd.memory.ihdr import MAX_MAGNITUDE
+
+    memory = memory_class(4, 1)
+    memory.update(np.ones(4), [1.0])
+    huge = np.full(4, 1e300)
+    with pytest.raises(ValueError, match=r"x must lie in \[-1e\+100, 1e\+100\]"):
+        memory.update(huge, [0.0])
+    with pytest.raises(ValueError, match=r"y must lie in"):
+        memory.update(np.ones(4), [1e300])
+    with pytest.raises(ValueError, match=r"x must lie in"):
+        memory.retrieve(huge)
+    assert len(memory) == 1 and MAX_MAGNITUDE == 1e100
+    memory.update(np.full(4, MAX_MAGNITUDE), [2.0])  # the bound itself is fine
+    _, _, dist = memory.retrieve(np.full(4, -MAX_MAGNITUDE), return_id=True)
+    assert np.isfinite(dist) and dist == pytest.approx(2e100)  # to the nearest, ones(4)
+
+
+@pytest.mark.parametrize("memory_class, n", [(IHDR, 200), (BruteForceMemory, 400)])
+def test_tiny_distinct_inputs_stay_distinct(memory_class, n):
+    """At 1e-300 every squared distance underflowed to 0: all inputs merged into one prototype and
+    retrieval reported distance 0 for anything. Distances are now exact at every magnitude."""
+    rng = np.random.default_rng(0)
+    xs = 1e-300 * rng.normal(size=(n, 5))
+    memory = memory_class(5, 1) if memory_class is BruteForceMemory else IHDR(5, 1, freeze_depth=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ids = [memory.update(x, [float(i)]) for i, x in enumerate(xs)]
+        assert len(set(ids)) == n == len(memory)
+        for x, pid in zip(xs[:60], ids):
+            y, got, dist = memory.retrieve(x, return_id=True)
+            assert got == pid and dist == 0.0
+        _, got, dist = memory.retrieve(xs[0] + 1e-302, return_id=True)
+    assert got == ids[0] and dist == pytest.approx(np.sqrt(5) * 1e-302, rel=1e-9)

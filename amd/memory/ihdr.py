@@ -233,13 +233,77 @@ def subspace_capture(basis: ArrayLike, directions: ArrayLike) -> float:
     return float(np.sum((basis @ u.T) ** 2) / u.shape[0])
 
 
+#: Largest magnitude of an input or output coordinate. Squares, covariances and SDNLL terms of
+#: values up to 1e100 stay far from overflow (1e308); larger values are refused with a clear error.
+MAX_MAGNITUDE = 1e100
+#: A squared distance at or below this no longer ranks reliably when computed as
+#: ``‖x̄‖² − 2 x̄·x + ‖x‖²`` (cancellation, or squares of tiny coordinates underflowing to 0); the rows
+#: concerned are ranked by their exact distance instead (:func:`_rank_near_rows`).
+_SQ_EXACT_BELOW = 1e-200
+
+
+def _check_vector(name: str, value: ArrayLike, dim: int) -> np.ndarray:
+    """A finite vector of shape ``(dim,)`` whose coordinates are at most :data:`MAX_MAGNITUDE`."""
+    arr = check_array(name, value, shape=(dim,), low=-MAX_MAGNITUDE, high=MAX_MAGNITUDE)
+    return arr
+
+
 def _check_pair(x: ArrayLike, y: ArrayLike, input_dim: int, output_dim: int
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Validated ``(x, y)`` of one sample; a scalar ``y`` is accepted when ``output_dim == 1``."""
-    x = check_array("x", x, shape=(input_dim,))
+    x = _check_vector("x", x, input_dim)
     if output_dim == 1 and np.ndim(y) == 0:
         y = [y]
-    return x, check_array("y", y, shape=(output_dim,))
+    return x, _check_vector("y", y, output_dim)
+
+
+def _unit_scale(values: np.ndarray) -> np.ndarray:
+    """``values`` times the power of two that brings their largest magnitude into ``[0.5, 1)`` if
+    it is below ``1e-100`` (squares would underflow); otherwise ``values`` itself."""
+    peak = float(np.max(np.abs(values))) if values.size else 0.0
+    if peak == 0.0 or peak >= 1e-100:
+        return values
+    return np.ldexp(values, -int(np.frexp(peak)[1]))
+
+
+def _norms(diff: np.ndarray) -> np.ndarray:
+    """Euclidean norms of the rows of ``diff`` without underflow or overflow (scaled by the
+    largest magnitude, as ``hypot`` does)."""
+    scale = np.max(np.abs(diff), axis=-1, keepdims=True)
+    safe = np.where(scale > 0.0, scale, 1.0)
+    return scale[..., 0] * np.sqrt(np.sum((diff / safe) ** 2, axis=-1))
+
+
+def _norm(v: np.ndarray) -> float:
+    """``‖v‖``: numpy's norm, or :func:`_norms` when the squares of ``v`` underflow."""
+    d = float(np.linalg.norm(v))
+    if d > 1e-100 or not np.any(v):
+        return d
+    return float(_norms(v[None, :])[0])
+
+
+def _rank_near_rows(d2: np.ndarray, xs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Indices of the rows of ``xs`` by increasing distance to ``x``, given approximate squared
+    distances ``d2``. Rows whose ``d2`` is at most :data:`_SQ_EXACT_BELOW` (or not a number) come
+    first, ranked by their exact distance (:func:`_norms`); with at most one such row this is
+    ``argsort(d2)`` itself."""
+    order = np.argsort(d2, kind="stable")
+    near = np.flatnonzero(~(d2 > _SQ_EXACT_BELOW))
+    if near.size <= 1:
+        return order
+    exact = _norms(xs[near] - x)
+    far = order[d2[order] > _SQ_EXACT_BELOW]
+    return np.concatenate([near[np.argsort(exact, kind="stable")], far])
+
+
+def _nearest_row(d2: np.ndarray, xs: np.ndarray, x: np.ndarray) -> tuple[int, float]:
+    """``(index, distance)`` of the row of ``xs`` nearest ``x`` from approximate squared distances
+    ``d2``; the distance is exact whenever ``d2`` is too small to be trusted."""
+    j = int(np.argmin(d2))
+    if d2[j] > _SQ_EXACT_BELOW:
+        return j, math.sqrt(float(d2[j]))
+    j = int(_rank_near_rows(d2, xs, x)[0])
+    return j, _norm(xs[j] - x)
 
 
 def _check_not_empty(size: int) -> None:
@@ -250,7 +314,9 @@ def _check_not_empty(size: int) -> None:
 
 def _weighted_kmeans(points: np.ndarray, weights: np.ndarray, k: int, iters: int = 20) -> np.ndarray:
     """Labels of a weighted k-means with a deterministic farthest-point start (empty clusters dropped,
-    labels renumbered 0..c-1)."""
+    labels renumbered 0..c-1). Points of tiny magnitude are first scaled by a power of two (exact,
+    the labels do not change) so that their squared distances do not underflow to 0."""
+    points = _unit_scale(points)
     centre = np.average(points, axis=0, weights=weights)
     first = int(np.argmax(np.sum((points - centre) ** 2, axis=1)))
     centres = [points[first]]
@@ -479,6 +545,15 @@ class IHDR:
     ``freeze_depth ≥ 1``, while the nodes above it still learn, a stored context may route to a
     neighbouring leaf and retrieve a neighbouring prototype (measured in the notebook).
 
+    **Magnitudes.** Every coordinate of ``x`` and ``y`` must lie in ``[−1e100, 1e100]``
+    (:data:`MAX_MAGNITUDE`; larger values would overflow the squared statistics). Distances in the
+    leaves are exact at every magnitude: where ``‖x̄‖² − 2x̄·x + ‖x‖²`` is too small to rank rows
+    (≤ 1e-200: squares of tiny coordinates underflow, or cancellation), those rows are ranked by
+    their scaled exact distance, and the reported distance is scaled too, so distinct inputs near
+    1e-300 are never merged by rounding. The internal nodes' statistics are squared quantities: for
+    inputs whose spread is below about 1e-150 they underflow, routing falls back to ties, and a
+    leaf that cannot split merges at ``leaf_capacity`` as documented above.
+
     Everything is deterministic: there is no random draw.
 
     Examples
@@ -588,7 +663,7 @@ class IHDR:
         EmptyMemoryError
             If nothing has been stored yet.
         """
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = _check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         leaf, path = self._descend(x, k)
@@ -597,12 +672,12 @@ class IHDR:
         if not return_id:
             return y
         j = int(nearest[0])
-        return y, int(leaf.ids[j]), float(np.linalg.norm(x - leaf.x[j]))
+        return y, int(leaf.ids[j]), _norm(x - leaf.x[j])
 
     def branch(self, x: ArrayLike, k: int = 1) -> tuple[int, ...]:
         """Child indices chosen from the root down by ``retrieve(x, k)`` (coarse to fine; empty
         while the root is a leaf)."""
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = _check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         leaf, path = self._descend(x, k)
@@ -612,7 +687,7 @@ class IHDR:
     def candidates(self, x: ArrayLike, k: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The micro-clusters of the leaf that ``retrieve(x, k)`` answers from: ``(ids, x_means,
         y_means)`` (copies), for looking inside the last step of retrieval."""
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = _check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         leaf, _ = self._descend(x, k)
@@ -781,6 +856,8 @@ class IHDR:
             if leaf.n_frozen < len(path):
                 maps = np.vstack([self._metric_map(node) for node in path[leaf.n_frozen:]])
                 d2 += np.sum((xs @ maps.T - maps @ x) ** 2, axis=1)
+        if not d2.min() > _SQ_EXACT_BELOW:  # rounding cannot rank the nearest rows
+            return _rank_near_rows(d2, xs, x)[:count]
         if count == 1 or count >= size:
             return np.argsort(d2, kind="stable")[:count]
         part = np.argpartition(d2, count - 1)[:count]
@@ -811,8 +888,8 @@ class IHDR:
         leaf.n += 1
         if leaf.size:
             d2 = leaf.sqnorm[: leaf.size] - 2.0 * (leaf.x[: leaf.size] @ x) + x @ x
-            j = int(np.argmin(d2))
-            close = math.sqrt(max(float(d2[j]), 0.0)) <= self.delta_x
+            j, dist = _nearest_row(d2, leaf.x[: leaf.size], x)
+            close = dist <= self.delta_x
             if close or leaf.size >= self.leaf_capacity:
                 if not close:
                     j = int(self._nearest_in_leaf(leaf, path, x)[0])
@@ -979,10 +1056,9 @@ class BruteForceMemory:
         self.n_samples += 1
         leaf = self._leaf
         if leaf.size:
-            d2 = self._sq_distances(x)
-            j = int(np.argmin(d2))
+            j, dist = _nearest_row(self._sq_distances(x), leaf.x[: leaf.size], x)
             full = self.max_prototypes is not None and leaf.size >= self.max_prototypes
-            if full or math.sqrt(d2[j]) <= self.delta_x:
+            if full or dist <= self.delta_x:
                 leaf.merge(j, x, y, self.schedule)
                 return j
         limit = self.max_prototypes if self.max_prototypes is not None else 2 ** 62
@@ -992,11 +1068,13 @@ class BruteForceMemory:
     def retrieve(self, x: ArrayLike, k: int = 1, return_id: bool = False
                  ) -> np.ndarray | tuple[np.ndarray, int, float]:
         """Mean y of the ``k`` nearest prototypes (and the nearest's id and distance)."""
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = _check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         d2 = self._sq_distances(x)
-        if k == 1:
+        if not d2.min() > _SQ_EXACT_BELOW:  # rounding cannot rank the nearest prototypes
+            nearest = _rank_near_rows(d2, self._leaf.x[: len(self)], x)[:k]
+        elif k == 1:
             nearest = np.array([int(np.argmin(d2))])
         else:
             kk = min(k, len(d2))
@@ -1006,7 +1084,7 @@ class BruteForceMemory:
         if not return_id:
             return y
         j = int(nearest[0])
-        return y, j, float(np.linalg.norm(x - self._leaf.x[j]))
+        return y, j, _norm(x - self._leaf.x[j])
 
     def memory_bytes(self) -> int:
         """Bytes held by the prototype arrays (allocated capacity included)."""
