@@ -95,7 +95,7 @@ import numpy as np
 from scipy.special import ndtr
 
 from amd.results.table1 import Task, trace_run
-from amd.core.learner import BatchedLearner
+from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_int, check_real
 
@@ -283,6 +283,22 @@ class GaussianBisection(BatchedLearner):
     @property
     def point(self) -> np.ndarray:
         return self.reference.copy()
+
+    def _check_state(self) -> None:
+        check_state_field("reference", self.reference, low=0.0, high=1.0)
+        check_state_field("goods", self.goods, low=0.0, integral=True)
+        check_state_field("answers", self.answers, low=0.0, integral=True)
+        if np.any(self.goods > self.answers):
+            raise ValueError("state field 'goods' must not exceed 'answers'")
+        if not np.allclose(self.cov, np.swapaxes(self.cov, 1, 2), rtol=0.0, atol=1e-12):
+            raise ValueError("state field 'cov' must be symmetric")
+        scale = max(1.0, float(np.max(np.abs(self.cov))))
+        if np.any(np.linalg.eigvalsh(self.cov) < -1e-9 * scale):
+            raise ValueError("state field 'cov' must be positive semi-definite")
+        margin = self.config.mean_margin * np.sqrt(np.maximum(np.einsum("rii->ri", self.cov), 0.0))
+        if np.any(self.mean < -margin - 1e-12) or np.any(self.mean > 1.0 + margin + 1e-12):
+            raise ValueError("state field 'mean' must lie within mean_margin standard deviations "
+                             "of the cube")
 
     @property
     def error_rate_estimate(self) -> np.ndarray:

@@ -65,7 +65,7 @@ from amd.algorithms.cg import CGResult, conjugate_gradient
 from amd.algorithms.dski import dski_flat, top_ranked
 from amd.core.emmp import TAU, maturity
 from amd.results.table1 import Task, make_learner, register_learner, start_points, table1, target_points
-from amd.core.learner import BatchedLearner
+from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_array, check_choice, check_int, check_real
 
@@ -293,6 +293,19 @@ class HCGS(BatchedLearner):
     def step_length(self) -> None:
         """HCGS has no step length: the teacher's Good bound is its fallback radius."""
         return None
+
+    def _check_state(self) -> None:
+        cfg = self.config
+        for name in ("position", "centres", "lower", "upper"):
+            check_state_field(name, getattr(self, name), low=0.0, high=1.0)
+        if np.any(self.lower > self.upper):
+            raise ValueError("state field 'lower' must not exceed 'upper' (the search box)")
+        q_bound = 1.0 / (1.0 - cfg.discount) + 1e-9  # |Q| ≤ max|r| / (1 − γ) under Eq. 11
+        check_state_field("q", self.q, low=-q_bound, high=q_bound)
+        for name in ("visits", "counts", "reorganizations"):
+            check_state_field(name, getattr(self, name), low=0)
+        check_state_field("t", self.t, low=0.0, integral=True)
+        check_state_field("queue", self.queue, low=-1, high=cfg.n_clusters - 1)
 
     def exploration_probability(self) -> np.ndarray:
         """``P_rand`` of each run for the next action (Sec. 4.4); 1 for an empty list."""

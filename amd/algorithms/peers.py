@@ -60,7 +60,7 @@ import numpy as np
 
 from amd.algorithms.bisection import GaussianBisection
 from amd.results.table1 import TARGETS, TABLE1_LEARNERS, Task, register_learner, run_cells
-from amd.core.learner import BatchedLearner, rng_from_state
+from amd.core.learner import BatchedLearner, check_state_field, rng_from_state
 from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["ESConfig", "ConfirmedESConfig", "OnePlusOneES", "ConfirmedES", "RankedCMAConfig",
@@ -157,6 +157,12 @@ class OnePlusOneES(BatchedLearner):
         """The damping ``d`` actually used (``1 + D/2`` unless configured)."""
         d = self.config.damping
         return 1.0 + self.dim / 2.0 if d is None else float(d)
+
+    def _check_state(self) -> None:
+        check_state_field("parent", self.parent, low=0.0, high=1.0)
+        check_state_field("offspring", self.offspring, low=0.0, high=1.0)
+        check_state_field("sigma", self.sigma, low=SIGMA_RANGE[0], high=SIGMA_RANGE[1])
+        check_state_field("times_shown", self.times_shown, low=0, high=self.config.shows - 1)
 
     def _propose(self) -> np.ndarray:
         fresh = self.times_shown == 0
@@ -435,10 +441,15 @@ class RankedCMA(BatchedLearner):
         """Rebuild the learner by replaying the recorded rewards from the saved seeds and starts."""
         config = cls.config_from_state(state)
         dim, runs = int(np.asarray(state["dim"])), int(np.asarray(state["runs"]))
-        history = np.asarray(state["history"], dtype=np.int64)
-        if history.ndim != 2 or history.shape[0] != runs:
-            raise ValueError(f"state field 'history' must have shape ({runs}, steps), "
-                             f"got {history.shape}")
+        raw = np.asarray(state["history"])
+        if raw.dtype.kind not in "iu" or raw.ndim != 2 or raw.shape[0] != runs:
+            raise ValueError(f"state field 'history' must be integers of shape ({runs}, steps), "
+                             f"got {raw.dtype} {raw.shape}")
+        history = raw.astype(np.int64)
+        if not np.all(np.isin(history, (-1, 0, 1))):
+            raise ValueError("state field 'history' must hold rewards -1, 0 or 1")
+        check_state_field("start", state["start"], low=0.0, high=1.0)
+        check_state_field("seeds", state["seeds"], low=0)
         obj = cls(dim, runs, config, None, start=state["start"], seeds=state["seeds"])
         for rewards in history.T:
             obj.propose()
@@ -451,6 +462,7 @@ class RankedCMA(BatchedLearner):
             pending = obj.propose()
             if not np.allclose(pending, np.asarray(state["_pending"])):
                 raise ValueError("state field '_pending' does not match the replayed history")
+        obj.check_state()
         return obj
 
 

@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from amd.core.emmp import TAU, perturb, random_unit_vectors
-from amd.core.learner import BatchedLearner
+from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS"]
@@ -166,6 +166,16 @@ class DUDC(BatchedLearner):
     @property
     def step_length(self) -> np.ndarray:
         return self.d.copy()
+
+    def _check_state(self) -> None:
+        low, high = self.config.step_bounds
+        check_state_field("position", self.position, low=0.0, high=1.0)
+        check_state_field("d", self.d, low=low, high=high)
+        check_state_field("t", self.t, low=0.0, integral=True)
+        check_state_field("bad_count", self.bad_count, low=0)
+        if self.config.renormalize and not np.allclose(np.linalg.norm(self.c, axis=1), 1.0,
+                                                       rtol=0.0, atol=1e-9):
+            raise ValueError("state field 'c' must hold unit vectors (‖C‖ = 1)")
 
     def _propose(self) -> np.ndarray:
         self._c_prime = perturb(self.c, self.t, self.rng, self.config.tau)

@@ -27,7 +27,14 @@ import numpy as np
 
 from amd.core.validation import check_array, check_int
 
-__all__ = ["BatchedLearner", "rng_state", "rng_from_state"]
+__all__ = ["BatchedLearner", "rng_state", "rng_from_state", "BIT_GENERATORS", "check_state_field"]
+
+#: The bit generators a saved state may name (looked up in this table, never by attribute name).
+BIT_GENERATORS: dict[str, type] = {"PCG64": np.random.PCG64, "PCG64DXSM": np.random.PCG64DXSM,
+                                   "MT19937": np.random.MT19937, "Philox": np.random.Philox,
+                                   "SFC64": np.random.SFC64}
+#: Longest JSON text accepted for a generator state (MT19937's, the largest, is about 7 KB).
+_MAX_RNG_STATE_CHARS = 65536
 
 
 def rng_state(rng: np.random.Generator) -> str:
@@ -36,11 +43,47 @@ def rng_state(rng: np.random.Generator) -> str:
 
 
 def rng_from_state(state: str) -> np.random.Generator:
-    """Rebuild a generator from :func:`rng_state`."""
+    """Rebuild a generator from :func:`rng_state`.
+
+    Raises
+    ------
+    ValueError
+        If ``state`` is not the JSON of a state of one of :data:`BIT_GENERATORS` (the name is
+        checked before anything is built).
+    """
+    if not isinstance(state, str) or len(state) > _MAX_RNG_STATE_CHARS:
+        raise ValueError(f"rng state must be a JSON string of at most {_MAX_RNG_STATE_CHARS} characters")
     st = json.loads(state)
-    bit_gen = getattr(np.random, st["bit_generator"])()
-    bit_gen.state = st
+    name = st.get("bit_generator") if isinstance(st, dict) else None
+    if not isinstance(name, str) or name not in BIT_GENERATORS:
+        raise ValueError(f"rng state must name a bit generator, one of {tuple(BIT_GENERATORS)}, "
+                         f"got {name!r}")
+    bit_gen = BIT_GENERATORS[name]()
+    try:
+        bit_gen.state = st
+    except (TypeError, KeyError, OverflowError) as exc:
+        raise ValueError(f"rng state is not a valid {name} state ({exc})") from exc
     return np.random.Generator(bit_gen)
+
+
+def _check_dtype(name: str, arr: np.ndarray, ref: np.ndarray) -> None:
+    """A restored array must have the kind of the array it replaces (no float→int truncation)."""
+    kinds = {"b": "b", "i": "iu", "u": "iu", "f": "f"}
+    want = kinds.get(ref.dtype.kind, ref.dtype.kind)
+    if arr.dtype.kind not in want:
+        raise ValueError(f"state field {name!r} has dtype {arr.dtype}, expected {ref.dtype}")
+
+
+def check_state_field(name: str, value: Any, *, low: float | None = None, high: float | None = None,
+                      integral: bool = False) -> None:
+    """Raise :class:`ValueError` naming state field ``name`` unless every value is finite, within
+    ``[low, high]`` and (``integral``) a whole number."""
+    arr = np.asarray(value)
+    if arr.dtype.kind == "b":
+        return
+    check_array(f"state field {name!r}", arr, low=low, high=high)
+    if integral and not np.all(arr == np.floor(arr)):
+        raise ValueError(f"state field {name!r} must hold whole numbers")
 
 
 class BatchedLearner:
@@ -153,15 +196,31 @@ class BatchedLearner:
         # The constructor draws from its generator: restore the saved one only afterwards.
         obj.rng = rng_from_state(str(np.asarray(state["rng"])))
         for name in cls._run_arrays:
-            ref = getattr(obj, name)
+            ref = np.asarray(getattr(obj, name))
             arr = np.asarray(state[name])
-            if arr.shape != np.shape(ref):
-                raise ValueError(f"state field {name!r} has shape {arr.shape}, expected {np.shape(ref)}")
-            setattr(obj, name, arr.astype(np.asarray(ref).dtype, copy=True))
+            if arr.shape != ref.shape:
+                raise ValueError(f"state field {name!r} has shape {arr.shape}, expected {ref.shape}")
+            _check_dtype(name, arr, ref)
+            setattr(obj, name, arr.astype(ref.dtype, copy=True))
         if "_pending" in state:
-            obj._pending = check_array("_pending", state["_pending"], shape=(obj.runs, obj.dim))
+            obj._pending = check_array("state field '_pending'", state["_pending"],
+                                       shape=(obj.runs, obj.dim), low=0.0, high=1.0)
         obj._restore_extra(state)
+        obj.check_state()
         return obj
+
+    def check_state(self) -> None:
+        """Raise :class:`ValueError` naming the first state field that breaks the learner's
+        invariants: every float array finite, the pending attempt in the cube, and what the
+        learner's own ``_check_state`` adds (ranges, unit vectors, counters). :meth:`from_state`
+        calls it, so a restored learner is one that its own updates could have reached."""
+        for name in self._run_arrays:
+            arr = np.asarray(getattr(self, name))
+            if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+                raise ValueError(f"state field {name!r} must be finite (no NaN or inf)")
+        if self._pending is not None:
+            check_array("state field '_pending'", self._pending, low=0.0, high=1.0)
+        self._check_state()
 
     @classmethod
     def config_from_state(cls, state: dict[str, Any]) -> Any:
@@ -182,4 +241,7 @@ class BatchedLearner:
         return {}
 
     def _restore_extra(self, state: dict[str, Any]) -> None:
+        return None
+
+    def _check_state(self) -> None:
         return None
