@@ -25,8 +25,14 @@ command -v npm >/dev/null || { echo "fetch_widget_js: npm is needed (apt-get ins
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-(cd "$work" && npm pack --silent "@jupyter-widgets/html-manager@$HTML_MANAGER_VERSION" \
-                                   "requirejs@$REQUIREJS_VERSION" "mathjax@$MATHJAX_VERSION" >/dev/null)
+if ! (cd "$work" && npm pack --silent "@jupyter-widgets/html-manager@$HTML_MANAGER_VERSION" \
+        "requirejs@$REQUIREJS_VERSION" "mathjax@$MATHJAX_VERSION" >/dev/null 2>"$work/npm.log"); then
+    echo "fetch_widget_js: could not download $stamp from the npm registry (offline?)." >&2
+    echo "fetch_widget_js: npm said: $(tail -n 3 "$work/npm.log" | tr '\n' ' ')" >&2
+    echo "fetch_widget_js: the book's widgets and equations need $dest; run 'make widget-js' again" \
+         "with a network, or copy that folder from a machine that has it." >&2
+    exit 1
+fi
 mkdir -p "$work/hm" "$work/rq" "$work/mj"
 tar -xzf "$work/jupyter-widgets-html-manager-$HTML_MANAGER_VERSION.tgz" -C "$work/hm"
 tar -xzf "$work/requirejs-$REQUIREJS_VERSION.tgz" -C "$work/rq"
