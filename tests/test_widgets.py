@@ -21,8 +21,8 @@ LABELS = {"Good": Reward.GOOD, "No reward": Reward.NONE, "Bad": Reward.BAD}
 
 
 @pytest.fixture
-def panel() -> TeachingPanel:
-    p = TeachingPanel(target="a", seed=0, progress=False)
+def panel(tmp_path: Path) -> TeachingPanel:
+    p = TeachingPanel(target="a", seed=0, progress=False, folder=tmp_path)
     yield p
     p.close()
 
@@ -139,12 +139,14 @@ def test_hint(panel: TeachingPanel) -> None:
 
 
 def test_save_and_load_buttons(panel: TeachingPanel, tmp_path: Path) -> None:
-    panel.path.value = str(tmp_path / "panel.npz")
+    panel.path.value = "panel"
     panel.buttons["Good"].click()
     panel.buttons["Save"].click()
-    assert "Saved 1 rewards" in panel.message.value
+    assert "Saved 1 rewards to panel.npz" in panel.message.value and panel.file == "panel.npz"
+    assert (tmp_path / "panel.npz").is_file()
     saved_attempt = panel.session.attempt
     old_good = panel.buttons["Good"]  # shown for attempt 1 of the running session
+    panel.autosave = False
     panel.buttons["Bad"].click()
     panel.buttons["Load"].click()
     assert "Loaded" in panel.message.value and panel.session.iteration == 1
@@ -158,19 +160,86 @@ def test_save_and_load_buttons(panel: TeachingPanel, tmp_path: Path) -> None:
 
 def test_failed_load_changes_nothing(panel: TeachingPanel, tmp_path: Path) -> None:
     panel.buttons["Good"].click()
-    bad = tmp_path / "bad.npz"
-    bad.write_bytes(b"PK\x03\x04 truncated")
+    (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04 truncated")
     session, attempt, buttons = panel.session, panel.session.attempt, panel.buttons["Good"]
-    for path in (bad, tmp_path / "missing.npz"):
-        panel.path.value = str(path)
+    for name in ("bad", "missing", "../etc/passwd", "/etc/passwd"):
+        panel.path.value = name
         assert load_session(panel) is False
         assert "Could not load" in panel.message.value
         assert panel.session is session and panel.buttons["Good"] is buttons
         np.testing.assert_array_equal(panel.session.attempt, attempt)
 
 
+@pytest.mark.parametrize("name", ["/tmp/x.npz", "../x", "a/b", "", ".hidden", "x" * 120, "a\x00b"])
+def test_the_file_field_takes_a_name_not_a_path(panel: TeachingPanel, tmp_path: Path, name: str) -> None:
+    """Issue #12 (7): any client could write or probe any path through the File field."""
+    panel.path.value = name
+    assert save_session(panel) is None
+    assert "Could not save: name must be a file name" in panel.message.value
+    assert "/tmp" not in panel.message.value.replace(name, "")  # no path of the server in the reply
+
+
+def test_save_never_overwrites_another_session(panel: TeachingPanel, tmp_path: Path) -> None:
+    """Issue #12 (11): two tabs shared one default file; tab 2's Save overwrote tab 1's session."""
+    other = TeachingPanel(target="a", seed=0, progress=False, folder=tmp_path)
+    assert other.file != panel.file and other.file.startswith("session-")
+    panel.buttons["Good"].click()
+    other.buttons["Bad"].click()
+    other.buttons["Bad"].click()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([panel.file, other.file])
+    before = (tmp_path / panel.file).read_bytes()
+    other.path.value = panel.file
+    assert save_session(other) is None and "exists already" in other.message.value
+    assert (tmp_path / panel.file).read_bytes() == before
+    assert Session.load(tmp_path / other.file).iteration == 2
+    other.close()
+
+
+def test_every_reward_is_autosaved_and_a_reload_continues(panel: TeachingPanel, tmp_path: Path) -> None:
+    """Issue #12 (11): a reload reset the app to iteration 0 with no autosave and no warning."""
+    for label in ("Good", "No reward", "Bad", "Good"):
+        panel.buttons[label].click()
+        assert Session.load(tmp_path / panel.file).iteration == panel.session.iteration
+    expected = panel.session.attempt
+    reloaded = TeachingPanel(target="a", seed=0, progress=False, folder=tmp_path)  # a new page
+    assert reloaded.session.iteration == 0 and reloaded.recent.value == panel.file
+    assert not reloaded.continue_button.disabled
+    reloaded.buttons["Continue"].click()
+    assert reloaded.session.iteration == 4 and reloaded.file == panel.file
+    assert "Continuing" in reloaded.message.value
+    np.testing.assert_array_equal(reloaded.session.attempt, expected)
+    reloaded.buttons["Good"].click()
+    assert Session.load(tmp_path / panel.file).iteration == 5
+    reloaded.close()
+
+
+def test_loading_a_nan_file_is_reported_not_silent(panel: TeachingPanel, tmp_path: Path) -> None:
+    """Issue #12 (8): a file with NaN in the learner loaded, then the next attempt failed silently."""
+    import zipfile
+
+    panel.buttons["Good"].click()
+    src = tmp_path / panel.file
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(tmp_path / "nan.npz", "w") as zout:
+        for item in zin.infolist():
+            if item.filename == "learner.position.npy":
+                with zout.open(item.filename, "w") as fh:
+                    np.lib.format.write_array(fh, np.full((1, 10), np.nan))
+            else:
+                zout.writestr(item, zin.read(item))
+    session = panel.session
+    panel.path.value = "nan"
+    assert load_session(panel) is False and panel.session is session
+    assert "Could not load" in panel.message.value and "position" in panel.message.value
+
+
+def test_continue_without_sessions(tmp_path: Path) -> None:
+    p = TeachingPanel(target="a", progress=False, folder=tmp_path / "empty")
+    assert p.continue_button.disabled and p.recent.value is None
+    p.close()
+
+
 def test_failed_save_reports(panel: TeachingPanel, tmp_path: Path) -> None:
-    panel.path.value = str(tmp_path / "no-such-dir" / "s.npz")
+    panel.folder = tmp_path / "no-such-dir"
     assert save_session(panel) is None
     assert "Could not save" in panel.message.value
 
@@ -244,21 +313,24 @@ def test_panel_rejects_a_non_session() -> None:
 
 
 # -- the app (amd.teaching.app): command line and port handling; the browser test drives the real server --
-def test_voila_command_binds_loopback_only() -> None:
-    from amd.teaching.app import APP_NOTEBOOK, voila_command
+def test_server_command_binds_loopback_only() -> None:
+    from amd.teaching.app import APP_NOTEBOOK, server_command
 
-    cmd = voila_command(8899)
-    assert cmd[1:4] == ["-m", "voila", str(APP_NOTEBOOK)]
-    assert {"--no-browser", "--Voila.ip=127.0.0.1", "--port=8899", "--Voila.port_retries=0"} <= set(cmd)
+    cmd = server_command(8899)
+    assert cmd[1:4] == ["-m", "amd.teaching.server", str(APP_NOTEBOOK)] and "--port=8899" in cmd
+    assert not any("token" in part for part in cmd)  # the token travels in the environment
     assert APP_NOTEBOOK.is_file() and "TeachingPanel" in APP_NOTEBOOK.read_text()
+    from amd.teaching import server
+
+    assert server.HOST == "127.0.0.1" and server._config(8899, 600, 60, 8).Voila.ip == "127.0.0.1"
 
 
 @pytest.mark.parametrize("port, exc", [(0, ValueError), (70000, ValueError), ("8866", TypeError)])
 def test_bad_port(port: object, exc: type) -> None:
-    from amd.teaching.app import serve, voila_command
+    from amd.teaching.app import serve, server_command
 
     with pytest.raises(exc, match="port"):
-        voila_command(port)
+        server_command(port)
     with pytest.raises(exc, match="port"):
         serve(port, open_browser=False)
 

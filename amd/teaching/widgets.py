@@ -8,6 +8,12 @@ attempts in the F1–F2 plane and the distance to the chosen vowel (:mod:`amd.pl
 **Save** / **Load** write and read session files; an optional hint shows what the synthetic teacher
 (:class:`amd.core.teacher.SyntheticTeacher`) would answer.
 
+*Files.* Sessions live in the sessions folder (:mod:`amd.teaching.store`, shown in the panel). The
+*File* field takes a name, not a path; each panel starts with a fresh unique name, so two tabs never
+share a file, and **autosaves after every reward**. After a reload, **Continue** brings back the
+session chosen under *Recent* (the newest one first): nothing taught is lost. **Save** under another
+name refuses to overwrite a session the panel did not load; **Load** reads a session by name.
+
 *One reward per attempt.* A button click carries no data, so the id of the attempt a button was
 shown for is bound into the button itself: every new attempt gets a fresh row of reward buttons. A
 second (double) click reaches the old button, whose attempt has already been rewarded, and
@@ -35,15 +41,14 @@ from IPython.display import Audio
 
 from amd.core.rewards import REWARD_LABELS, Reward, parse_reward
 from amd.teaching.session import VOWELS, Session, SessionFileError, StaleAttemptError, vowel_point
+from amd.teaching.store import check_name, new_name, recent_sessions, sessions_dir
 
 __all__ = ["TeachingPanel", "give_reward", "play_attempt", "play_target", "save_session",
-           "load_session", "show_hint", "new_session", "audio_html", "status_text", "REWARD_BUTTON_STYLES",
-           "DEFAULT_SESSION_FILE"]
+           "load_session", "continue_session", "show_hint", "new_session", "audio_html", "status_text",
+           "REWARD_BUTTON_STYLES"]
 
 #: Button styles of the three rewards.
 REWARD_BUTTON_STYLES = {Reward.GOOD: "success", Reward.NONE: "", Reward.BAD: "danger"}
-#: Where Save/Load look by default (relative to the working directory).
-DEFAULT_SESSION_FILE = "amd-session.npz"
 _REWARD_ORDER = (Reward.GOOD, Reward.NONE, Reward.BAD)
 
 
@@ -86,10 +91,14 @@ class TeachingPanel:
         Passed to :class:`~amd.teaching.session.Session` when ``session`` is not given.
     hint : bool
         Show the synthetic teacher's hint from the start.
-    path : str or os.PathLike
-        Initial content of the file field used by Save / Load.
+    folder : str or os.PathLike, optional
+        The sessions folder (default :func:`amd.teaching.store.sessions_dir`).
+    name : str, optional
+        The session's file name in the folder (default a fresh unique one, :func:`~amd.teaching.store.new_name`).
     progress : bool
         Draw the live progress view (off: faster clicks, no matplotlib).
+    autosave : bool
+        Save the session to its file after every reward.
 
     Attributes
     ----------
@@ -97,14 +106,20 @@ class TeachingPanel:
         The panel (a panel displays itself in a notebook).
     buttons : dict of str to ipywidgets.Button
         The current buttons by label: ``"Good"``, ``"No reward"``, ``"Bad"`` (bound to the current
-        attempt), ``"Play"``, ``"Play target"``, ``"Save"``, ``"Load"``, ``"New session"``.
+        attempt), ``"Play"``, ``"Play target"``, ``"Save"``, ``"Load"``, ``"New session"``,
+        ``"Continue"``.
+    path : ipywidgets.Text
+        The *File* field: a session name in :attr:`folder`.
     """
 
     def __init__(self, session: Session | None = None, *, target: Any = "a", learner: str = "dudc",
-                 seed: int = 0, hint: bool = False, path: str | os.PathLike[str] = DEFAULT_SESSION_FILE,
-                 progress: bool = True) -> None:
+                 seed: int = 0, hint: bool = False, folder: str | os.PathLike[str] | None = None,
+                 name: str | None = None, progress: bool = True, autosave: bool = True) -> None:
         if session is not None and not isinstance(session, Session):
             raise TypeError(f"session must be an amd.teaching.session.Session, got {type(session).__name__}")
+        self.folder = sessions_dir() if folder is None else Path(folder).expanduser().absolute()
+        self.file = check_name(new_name() if name is None else name)
+        self.autosave = bool(autosave)
         self.session = Session(target, learner, seed) if session is None else session
         self.draw_progress = bool(progress)
         self.plays = 0
@@ -123,9 +138,16 @@ class TeachingPanel:
                                          indent=False)
         self.hint = widgets.HTML()
         self.progress = widgets.Image(format="png", layout=widgets.Layout(max_width="640px"))
-        self.path = widgets.Text(value=str(path), description="File", layout=widgets.Layout(width="420px"))
+        self.path = widgets.Text(value=self.file, description="File", layout=widgets.Layout(width="420px"),
+                                 tooltip="a session name (letters, digits, - _ .) in the sessions folder")
         self.save_button = widgets.Button(description="Save")
         self.load_button = widgets.Button(description="Load")
+        self.folder_label = widgets.HTML(f"Sessions folder: <code>{html.escape(str(self.folder))}</code>; "
+                                         "this session saves itself after every reward.")
+        self.recent = widgets.Dropdown(description="Recent", layout=widgets.Layout(width="520px"))
+        self.continue_button = widgets.Button(description="Continue",
+                                              tooltip="continue the session chosen under Recent "
+                                                      "(the last one by default)")
         self.message = widgets.HTML()
         self.target_choice = widgets.Dropdown(options=[(f"/{v}/", v) for v in VOWELS] + [("none", None)],
                                               value=self.session.target if self.session.target in VOWELS else None,
@@ -139,22 +161,37 @@ class TeachingPanel:
         self.target_button.on_click(partial(play_target, self))
         self.save_button.on_click(partial(save_session, self))
         self.load_button.on_click(partial(load_session, self))
+        self.continue_button.on_click(partial(continue_session, self))
         self.hint_box.observe(partial(show_hint, self), names="value")
         self.widget = widgets.VBox([
             self.title, self.audio, self.reward_row,
             widgets.HBox([self.play_button, self.target_button]),
             self.status, widgets.HBox([self.hint_box, self.hint]), self.progress,
             widgets.HBox([self.path, self.save_button, self.load_button]),
+            widgets.HBox([self.recent, self.continue_button]), self.folder_label,
             widgets.HBox([self.target_choice, self.learner_choice, self.new_button]), self.message,
         ])
         self.widget.add_class("amd-teaching-panel")
+        self.update_recent()
         self.refresh(autoplay=False)
+
+    def update_recent(self) -> None:
+        """List the newest sessions of the folder under *Recent* (the newest selected)."""
+        entries = recent_sessions(self.folder)
+        self.recent.options = [(e.label, e.name) for e in entries] or [("no saved sessions yet", None)]
+        self.recent.value = entries[0].name if entries else None
+        self.continue_button.disabled = not entries
+
+    def save_to_file(self) -> Path:
+        """Save the session to its own file (:attr:`file` in :attr:`folder`)."""
+        return self.session.save(self.folder / self.file)
 
     @property
     def buttons(self) -> dict[str, widgets.Button]:
         """The current buttons by their labels."""
         out = {b.description: b for b in self.reward_row.children}
-        for b in (self.play_button, self.target_button, self.save_button, self.load_button, self.new_button):
+        for b in (self.play_button, self.target_button, self.save_button, self.load_button, self.new_button,
+                  self.continue_button):
             out[b.description] = b
         return out
 
@@ -253,7 +290,15 @@ def give_reward(panel: TeachingPanel, reward: Any, attempt_id: int, button: Any 
                                "it already has its reward.")
         return False
     panel.message.value = f"{reward.label} for attempt {attempt_id}."
-    panel.refresh(autoplay=True)
+    try:
+        panel.refresh(autoplay=True)
+    except (ValueError, RuntimeError) as exc:  # never fail silently in the app
+        panel.message.value = f"{reward.label} given, but the next attempt cannot be shown: {html.escape(str(exc))}"
+    if panel.autosave:
+        try:
+            panel.save_to_file()
+        except (OSError, ValueError) as exc:
+            panel.message.value += f" Autosave failed: {html.escape(str(exc))}"
     return True
 
 
@@ -271,27 +316,73 @@ def play_target(panel: TeachingPanel, button: Any = None) -> None:
     panel._play(sound, f"target /{panel.session.target}/", autoplay=True)
 
 
-def save_session(panel: TeachingPanel, button: Any = None) -> Path | None:
-    """Save the panel's session to the file named in its file field."""
+def _named(panel: TeachingPanel, verb: str) -> str | None:
+    """The validated name in the File field, or ``None`` (and a message)."""
     try:
-        path = panel.session.save(panel.path.value)
+        return check_name(panel.path.value)
+    except (TypeError, ValueError) as exc:
+        panel.message.value = f"Could not {verb}: {html.escape(str(exc))}"
+        return None
+
+
+def save_session(panel: TeachingPanel, button: Any = None) -> Path | None:
+    """Save the panel's session under the name in its File field (in the sessions folder).
+
+    A name other than the panel's own file must not belong to an existing session (no silent
+    overwrite of another tab's work); the panel then writes (and autosaves) to the new name.
+    """
+    name = _named(panel, "save")
+    if name is None:
+        return None
+    target = panel.folder / name
+    if name != panel.file and os.path.lexists(target):
+        panel.message.value = (f"Could not save: a session named {html.escape(name)} exists already; Load "
+                               "it, or choose another name.")
+        return None
+    try:
+        path = panel.session.save(target)
     except (OSError, ValueError, TypeError) as exc:
         panel.message.value = f"Could not save: {html.escape(str(exc))}"
         return None
-    panel.message.value = f"Saved {panel.session.iteration} rewards to {html.escape(str(path))}."
+    panel.file = panel.path.value = name
+    panel.message.value = f"Saved {panel.session.iteration} rewards to {html.escape(name)}."
+    panel.update_recent()
     return path
 
 
-def load_session(panel: TeachingPanel, button: Any = None) -> bool:
-    """Replace the panel's session by the one in the file field; on any error nothing changes."""
+def _adopt(panel: TeachingPanel, name: str, verb: str) -> bool:
     try:
-        session = Session.load(panel.path.value)
+        session = Session.load(panel.folder / name)
+    except FileNotFoundError:
+        panel.message.value = f"Could not {verb}: there is no session named {html.escape(name)}."
+        return False
     except (OSError, SessionFileError) as exc:
-        panel.message.value = f"Could not load: {html.escape(str(exc))}"
+        panel.message.value = f"Could not {verb}: {html.escape(str(exc))}"
         return False
     panel.session = session
-    panel.message.value = f"Loaded {html.escape(panel.path.value)}: {session.iteration} rewards given."
+    panel.file = panel.path.value = name
     panel.refresh(autoplay=True, new_buttons=True)
+    return True
+
+
+def load_session(panel: TeachingPanel, button: Any = None) -> bool:
+    """Replace the panel's session by the one named in the File field; on any error nothing changes."""
+    name = _named(panel, "load")
+    if name is None or not _adopt(panel, name, "load"):
+        return False
+    panel.message.value = f"Loaded {html.escape(name)}: {panel.session.iteration} rewards given."
+    return True
+
+
+def continue_session(panel: TeachingPanel, button: Any = None) -> bool:
+    """Continue the session chosen under *Recent* (after a reload: the last one taught)."""
+    name = panel.recent.value
+    if name is None:
+        panel.message.value = "There is no saved session to continue."
+        return False
+    if not _adopt(panel, name, "continue"):
+        return False
+    panel.message.value = f"Continuing {html.escape(name)} at iteration {panel.session.iteration}."
     return True
 
 
@@ -305,6 +396,8 @@ def new_session(panel: TeachingPanel, button: Any = None) -> None:
     old = panel.session
     panel.session = Session(panel.target_choice.value, panel.learner_choice.value, old.seed, voice=old.voice,
                             duration=old.duration)
+    panel.file = panel.path.value = new_name()
+    panel.update_recent()
     target = "none" if panel.session.target is None else f"/{panel.session.target}/"
     panel.message.value = f"New session: target {target}, learner {panel.session.learner_name}."
     panel.refresh(autoplay=True, new_buttons=True)

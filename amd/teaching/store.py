@@ -1,0 +1,132 @@
+"""Where the teaching app keeps its sessions: one folder, files named by the panel, never a path.
+
+The folder is :func:`sessions_dir`: ``$AMD_SESSIONS_DIR`` if set (tests, a class's shared
+folder), else ``<user data dir>/amd/sessions`` (``platformdirs``; ``~/.local/share/amd/sessions`` on
+Linux), created with mode 0700. The app's *File* field takes a **name** (:func:`check_name`:
+letters, digits, ``-``, ``_`` and ``.``, no separators, at most 100 characters, ``.npz`` appended
+if missing), so a browser can neither write nor probe any other path. Each new panel gets a fresh
+unique name (:func:`new_name`); :func:`recent_sessions` lists the newest session files for the
+panel's *Continue* button.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import secrets
+import stat
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import platformdirs
+
+from amd.teaching.session import session_summary
+
+__all__ = ["SESSIONS_DIR_ENV", "SUFFIX", "MAX_NAME_LENGTH", "sessions_dir", "check_name", "new_name",
+           "session_path", "SessionEntry", "recent_sessions"]
+
+#: Environment variable that overrides the sessions folder.
+SESSIONS_DIR_ENV = "AMD_SESSIONS_DIR"
+#: Suffix of session files.
+SUFFIX = ".npz"
+#: Longest name accepted by :func:`check_name` (suffix included).
+MAX_NAME_LENGTH = 100
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def sessions_dir(create: bool = True) -> Path:
+    """The sessions folder (absolute); created (mode 0700) when ``create``."""
+    override = os.environ.get(SESSIONS_DIR_ENV)
+    folder = Path(override).expanduser() if override else platformdirs.user_data_path("amd") / "sessions"
+    folder = folder.absolute()
+    if create:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+    return folder
+
+
+def check_name(name: object) -> str:
+    """A valid session file name (``.npz`` appended if missing).
+
+    Raises
+    ------
+    TypeError
+        If ``name`` is not a string.
+    ValueError
+        If it is empty, too long, starts with a dot or contains anything but letters, digits,
+        ``-``, ``_`` and ``.`` (so no ``/``, ``..`` or other path).
+    """
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a string, got {type(name).__name__}")
+    name = name.strip()
+    if not name.endswith(SUFFIX):
+        name += SUFFIX
+    if not _NAME.fullmatch(name) or ".." in name or len(name) > MAX_NAME_LENGTH:
+        raise ValueError(f"name must be a file name of at most {MAX_NAME_LENGTH} characters: letters, "
+                         "digits, '-', '_' and '.', starting with a letter or digit, no '/' or '..'; "
+                         f"got {name[:MAX_NAME_LENGTH + 10]!r}")
+    return name
+
+
+def new_name(now: float | None = None) -> str:
+    """A fresh unique name: ``session-YYYYmmdd-HHMMSS-<6 hex>.npz`` (local time)."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(time.time() if now is None else now))
+    return f"session-{stamp}-{secrets.token_hex(3)}{SUFFIX}"
+
+
+def session_path(name: str, folder: str | os.PathLike[str] | None = None) -> Path:
+    """``folder / check_name(name)`` (default folder :func:`sessions_dir`)."""
+    base = sessions_dir() if folder is None else Path(folder)
+    return base / check_name(name)
+
+
+@dataclass(frozen=True)
+class SessionEntry:
+    """One session file of the folder: its name, modification time and rewards given."""
+
+    name: str
+    mtime: float
+    rewards: int
+    target: str | None
+    learner: str
+
+    @property
+    def label(self) -> str:
+        """``name — N rewards, /a/, dudc, HH:MM`` for a menu."""
+        target = "no target" if self.target is None else f"/{self.target}/"
+        when = time.strftime("%d %b %H:%M", time.localtime(self.mtime))
+        return f"{self.name} — {self.rewards} rewards, {target}, {self.learner}, {when}"
+
+
+def recent_sessions(folder: str | os.PathLike[str] | None = None, limit: int = 10) -> list[SessionEntry]:
+    """The newest session files of ``folder`` (regular files only, symlinks skipped), newest first.
+
+    At most the 200 newest ``*.npz`` files are opened (only their ``session.json``).
+    """
+    base = sessions_dir() if folder is None else Path(folder)
+    candidates = []
+    try:
+        entries = list(os.scandir(base))
+    except OSError:
+        return []
+    for entry in entries:
+        if not entry.name.endswith(SUFFIX) or not _NAME.fullmatch(entry.name):
+            continue
+        try:
+            st = entry.stat(follow_symlinks=False)
+        except OSError:
+            continue
+        if stat.S_ISREG(st.st_mode):
+            candidates.append((st.st_mtime, entry.name))
+    candidates.sort(reverse=True)
+    out = []
+    for mtime, name in candidates[:200]:
+        meta = session_summary(base / name)
+        if meta is None or type(meta.get("attempt_id")) is not int:
+            continue
+        target = meta.get("target")
+        out.append(SessionEntry(name, mtime, meta["attempt_id"], target if isinstance(target, str) else None,
+                                str(meta.get("learner", "?"))))
+        if len(out) >= limit:
+            break
+    return out
