@@ -2,8 +2,10 @@
 
 Clicks Good, No reward and Bad and checks that the status line updates and that an ``<audio>``
 element for each new attempt appears (and decodes), double-clicks Good and checks that one reward is
-applied, saves the session and compares it with a script giving the same rewards; saves a screenshot
-to ``artifacts/teach_app.png``. Without
+applied, saves the session under a name (a path is refused) and compares it with a script giving the
+same rewards, with no request leaving 127.0.0.1; then teaches 20 rewards, opens a second tab (a file
+of its own), reloads the first and continues it from iteration 20. Screenshots go to
+``artifacts/teach_app*.png``. Without
 ``/usr/bin/chromium`` the test is skipped locally and fails under CI (``CI`` set).
 """
 
@@ -17,7 +19,7 @@ from typing import TYPE_CHECKING, Iterator
 import numpy as np
 import pytest
 
-from amd.teaching.app import SESSION_FILE_ENV, free_port, start, wait_for_port
+from amd.teaching.app import app_url, free_port, new_token, start, stop, wait_until_ready
 from amd.teaching.session import DEFAULT_DURATION, Session
 
 if TYPE_CHECKING:
@@ -51,49 +53,58 @@ def _require_chromium() -> None:
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path, Path]]:
-    """The Voilà app on a free 127.0.0.1 port; yields its URL, the session file it saves to and its log."""
+    """The app on a free 127.0.0.1 port; yields its URL (with the token), the sessions folder, its log."""
     _require_chromium()
     tmp = tmp_path_factory.mktemp("teach-app")
-    session_file = tmp / "browser-session.npz"
-    port = free_port()
-    with open(tmp / "voila.log", "wb") as log:
-        process = start(port, env={SESSION_FILE_ENV: str(session_file)}, stdout=log, stderr=log)
+    folder = tmp / "sessions"
+    port, token = free_port(), new_token()
+    with open(tmp / "server.log", "wb") as log:
+        process = start(port, token, env={"AMD_SESSIONS_DIR": str(folder)}, stdout=log, stderr=log)
     try:
-        if not wait_for_port(port, timeout=STARTUP_MS / 1000, process=process):
-            pytest.fail("Voila did not open its port:\n" + (tmp / "voila.log").read_text(errors="replace"))
-        yield f"http://127.0.0.1:{port}/", session_file, tmp / "voila.log"
+        if not wait_until_ready(port, token, STARTUP_MS / 1000, process):
+            pytest.fail("the server did not start:\n" + (tmp / "server.log").read_text(errors="replace"))
+        yield app_url(port, token), folder, tmp / "server.log"
     finally:
-        process.terminate()
+        stop(process)
+
+
+def _browser(pw: object) -> object:
+    return pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+
+
+def _run(page: "Page", log: Path, name: str, body: object) -> None:
+    from playwright.sync_api import Error as PlaywrightError
+
+    try:
+        body()
+    except (AssertionError, PlaywrightError) as exc:
         try:
-            process.wait(timeout=15)
-        except Exception:
-            process.kill()
-            process.wait()
+            page.screenshot(path=str(ARTIFACTS / f"{name}_failure.png"), full_page=True)
+        except PlaywrightError:
+            pass
+        tail = log.read_text(errors="replace")[-3000:]
+        raise AssertionError(f"{exc}\n--- screenshot: artifacts/{name}_failure.png; end of the server "
+                             f"log:\n{tail}") from exc
 
 
 def test_click_good_no_reward_bad_in_chromium(app: tuple[str, Path, Path]) -> None:
-    from playwright.sync_api import Error as PlaywrightError
     from playwright.sync_api import sync_playwright
 
-    url, session_file, log = app
+    url, folder, log = app
     ARTIFACTS.mkdir(exist_ok=True)
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
-        page = browser.new_page(viewport={"width": 1100, "height": 1000})
+        browser = _browser(pw)
+        page = browser.new_page(viewport={"width": 1100, "height": 1100})
+        external: list[str] = []
+        page.on("request", lambda r: external.append(r.url) if not r.url.startswith(
+            ("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:")) else None)
         try:
-            _teach_in_browser(page, url)
-        except (AssertionError, PlaywrightError) as exc:
-            try:
-                page.screenshot(path=str(ARTIFACTS / "teach_app_failure.png"), full_page=True)
-            except PlaywrightError:
-                pass
-            tail = log.read_text(errors="replace")[-3000:]
-            raise AssertionError(f"{exc}\n--- screenshot: artifacts/teach_app_failure.png; "
-                                 f"end of the Voila log:\n{tail}") from exc
+            _run(page, log, "teach_app", lambda: _teach_in_browser(page, url))
         finally:
             browser.close()
-    # What the browser taught is what a script giving the same rewards gets.
-    saved = Session.load(session_file)
+    assert external == []  # every asset is served locally (Font Awesome came from a CDN)
+    # What the browser taught is what a script giving the same rewards gets (autosaved file).
+    saved = Session.load(folder / "browser-test.npz")
     script = Session(target="a", seed=0)
     for r in ("good", "none", "bad", "good"):
         script.reward(r)
@@ -101,15 +112,75 @@ def test_click_good_no_reward_bad_in_chromium(app: tuple[str, Path, Path]) -> No
     np.testing.assert_array_equal(saved.attempt, script.attempt)
 
 
+def _status(page: "Page") -> object:
+    return page.locator(".amd-teaching-panel").get_by_text(re.compile(r"^Iteration \d+ "))
+
+
+def _open(page: "Page", url: str) -> None:
+    from playwright.sync_api import expect
+
+    page.goto(url, timeout=STARTUP_MS)
+    expect(_status(page)).to_have_text(re.compile(r"^Iteration 0 "), timeout=STARTUP_MS)
+
+
+def _file_of(page: "Page") -> str:
+    return page.locator(".amd-teaching-panel input[type=text]").first.input_value()
+
+
+def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path]) -> None:
+    """Issue #12 (11): 20 rewards, a reload, Continue: iteration 20 again; two tabs, two files."""
+    from playwright.sync_api import expect, sync_playwright
+
+    url, folder, log = app
+    ARTIFACTS.mkdir(exist_ok=True)
+    with sync_playwright() as pw:
+        browser = _browser(pw)
+        context = browser.new_context(viewport={"width": 1100, "height": 1100})
+        tab1, tab2 = context.new_page(), context.new_page()
+
+        def body() -> None:
+            _open(tab1, url)
+            panel = tab1.locator(".amd-teaching-panel")
+            for n in range(1, 21):
+                label = ("Good", "No reward", "Bad")[n % 3]
+                panel.get_by_role("button", name=label, exact=True).click()
+                expect(_status(tab1)).to_have_text(re.compile(rf"^Iteration {n} "), timeout=STEP_MS)
+            first_file = _file_of(tab1)
+            assert Session.load(folder / first_file).iteration == 20  # autosaved
+            _open(tab2, url)  # a second tab: a fresh session with a file of its own
+            second_file = _file_of(tab2)
+            assert second_file != first_file
+            tab2.locator(".amd-teaching-panel").get_by_role("button", name="Bad", exact=True).click()
+            expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 1 "), timeout=STEP_MS)
+            tab1.reload(timeout=STARTUP_MS)  # the reload used to reset to 0 and lose everything
+            expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 0 "), timeout=STARTUP_MS)
+            recent = tab1.locator(".amd-teaching-panel .amd-recent select")
+            options = recent.locator("option").all_text_contents()
+            assert options[0].startswith(second_file) and any(o.startswith(first_file) for o in options)
+            recent.select_option(label=next(o for o in options if o.startswith(first_file)))
+            tab1.locator(".amd-teaching-panel").get_by_role("button", name="Continue", exact=True).click()
+            expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 20 "), timeout=STEP_MS)
+            panel.get_by_role("button", name="Good", exact=True).click()
+            expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 21 "), timeout=STEP_MS)
+            tab1.screenshot(path=str(ARTIFACTS / "teach_app_continued.png"), full_page=True)
+
+        try:
+            _run(tab1, log, "teach_app_reload", body)
+        finally:
+            browser.close()
+    files = sorted(p.name for p in folder.glob("session-*.npz"))
+    assert sorted(Session.load(folder / f).iteration for f in files) == [1, 21]
+
+
 def _teach_in_browser(page: "Page", url: str) -> None:
     """Open the app, give three rewards and a double click, save; assert what the page shows."""
     from playwright.sync_api import expect
 
-    page.goto(url, timeout=STARTUP_MS)
+    _open(page, url)
     panel = page.locator(".amd-teaching-panel")
-    status = panel.get_by_text(re.compile(r"^Iteration \d+ "))
-    expect(status).to_have_text(re.compile(r"^Iteration 0 "), timeout=STARTUP_MS)
+    status = _status(page)
     expect(panel.locator('audio[data-label="attempt 0"]')).to_have_count(1, timeout=STEP_MS)
+    expect(panel.get_by_text(re.compile("^Sessions folder:"))).to_have_count(1)
     for n, label in enumerate(("Good", "No reward", "Bad"), start=1):
         panel.get_by_role("button", name=label, exact=True).click()
         expect(status).to_have_text(re.compile(rf"^Iteration {n} "), timeout=STEP_MS)
@@ -126,6 +197,15 @@ def _teach_in_browser(page: "Page", url: str) -> None:
         1, timeout=STEP_MS)
     expect(status).to_contain_text("Iteration 4 ")
     expect(status).to_contain_text("rewards given: 2 Good, 1 No reward, 1 Bad")
+    field = panel.locator("input[type=text]").first
+    field.fill("/etc/passwd")
+    field.press("Enter")
     panel.get_by_role("button", name="Save", exact=True).click()
-    expect(panel.get_by_text(re.compile("^Saved 4 rewards"))).to_have_count(1, timeout=STEP_MS)
+    expect(panel.get_by_text(re.compile("^Could not save: name must be a file name"))).to_have_count(
+        1, timeout=STEP_MS)
+    field.fill("browser-test")
+    field.press("Enter")
+    panel.get_by_role("button", name="Save", exact=True).click()
+    expect(panel.get_by_text(re.compile("^Saved 4 rewards to browser-test.npz"))).to_have_count(
+        1, timeout=STEP_MS)
     page.screenshot(path=str(ARTIFACTS / "teach_app.png"), full_page=True)

@@ -145,6 +145,7 @@ class TeachingPanel:
         self.folder_label = widgets.HTML(f"Sessions folder: <code>{html.escape(str(self.folder))}</code>; "
                                          "this session saves itself after every reward.")
         self.recent = widgets.Dropdown(description="Recent", layout=widgets.Layout(width="520px"))
+        self.recent.add_class("amd-recent")
         self.continue_button = widgets.Button(description="Continue",
                                               tooltip="continue the session chosen under Recent "
                                                       "(the last one by default)")
