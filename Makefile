@@ -1,6 +1,7 @@
 # Two commands do all set-up on a fresh machine (Python 3.11):
 #   make book   - build the whole book at the paper's full size (opens _build/html/index.html)
-#   make test   - run every test: unit tests, notebooks (papermill + nbval, FAST), strict book build
+#   make test   - run every test: unit tests, property tests at 1 000 examples, notebooks (papermill +
+#                 nbval, FAST), strict book build
 # Each creates the virtualenv .venv and installs the pinned requirements when needed.
 
 PYTHON ?= python3.11
@@ -28,6 +29,7 @@ book: $(STAMP) widget-js
 
 test: $(STAMP) widget-js
 	AMD_FAST=1 $(PY) -m pytest tests
+	$(PY) -m pytest -m slow --hypothesis-profile=slow -p no:cacheprovider tests
 	AMD_FAST=1 $(PY) -m pytest --nbval-lax --nbval-current-env -p no:cacheprovider artifacts/executed
 	$(PY) scripts/build_book.py --fast
 

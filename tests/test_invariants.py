@@ -1,0 +1,83 @@
+"""Invariants as property tests (issue #12). The quick profile runs 50 examples each; ``make test``
+also runs ``pytest -m slow --hypothesis-profile=slow`` with 1 000 per invariant (tests/conftest.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from amd.algorithms.dski import dski_flat
+from amd.core.dudc import DUDC, DUDCConfig
+from amd.results.table1 import _load_optional_learners
+from amd.speech import mouth
+from amd.speech.mouth import Mouth
+from amd.teaching.session import Session
+
+pytestmark = pytest.mark.slow
+CUBE_POINT = st.lists(st.floats(0.0, 1.0), min_size=10, max_size=10)
+REWARDS = st.lists(st.sampled_from([-1, 0, 1]), min_size=1, max_size=300)
+MOUTH = Mouth()
+
+
+@given(CUBE_POINT)
+def test_every_point_of_the_cube_speaks(point: list[float]) -> None:
+    hl = mouth.from_normalized(point)
+    MOUTH.check(hl)
+    assert np.all(np.diff(hl[1:5]) >= mouth.MIN_FORMANT_GAP)
+
+
+@given(CUBE_POINT, st.integers(0, 2**16))
+def test_audio_is_finite_and_within_one(point: list[float], seed: int) -> None:
+    x = MOUTH.speak_normalized(point, duration=0.02, seed=seed)
+    assert np.all(np.isfinite(x)) and np.max(np.abs(x)) <= 1.0
+
+
+@given(REWARDS, st.integers(0, 2**16), st.floats(1e-3, 4.0))
+def test_dudc_c_is_unit_and_d_within_bounds_after_any_rewards(rewards: list[int], seed: int,
+                                                              d0: float) -> None:
+    cfg = DUDCConfig(d0=d0)
+    low, high = cfg.step_bounds
+    lrn = DUDC(10, 1, cfg, rng=seed, start=np.full(10, 0.5))
+    for r in rewards:
+        lrn.propose()
+        lrn.learn([r])
+        assert abs(np.linalg.norm(lrn.c[0]) - 1.0) < 1e-12
+        assert low <= lrn.d[0] <= high
+    lrn.check_state()
+
+
+@given(st.integers(1, 12), st.integers(1, 5), st.integers(0, 2**16))
+def test_dski_weights_sum_to_one(n_centres: int, dim: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    centres = rng.random((2, n_centres, dim))
+    values = rng.normal(size=(2, n_centres))
+    ok = np.ones((2, n_centres), dtype=bool)
+    x = rng.random((2, dim))
+    res = dski_flat(x, centres, values, ok, 0.5, min(3, n_centres))
+    np.testing.assert_allclose(np.sum(res.weights, axis=-1), 1.0, rtol=0, atol=1e-12)
+    assert np.all(res.weights >= 0)
+    # the interpolated value is a convex combination of the neighbours' values
+    assert np.all(res.value <= values.max(axis=1) + 1e-12) and np.all(res.value >= values.min(axis=1) - 1e-12)
+
+
+LEARNERS = ("dudc", "hcgs", "es", "es-confirm", "cma", "bisect")
+
+
+@pytest.mark.parametrize("learner", LEARNERS)
+@given(data=st.data())
+def test_save_load_gives_the_same_next_100_attempts(tmp_path_factory: pytest.TempPathFactory,
+                                                    learner: str, data: st.DataObject) -> None:
+    _load_optional_learners()  # today's registration path (the lead replaces it, issue #12 item 6)
+    before = data.draw(st.lists(st.sampled_from([-1, 0, 1]), max_size=40), label="before")
+    seed = data.draw(st.integers(0, 2**16), label="seed")
+    after = np.random.default_rng(seed).integers(-1, 2, 100)
+    s = Session(target="a", learner=learner, seed=seed)
+    for r in before:
+        s.reward(r)
+    loaded = Session.load(s.save(tmp_path_factory.mktemp("inv") / "s.npz"))
+    for r in after:
+        np.testing.assert_array_equal(loaded.attempt, s.attempt)
+        s.reward(int(r))
+        loaded.reward(int(r))
