@@ -24,4 +24,5 @@ parts:
   - caption: Appendix
     chapters:
       - file: book/architecture
+      - file: book/security
       - file: book/bibliography
