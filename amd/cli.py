@@ -16,7 +16,19 @@ from typing import Any, Callable, Sequence
 from amd.results import RESULTS
 from amd.results.base import Option, Result
 
-__all__ = ["main", "write_csv"]
+__all__ = ["main", "write_csv", "MAX_RUNS", "MAX_ITERATIONS"]
+
+#: Largest ``--runs``: every run of a cell is held in memory at once (10^5 runs of Table 1 need
+#: about 1 GB); ask for more in several invocations with different seeds.
+MAX_RUNS = 100_000
+#: Largest ``--iterations`` and any other size option (per run).
+MAX_ITERATIONS = 1_000_000
+#: Largest ``--seed`` (numpy seeds are unbounded; this keeps the CSV readable).
+MAX_SEED = 2**63 - 1
+#: Largest ``--port``.
+MAX_PORT = 65535
+#: The upper limit of each integer option by name (others: :data:`MAX_ITERATIONS`).
+_HIGH = {"runs": MAX_RUNS, "seeds": MAX_RUNS, "seed": MAX_SEED}
 
 
 def write_csv(rows: Sequence[dict[str, Any]], columns: Sequence[str], stream: Any = None) -> None:
@@ -32,15 +44,15 @@ def _fmt(value: Any) -> Any:
     return repr(round(value, 6)) if isinstance(value, float) else value
 
 
-def _int_at_least(low: int) -> Callable[[str], int]:
-    """An argparse type accepting integers ``>= low`` with a clear message otherwise."""
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type accepting integers in ``[low, high]`` with a clear message otherwise."""
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError as exc:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from exc
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+            raise argparse.ArgumentTypeError(f"expected an integer in [{low}, {high}], got {text!r}") from exc
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{low}, {high}], got {value}")
         return value
     return parse
 
@@ -48,8 +60,9 @@ def _int_at_least(low: int) -> Callable[[str], int]:
 def _add_option(parser: argparse.ArgumentParser, option: Option) -> None:
     flag = "--" + option.name.replace("_", "-")
     if option.kind == "int":
-        parser.add_argument(flag, dest=option.name, type=_int_at_least(option.low), default=option.default,
-                            help=option.help)
+        high = _HIGH.get(option.name, MAX_ITERATIONS)
+        parser.add_argument(flag, dest=option.name, type=_int_in(option.low, high), default=option.default,
+                            help=f"{option.help} (an integer in [{option.low}, {high}])")
     else:
         parser.add_argument(flag, dest=option.name, default=option.default, choices=option.choices,
                             help=option.help)
@@ -89,7 +102,7 @@ def _parser() -> argparse.ArgumentParser:
     lst.set_defaults(func=_list)
 
     teach = sub.add_parser("teach", help="serve the teaching app (Voila) on 127.0.0.1")
-    teach.add_argument("--port", type=_int_at_least(1), default=8866)
+    teach.add_argument("--port", type=_int_in(1, MAX_PORT), default=8866)
     teach.add_argument("--no-browser", action="store_true")
     teach.set_defaults(func=_teach)
     return parser
@@ -98,12 +111,31 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m amd`` and the ``amd`` console script."""
     args = _parser().parse_args(argv)
+    if sys.stdout is None or sys.stdout.closed:
+        print("error: standard output is closed; redirect it to a file", file=sys.stderr)
+        return 1
     try:
-        args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()
     except (ValueError, TypeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("error: not enough memory for this run; use fewer --runs or --iterations", file=sys.stderr)
+        return 2
     except BrokenPipeError:  # e.g. `amd reproduce table1 | head`: the reader left, nothing is wrong
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _silence_stdout()
         return 0
-    return 0
+    except OSError as exc:  # e.g. `> /dev/full`: one line, no traceback
+        _silence_stdout()
+        print(f"error: cannot write the output: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    return code if isinstance(code, int) else 0
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except OSError:
+        pass

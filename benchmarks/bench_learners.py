@@ -19,7 +19,7 @@ import time
 
 from amd.data import paper_table1
 from amd.algorithms.registry import TABLE1_LEARNERS
-from amd.results.table1 import _load_optional_learners, table1
+from amd.results.table1 import table1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,7 +28,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--target", type=float, default=60.0, help="seconds for the whole table")
     args = parser.parse_args(argv)
-    _load_optional_learners()
     names = list(TABLE1_LEARNERS)
     cells: dict[str, dict[tuple[int, float, str], dict[str, float]]] = {}
     timing: dict[str, tuple[float, float]] = {}

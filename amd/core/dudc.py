@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from amd.core.emmp import TAU, perturb_checked, random_unit_vectors
-from amd.core.learner import BatchedLearner
+from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.validation import check_choice, check_int, check_real
 from amd.core.vectors import row_norms
 
@@ -55,6 +55,11 @@ class DUDCConfig:
         Factor on ``d`` when the Bad counter exceeds ``T``, > 1; ``None`` means ``1/shrink``.
     max_step_factor : float
         ``d`` never exceeds ``max_step_factor · d0`` (≥ 1; adopted 4).
+    min_step_factor : float
+        ``d`` never falls below ``min_step_factor · d0``, in (0, 1] (default 1e-9, a numerical
+        guard, not part of the paper: without it a long run of Goods drives ``d`` into the
+        subnormal numbers, where ``d / 0.95`` rounds back to ``d`` and the step can never grow
+        again. Table 1's runs converge at ``d ≈ 0.2 d0`` at the smallest and never reach it).
     bad_threshold : int
         ``T``: ``d`` grows when the Bad count *exceeds* it (≥ 1; adopted 20).
     bad_counter_reset : {"growth", "good", "never"}
@@ -79,6 +84,7 @@ class DUDCConfig:
     shrink: float = 0.95
     grow: float | None = None
     max_step_factor: float = 4.0
+    min_step_factor: float = 1e-9
     bad_threshold: int = 20
     bad_counter_reset: str = "growth"
     return_after_bad: bool = True
@@ -94,11 +100,17 @@ class DUDCConfig:
         if self.grow is not None:
             check_real("grow", self.grow, low=1.0, low_open=True)
         check_real("max_step_factor", self.max_step_factor, low=1.0)
+        check_real("min_step_factor", self.min_step_factor, low=0.0, high=1.0, low_open=True)
         check_int("bad_threshold", self.bad_threshold, low=1)
         check_choice("bad_counter_reset", self.bad_counter_reset, BAD_COUNTER_RESETS)
         for flag in ("return_after_bad", "renormalize", "reversible", "restart_on_good"):
             if not isinstance(getattr(self, flag), bool):
                 raise TypeError(f"{flag} must be a bool")
+
+    @property
+    def step_bounds(self) -> tuple[float, float]:
+        """``(min_step_factor · d0, max_step_factor · d0)``: the range ``d`` always stays in."""
+        return self.min_step_factor * self.d0, self.max_step_factor * self.d0
 
     @property
     def grow_factor(self) -> float:
@@ -131,7 +143,7 @@ class DUDC(BatchedLearner):
     -----
     One iteration: ``propose`` draws ``C' = EMMP(C, t)`` and returns ``clip(p + d C', 0, 1)``; ``learn``
     applies Eq. 1 with the received reward, then (Good) shrinks ``d`` and restarts, or (Bad) counts
-    and, past ``T``, grows ``d`` and restarts. ``t`` counts iterations since the last restart.
+    and, past ``T``, grows ``d`` and restarts; ``d`` stays within :attr:`DUDCConfig.step_bounds`. ``t`` counts iterations since the last restart.
     """
 
     name: ClassVar[str] = "dudc"
@@ -155,6 +167,16 @@ class DUDC(BatchedLearner):
     @property
     def step_length(self) -> np.ndarray:
         return self.d.copy()
+
+    def _check_state(self) -> None:
+        low, high = self.config.step_bounds
+        check_state_field("position", self.position, low=0.0, high=1.0)
+        check_state_field("d", self.d, low=low, high=high)
+        check_state_field("t", self.t, low=0.0, integral=True)
+        check_state_field("bad_count", self.bad_count, low=0)
+        if self.config.renormalize and not np.allclose(np.linalg.norm(self.c, axis=1), 1.0,
+                                                       rtol=0.0, atol=1e-9):
+            raise ValueError("state field 'c' must hold unit vectors (‖C‖ = 1)")
 
     def _propose(self) -> np.ndarray:
         # t ≥ 0 by construction: the maturity κ(t) = ln(1 + t/τ) needs no check here (Eq. 2)
@@ -182,12 +204,13 @@ class DUDC(BatchedLearner):
         any_good = good.any()
         if any_good and cfg.bad_counter_reset == "good":
             self.bad_count[good] = 0
+        low, high = cfg.step_bounds
         if any_good:
-            self.d = np.where(good, self.d * cfg.shrink, self.d)
+            self.d = np.where(good, np.maximum(self.d * cfg.shrink, low), self.d)
         # A reward is Good or Bad, never both: growth only ever follows Bad.
         grow = bad & (self.bad_count > cfg.bad_threshold) if cfg.reversible else None
         if grow is not None and grow.any():
-            self.d = np.where(grow, np.minimum(self.d * cfg.grow_factor, cfg.max_step_factor * cfg.d0), self.d)
+            self.d = np.where(grow, np.minimum(self.d * cfg.grow_factor, high), self.d)
             if cfg.bad_counter_reset != "never":
                 self.bad_count[grow] = 0
             restart = grow | good if cfg.restart_on_good else grow

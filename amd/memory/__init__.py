@@ -7,8 +7,9 @@ from its parts and equations in :mod:`amd.memory.tree`; :class:`BruteForceMemory
 """
 
 from amd.memory.brute import BruteForceMemory
+from amd.memory.distances import MAX_MAGNITUDE
 from amd.memory.ihdr import IHDR, LEAF_METRICS, EmptyMemoryError
 from amd.memory.tree import gram_schmidt, sdnll_weights, split_due, subspace_capture
 
-__all__ = ["IHDR", "BruteForceMemory", "EmptyMemoryError", "LEAF_METRICS", "sdnll_weights",
+__all__ = ["IHDR", "BruteForceMemory", "EmptyMemoryError", "LEAF_METRICS", "MAX_MAGNITUDE", "sdnll_weights",
            "gram_schmidt", "split_due", "subspace_capture"]

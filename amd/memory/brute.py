@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike
 
 from amd.core.amnesic import AmnesicSchedule
 from amd.core.validation import check_array, check_int, check_real
+from amd.memory.distances import SQ_EXACT_BELOW, check_vector, exact_norm, nearest_row, rank_near_rows
 from amd.memory.ihdr import _check_not_empty, _check_pair
 from amd.memory.tree import _Leaf
 
@@ -69,10 +70,9 @@ class BruteForceMemory:
         self.n_samples += 1
         leaf = self._leaf
         if leaf.size:
-            d2 = self._sq_distances(x)
-            j = int(np.argmin(d2))
+            j, dist = nearest_row(self._sq_distances(x), leaf.x[: leaf.size], x)
             full = self.max_prototypes is not None and leaf.size >= self.max_prototypes
-            if full or math.sqrt(d2[j]) <= self.delta_x:
+            if full or dist <= self.delta_x:
                 leaf.merge(j, x, y, self.schedule)
                 return j
         limit = self.max_prototypes if self.max_prototypes is not None else 2 ** 62
@@ -82,11 +82,13 @@ class BruteForceMemory:
     def retrieve(self, x: ArrayLike, k: int = 1, return_id: bool = False
                  ) -> np.ndarray | tuple[np.ndarray, int, float]:
         """Mean y of the ``k`` nearest prototypes (and the nearest's id and distance)."""
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         d2 = self._sq_distances(x)
-        if k == 1:
+        if not d2.min() > SQ_EXACT_BELOW:  # rounding cannot rank the nearest prototypes
+            nearest = rank_near_rows(d2, self._leaf.x[: len(self)], x)[:k]
+        elif k == 1:
             nearest = np.array([int(np.argmin(d2))])
         else:
             kk = min(k, len(d2))
@@ -96,7 +98,7 @@ class BruteForceMemory:
         if not return_id:
             return y
         j = int(nearest[0])
-        return y, j, float(np.linalg.norm(x - self._leaf.x[j]))
+        return y, j, exact_norm(x - self._leaf.x[j])
 
     def memory_bytes(self) -> int:
         """Bytes held by the prototype arrays (allocated capacity included)."""

@@ -53,6 +53,8 @@ from numpy.typing import ArrayLike
 
 from amd.core.amnesic import AmnesicSchedule
 from amd.core.validation import check_array, check_choice, check_int, check_real
+from amd.memory.distances import (MAX_MAGNITUDE, SQ_EXACT_BELOW, check_vector, exact_norm, nearest_row,
+                                  rank_near_rows)
 from amd.memory.tree import _Leaf, _Node, _weighted_kmeans, gram_schmidt, sdnll_weights, split_due
 
 __all__ = ["IHDR", "EmptyMemoryError", "LEAF_METRICS"]
@@ -72,10 +74,10 @@ class EmptyMemoryError(RuntimeError, ValueError):
 def _check_pair(x: ArrayLike, y: ArrayLike, input_dim: int, output_dim: int
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Validated ``(x, y)`` of one sample; a scalar ``y`` is accepted when ``output_dim == 1``."""
-    x = check_array("x", x, shape=(input_dim,))
+    x = check_vector("x", x, input_dim)
     if output_dim == 1 and np.ndim(y) == 0:
         y = [y]
-    return x, check_array("y", y, shape=(output_dim,))
+    return x, check_vector("y", y, output_dim)
 
 
 def _check_not_empty(size: int) -> None:
@@ -156,6 +158,13 @@ class IHDR:
     exception is a leaf at ``leaf_capacity`` that cannot take a moving micro-cluster). With
     ``freeze_depth ≥ 1``, while the nodes above it still learn, a stored context may route to a
     neighbouring leaf and retrieve a neighbouring prototype (measured in Chapter 5).
+
+    **Magnitudes.** Every coordinate of ``x`` and ``y`` must lie in ``[−1e100, 1e100]``
+    (:data:`~amd.memory.distances.MAX_MAGNITUDE`). Distances in the leaves are exact at every
+    magnitude (:mod:`amd.memory.distances`), so distinct inputs near 1e-300 are never merged by
+    rounding. The internal nodes' statistics are squared quantities: for inputs whose spread is below
+    about 1e-150 they underflow, routing falls back to ties, and a leaf that cannot split merges at
+    ``leaf_capacity`` as documented above.
 
     Everything is deterministic: there is no random draw.
 
@@ -266,7 +275,7 @@ class IHDR:
         EmptyMemoryError
             If nothing has been stored yet.
         """
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         leaf, path = self._descend(x, k)
@@ -275,12 +284,12 @@ class IHDR:
         if not return_id:
             return y
         j = int(nearest[0])
-        return y, int(leaf.ids[j]), float(np.linalg.norm(x - leaf.x[j]))
+        return y, int(leaf.ids[j]), exact_norm(x - leaf.x[j])
 
     def branch(self, x: ArrayLike, k: int = 1) -> tuple[int, ...]:
         """Child indices chosen from the root down by ``retrieve(x, k)`` (coarse to fine; empty
         while the root is a leaf)."""
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         leaf, path = self._descend(x, k)
@@ -290,7 +299,7 @@ class IHDR:
     def candidates(self, x: ArrayLike, k: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The micro-clusters of the leaf that ``retrieve(x, k)`` answers from: ``(ids, x_means,
         y_means)`` (copies), for looking inside the last step of retrieval."""
-        x = check_array("x", x, shape=(self.input_dim,))
+        x = check_vector("x", x, self.input_dim)
         k = check_int("k", k, low=1)
         _check_not_empty(len(self))
         leaf, _ = self._descend(x, k)
@@ -459,6 +468,8 @@ class IHDR:
             if leaf.n_frozen < len(path):
                 maps = np.vstack([self._metric_map(node) for node in path[leaf.n_frozen:]])
                 d2 += np.sum((xs @ maps.T - maps @ x) ** 2, axis=1)
+        if not d2.min() > SQ_EXACT_BELOW:  # rounding cannot rank the nearest rows
+            return rank_near_rows(d2, xs, x)[:count]
         if count == 1 or count >= size:
             return np.argsort(d2, kind="stable")[:count]
         part = np.argpartition(d2, count - 1)[:count]
@@ -489,8 +500,8 @@ class IHDR:
         leaf.n += 1
         if leaf.size:
             d2 = leaf.sqnorm[: leaf.size] - 2.0 * (leaf.x[: leaf.size] @ x) + x @ x
-            j = int(np.argmin(d2))
-            close = math.sqrt(max(float(d2[j]), 0.0)) <= self.delta_x
+            j, dist = nearest_row(d2, leaf.x[: leaf.size], x)
+            close = dist <= self.delta_x
             if close or leaf.size >= self.leaf_capacity:
                 if not close:
                     j = int(self._nearest_in_leaf(leaf, path, x)[0])

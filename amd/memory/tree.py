@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike
 
 from amd.core.amnesic import AmnesicSchedule
 from amd.core.validation import check_int, check_real
+from amd.memory.distances import unit_scale
 
 __all__ = ["sdnll_weights", "gram_schmidt", "split_due", "subspace_capture"]
 
@@ -156,7 +157,9 @@ def subspace_capture(basis: ArrayLike, directions: ArrayLike) -> float:
 
 def _weighted_kmeans(points: np.ndarray, weights: np.ndarray, k: int, iters: int = 20) -> np.ndarray:
     """Labels of a weighted k-means with a deterministic farthest-point start (empty clusters dropped,
-    labels renumbered 0..c-1)."""
+    labels renumbered 0..c-1). Points of tiny magnitude are first scaled by a power of two (exact,
+    the labels do not change) so that their squared distances do not underflow to 0."""
+    points = unit_scale(points)
     centre = np.average(points, axis=0, weights=weights)
     first = int(np.argmax(np.sum((points - centre) ** 2, axis=1)))
     centres = [points[first]]
