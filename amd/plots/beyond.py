@@ -11,6 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
+from amd.plots.style import PAGE_WIDTH
+
 __all__ = ["LEARNER_STYLES", "plot_steps_vs_dim", "plot_steps_vs_dim_grid", "plot_sensitivity",
            "plot_belief_trace"]
 
@@ -77,8 +79,9 @@ def plot_steps_vs_dim_grid(rows: Sequence[Mapping[str, Any]], axes: Any = None,
     rates = sorted({float(r["error_rate"]) for r in rows})
     targets = list(dict.fromkeys(r["target"] for r in rows))
     if axes is None:
+        width = PAGE_WIDTH / len(targets)  # the page's width shared by the columns
         _, axes = plt.subplots(len(rates), len(targets), sharex=True, sharey=True,
-                               figsize=(3.6 * len(targets), 3.2 * len(rates)), squeeze=False)
+                               figsize=(PAGE_WIDTH, 0.95 * width * len(rates)), squeeze=False)
     axes = np.asarray(axes).reshape(len(rates), len(targets))
     drawn = {}
     for i, p in enumerate(rates):

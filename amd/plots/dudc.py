@@ -11,6 +11,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from amd.core.emmp import maturity
+from amd.plots.style import page_figsize
 
 __all__ = ["plot_maturity", "plot_angle_bands", "plot_trace", "plot_table1_vs_paper",
            "plot_steps_by_dim"]
@@ -64,10 +65,11 @@ def plot_trace(trace: Mapping[str, np.ndarray], axes: Sequence[Axes] | None = No
     """A single run over time: distance to the target, step size d, and the rewards received.
 
     ``trace`` is the dict of :func:`amd.results.table1.trace_run`. Wrong rewards (received ≠ true) are
-    marked with red crosses.
+    marked with red crosses. Drawn again on the same ``axes`` with another ``label``, a second run's
+    rewards take the colour of its distance line, and the legend names each label once.
     """
     if axes is None:
-        _, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6))
+        _, axes = plt.subplots(3, 1, sharex=True, figsize=page_figsize(5.4))
     ax_d, ax_s, ax_r = axes
     n = np.arange(1, len(trace["distance"]) + 1)
     drawn: dict[str, Any] = {}
@@ -79,14 +81,29 @@ def plot_trace(trace: Mapping[str, np.ndarray], axes: Sequence[Axes] | None = No
     ax_s.set_yscale("log")
     ax_s.set_ylabel("step size d")
     wrong = trace["reward"] != trace["true_reward"]
-    drawn["rewards"] = ax_r.scatter(n, trace["reward"], s=6, c="tab:blue", label="received")
+    drawn["rewards"] = ax_r.scatter(n, trace["reward"], s=6, color=drawn["distance"].get_color(),
+                                    label="received" if label is None else f"received, {label}")
     drawn["wrong"] = ax_r.scatter(n[wrong], trace["reward"][wrong], s=18, marker="x", c="tab:red",
                                   label="wrong reward")
     ax_r.set_yticks([-1, 0, 1], ["Bad", "No reward", "Good"])
     ax_r.set_xlabel("step (attempts shown to the teacher)")
-    if wrong.any():
-        ax_r.legend(loc="center right", fontsize=8)
+    drawn["legend"] = _reward_legend(ax_r)
     return drawn
+
+
+def _reward_legend(ax: Axes) -> Any:
+    """The rewards panel's legend, one entry per label (a second run drawn on the same axes must
+    not list "wrong reward" twice); only when some reward was wrong."""
+    entries: dict[str, Any] = {}
+    for handle, text in zip(*ax.get_legend_handles_labels()):
+        if text == "wrong reward" and not len(handle.get_offsets()):
+            continue  # a run without wrong rewards
+        entries.setdefault(text, handle)
+    if "wrong reward" not in entries:
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        return None
+    return ax.legend(list(entries.values()), list(entries.keys()), loc="center right", fontsize=8)
 
 
 def plot_table1_vs_paper(rows: Sequence[Mapping[str, Any]], paper: Mapping[tuple[int, float, str], float],

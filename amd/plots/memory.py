@@ -11,6 +11,7 @@ from matplotlib.axes import Axes
 from matplotlib.ticker import MaxNLocator
 
 from amd.memory import IHDR, sdnll_weights
+from amd.plots.style import plain_log_ticks, tidy_count_axis
 
 __all__ = ["plot_sdnll_weights", "plot_growth", "plot_partition", "plot_capture_by_depth", "plot_quality",
            "plot_timing"]
@@ -47,6 +48,7 @@ def plot_growth(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> di
              "internal": ax.plot(samples, [r["internal_nodes"] for r in rows],
                                  label="internal nodes")[0]}
     ax.set_xlabel("samples streamed")
+    tidy_count_axis(ax, "x")
     ax.set_ylabel("nodes")
     twin = ax.twinx()
     drawn["depth"] = twin.step(samples, [r["depth"] for r in rows], where="post", color="0.4",
@@ -107,8 +109,7 @@ def plot_quality(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> d
                               ("mean_mse", "predict the mean", "k:")]:
         drawn[key] = ax.plot(dims, [r[key] for r in rows], style, label=label)[0]
     ax.set_xscale("log")
-    ax.set_xticks(dims)
-    ax.set_xticklabels([str(d) for d in dims])
+    plain_log_ticks(ax.xaxis, dims)  # the dimensions measured, no minor labels between them
     ax.set_xlabel("input dimension d (2 relevant)")
     ax.set_ylabel("test MSE")
     ax.set_ylim(bottom=0)
@@ -127,6 +128,7 @@ def plot_timing(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None) -> di
     brute0 = rows[0]["brute_retrieve_us"]
     drawn["linear"] = ax.loglog(stored, brute0 * stored / stored[0], "k:", lw=1,
                                 label="∝ number stored")[0]
+    plain_log_ticks(ax.xaxis, stored)  # the sizes measured
     ax.set_xlabel("samples stored")
     ax.set_ylabel("retrieval time (µs)")
     ax.legend()

@@ -96,9 +96,10 @@ def plot_spectrum(signal: Any, fs: int = DEFAULT_FS, ax: Axes | None = None, for
     (drawn["envelope"],) = ax.plot(freq[band], 10 * np.log10(model[band] + tiny), color="k", lw=1.5,
                                    label=f"LPC envelope (order {order})")
     drawn["requested"] = []
-    for k, f in enumerate(_formant_values(formants)):
-        drawn["requested"].append(ax.axvline(f, color=FORMANT_COLORS[k % 4], ls="--", lw=1,
-                                             label=f"requested F{k + 1}"))
+    requested = _formant_values(formants)
+    for k, f in enumerate(requested):  # one legend entry for all of them (colours as elsewhere)
+        label = (f"requested F1–F{len(requested)}" if len(requested) > 1 else "requested F1") if k == 0 else "_nolegend_"
+        drawn["requested"].append(ax.axvline(f, color=FORMANT_COLORS[k % 4], ls="--", lw=1, label=label))
     drawn["measured"], drawn["measured_hz"] = None, None
     if measure:
         hz = lpc_formants(x, fs, order=order, steady=steady, frame_duration=frame_duration).frequencies
@@ -109,7 +110,7 @@ def plot_spectrum(signal: Any, fs: int = DEFAULT_FS, ax: Axes | None = None, for
     ax.set_xlim(0, max_frequency)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("level (dB)")
-    ax.legend(fontsize="small", loc="upper right")
+    ax.legend(fontsize="x-small", loc="upper right", labelspacing=0.3, handlelength=1.6)
     return drawn
 
 

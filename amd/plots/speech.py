@@ -14,6 +14,7 @@ from matplotlib.axes import Axes
 
 from amd.speech.mouth import HL_BOUNDS, HL_NAMES
 from amd.plots.mouth import format_vowel_axes
+from amd.plots.style import page_figsize
 from amd.core.validation import check_array
 
 __all__ = ["VOWEL_COLORS", "principal_components", "plot_convergence", "plot_context_pca",
@@ -141,7 +142,7 @@ def plot_teachers(rows: Sequence[Mapping[str, Any]], axes: Sequence[Axes] | None
     """Synthetic (HL) vs acoustic teacher (rows of :func:`amd.teaching.acoustic.compare_teachers`): the
     distance over all 10 HL parameters and over f1–f4, averaged over the vowels."""
     if axes is None:
-        _, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+        _, axes = plt.subplots(1, 2, figsize=page_figsize(3.2), sharey=True)
     styles = {"hl": ("k", "synthetic teacher (HL distance)"), "acoustic": ("tab:red", "acoustic teacher")}
     drawn: dict[str, Any] = {}
     for ax, column, title in zip(axes, ("distance", "formant_distance"),
