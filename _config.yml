@@ -37,6 +37,7 @@ parse:
     - substitution
 
 html:
+  favicon: "book/_static/favicon.svg"   # without one, every page's browser asks for a missing /favicon.ico
   use_repository_button: false
   use_issues_button: false
   home_page_in_navbar: true
@@ -54,6 +55,29 @@ sphinx:
     # by scripts/fetch_widget_js.sh (not committed); see notebooks/07_teach_it_yourself.
     html_static_path: ["book/_static"]
     nb_ipywidgets_js: {}
-    html_js_files: ["vendor/require.js", "vendor/html-manager/embed-amd.js"]
+    # amd-page.js (after require.js, before the widget manager): widget fonts found beside
+    # embed-amd.js, MathJax 2's Hub.Queue for the widget manager, display equations fitted to the
+    # column. amd.css: tables, code and equations that fit the content column.
+    html_js_files: ["vendor/require.js", "amd-page.js", "vendor/html-manager/embed-amd.js"]
+    html_css_files: ["amd.css"]
+    # The theme reads its colour mode from here; unset, every page logs "invalid theme mode".
+    html_context:
+      default_mode: light
+    # Jupyter Book's default extensions less sphinx_thebe (plus the bibliography): the book has no
+    # Thebe (no Binder; it is read offline), and with Sphinx 7.4 every inline script registered
+    # after the builder started is written twice, so sphinx_thebe's `const THEBE_JS_URL` was
+    # declared twice on every page (a SyntaxError in the console).
+    extensions:
+      - sphinx_togglebutton
+      - sphinx_copybutton
+      - myst_nb
+      - jupyter_book
+      - sphinx_comments
+      - sphinx_external_toc
+      - sphinx.ext.intersphinx
+      - sphinx_design
+      - sphinx_book_theme
+      - sphinxcontrib.bibtex
+      # (Jupyter Book appends sphinx_jupyterbook_latex and sphinx_multitoc_numbering itself.)
     # Equations typeset offline by the MathJax fetched beside them (relative to _static).
     mathjax_path: "vendor/mathjax/tex-chtml.js"
