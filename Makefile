@@ -1,35 +1,59 @@
-# Two commands do all set-up on a fresh machine (Python 3.11):
-#   make book   - build the whole book at the paper's full size (opens _build/html/index.html)
-#   make test   - run every test: unit tests, notebooks (papermill + nbval, FAST), strict book build
-# Each creates the virtualenv .venv and installs the pinned requirements when needed.
+# Two commands do all set-up on a fresh machine (Python 3.11, the package registries reachable):
+#   make book   - build the whole book at the paper's full size (_build/html/index.html); executes only
+#                 the chapters whose inputs changed, then writes the README's results table
+#   make test   - run every test: unit tests, every notebook (papermill, FAST), the strict book build,
+#                 every built page in Chromium, the README's numbers
+# Each creates the virtualenv .venv and installs the pinned requirements when needed (the first time
+# about 1 GB from PyPI; the book's JavaScript comes from the npm registry). Both are quiet when all
+# is well: a line per step, a line per chapter with its time; logs are shown only on failure.
 
 PYTHON ?= python3.11
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: context-stats book test unit notebooks nbval book-fast benchmarks teach lab clean widget-js
+.PHONY: context-stats book test unit notebooks book-fast pages benchmarks teach lab clean widget-js
 
 $(STAMP): requirements.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 1; }
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements.txt
-	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3" >/dev/null
-	touch $(STAMP)
+	@echo "setup: installing the pinned requirements into $(VENV) (PyPI; the first time about 1 GB, some minutes) ..."
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@log=$(VENV)/install.log; : > $$log; \
+	{ $(PY) -m pip install --upgrade pip && \
+	  $(PY) -m pip install -r requirements.txt && \
+	  $(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3"; } >> $$log 2>&1 \
+	|| { tail -n 60 $$log; echo "setup: FAILED (the whole log: $$log)"; exit 1; }
+	@touch $(STAMP)
+	@echo "setup: done"
 
 widget-js:
-	if [ -f scripts/fetch_widget_js.sh ]; then bash scripts/fetch_widget_js.sh; fi
+	@bash scripts/fetch_widget_js.sh
 
 book: $(STAMP) widget-js
-	$(PY) scripts/build_book.py --full
-	@echo "Book built: open file://$(CURDIR)/_build/html/index.html"
+	@$(PY) scripts/build_book.py --full
+	@$(PY) scripts/readme_results.py --write
 	@$(PY) -c "import webbrowser, pathlib; webbrowser.open(pathlib.Path('_build/html/index.html').resolve().as_uri())" >/dev/null 2>&1 || true
 
+# The unit tests and the notebooks (each chapter executed once, FAST, by papermill), then the
+# strict book build from those executed notebooks, then the tests that read the built book.
 test: $(STAMP) widget-js
-	AMD_FAST=1 $(PY) -m pytest tests
-	AMD_FAST=1 $(PY) -m pytest --nbval-lax --nbval-current-env -p no:cacheprovider artifacts/executed
+	@echo "test: unit tests and every chapter executed small (FAST) ..."
+	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book"
+	@$(PY) scripts/build_book.py --fast
+	@echo "test: every page of the FAST book in Chromium; the README's numbers ..."
+	@$(PY) -m pytest tests -m built_book
+
+unit: $(STAMP)
+	$(PY) -m pytest tests -m "not notebook and not browser and not built_book"
+
+notebooks: $(STAMP)
+	$(PY) -m pytest tests/test_notebooks.py
+
+book-fast: $(STAMP) widget-js
 	$(PY) scripts/build_book.py --fast
+
+pages: $(STAMP)
+	$(PY) -m pytest tests -m built_book
 
 # Every benchmark prints its table; a missed target is reported at the end (machines are noisy).
 benchmarks: $(STAMP)
@@ -43,8 +67,11 @@ context-stats: $(STAMP)
 teach: $(STAMP)
 	$(PY) -m amd teach --port 8866
 
+# JupyterLab on 127.0.0.1 only, with its token (printed in the URL). Jupyter refuses to run as root
+# unless told: as root (a container, CI) pass --allow-root.
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab --ip=127.0.0.1 notebooks
+	@if [ "$$(id -u)" = 0 ]; then root=--allow-root; echo "lab: running as root, so with --allow-root"; else root=; fi; \
+	$(VENV)/bin/jupyter lab --ip=127.0.0.1 $$root notebooks
 
 clean:
 	rm -rf _build artifacts

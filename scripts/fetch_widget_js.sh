@@ -18,10 +18,10 @@ stamp="html-manager@$HTML_MANAGER_VERSION requirejs@$REQUIREJS_VERSION mathjax@$
 if [[ -f "$dest/VERSIONS" && "$(cat "$dest/VERSIONS")" == "$stamp" \
       && -s "$dest/require.js" && -s "$dest/html-manager/embed-amd.js" \
       && -s "$dest/mathjax/tex-chtml.js" ]]; then
-    echo "fetch_widget_js: $stamp already in $dest"
-    exit 0
+    exit 0   # already there: quiet
 fi
 command -v npm >/dev/null || { echo "fetch_widget_js: npm is needed (apt-get install -y npm)" >&2; exit 1; }
+echo "fetch_widget_js: fetching $stamp from the npm registry (about 10 MB) ..."
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

@@ -1,11 +1,12 @@
 """Every notebook follows the book's skeleton and executes with FAST parameters (papermill).
 
-The executed copies land in ``artifacts/executed/``; ``make test`` then checks them with nbval and
-builds the book from them strictly.
+The executed copies land in ``artifacts/executed/``; ``make test`` then builds the book from them
+strictly (``scripts/build_book.py --fast``).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -15,6 +16,14 @@ ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 EXECUTED = ROOT / "artifacts" / "executed"
 SKELETON = ("## Overview", "## Prerequisites", "## Imports", "## Parameters", "## Summary", "## Exercises")
+
+
+def _build_book():
+    """``scripts/build_book.py`` as a module (the kernel configuration is shared with the book)."""
+    spec = importlib.util.spec_from_file_location("build_book", ROOT / "scripts" / "build_book.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def _cells(path: Path) -> list[dict]:
@@ -51,7 +60,8 @@ def test_notebook_executes_fast(path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     EXECUTED.mkdir(parents=True, exist_ok=True)
     out = EXECUTED / path.name
     papermill.execute_notebook(str(path), str(out), parameters={"FAST": True}, kernel_name="python3",
-                               cwd=str(path.parent), progress_bar=False, execution_timeout=600)
+                               cwd=str(path.parent), progress_bar=False, execution_timeout=600,
+                               config=_build_book().kernel_config())
     errors = [o for c in _cells(out) if c["cell_type"] == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors

@@ -1,0 +1,155 @@
+"""``scripts/build_book.py``: a chapter's inputs, the re-execution of exactly the changed chapters,
+and the glue collected from executed notebooks."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("build_book", ROOT / "scripts" / "build_book.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+bb = _module()
+
+
+def _notebook(cells: list[str]) -> str:
+    return json.dumps({"cells": [{"cell_type": "code", "metadata": {}, "source": c, "outputs": []}
+                                 for c in cells], "metadata": {}, "nbformat": 4, "nbformat_minor": 5})
+
+
+@pytest.fixture
+def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A small repository: a package ``amd`` with relative and function-level imports, data files,
+    two chapters."""
+    files = {
+        "amd/__init__.py": "",
+        "amd/a.py": "from .b import helper\n\ndef g():\n    import amd.sub.c\n    return helper()\n",
+        "amd/b.py": "def helper():\n    return 1\n",
+        "amd/sub/__init__.py": "",
+        "amd/sub/c.py": "NAME = 'x.csv'\n",
+        "amd/unused.py": "import amd.b\n",
+        "amd/other.py": "TABLE = 'y.csv'\n",
+        "data/x.csv": "1\n",
+        "data/y.csv": "2\n",
+        "data/z.csv": "3\n",
+        "requirements.txt": "numpy==1\n",
+        "notebooks/one.ipynb": _notebook(["%matplotlib inline\nimport os\nfrom amd.a import g", "g()"]),
+        "notebooks/two.ipynb": _notebook(["from amd import other\n"]),
+    }
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    monkeypatch.setattr(bb, "ROOT", tmp_path)
+    monkeypatch.setattr(bb, "DATA", tmp_path / "data")
+    monkeypatch.setattr(bb, "FULL_EXECUTED", tmp_path / "_build" / "executed")
+    monkeypatch.setattr(bb, "MANIFEST", tmp_path / "_build" / "executed" / "manifest.json")
+    return tmp_path
+
+
+def test_inputs_follow_imports_transitively_and_name_the_data_read(tree: Path) -> None:
+    assert sorted(bb.chapter_inputs("one")) == ["amd/__init__.py", "amd/a.py", "amd/b.py", "amd/sub/__init__.py",
+                                                "amd/sub/c.py", "data/x.csv", "notebooks/one.ipynb",
+                                                "requirements.txt"]
+    assert sorted(bb.chapter_inputs("two")) == ["amd/__init__.py", "amd/other.py", "data/y.csv",
+                                                "notebooks/two.ipynb", "requirements.txt"]
+
+
+def test_stale_reasons_name_what_changed() -> None:
+    assert bb.stale_reasons(None, {"a": "1"}) == ["never executed"]
+    assert bb.stale_reasons({"a": "1", "b": "2"}, {"a": "1", "b": "2"}) == []
+    assert bb.stale_reasons({"a": "1", "b": "2"}, {"a": "9", "c": "3"}) == [
+        "a changed", "c is a new input", "b is no longer an input"]
+
+
+def test_exactly_the_changed_chapters_execute_again(tree: Path, monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    executed: list[str] = []
+
+    def fake_execute(source: Path, output: Path, parameters=None, timeout=0) -> float:
+        executed.append(source.stem)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(source.read_text())
+        return 0.1
+
+    monkeypatch.setattr(bb, "execute_notebook", fake_execute)
+    assert bb.execute_changed(["one", "two"]) == 0
+    assert executed == ["one", "two"]
+    assert bb.execute_changed(["one", "two"]) == 0
+    assert executed == ["one", "two"]                       # nothing changed: nothing runs
+    assert "all 2 up to date" in capsys.readouterr().out
+    (tree / "amd/unused.py").write_text("# edited\n")       # imported by no chapter
+    (tree / "data/z.csv").write_text("4\n")                 # read by no chapter
+    assert bb.execute_changed(["one", "two"]) == 0
+    assert executed == ["one", "two"]
+    (tree / "amd/sub/c.py").write_text("NAME = 'x.csv'  # edited\n")   # one's, through a function
+    assert bb.execute_changed(["one", "two"]) == 0
+    assert executed == ["one", "two", "one"]
+    assert "amd/sub/c.py changed" in capsys.readouterr().out
+    (tree / "data/y.csv").write_text("5\n")
+    (bb.FULL_EXECUTED / "one.ipynb").unlink()
+    assert bb.execute_changed(["one", "two"]) == 0
+    assert sorted(executed[3:]) == ["one", "two"]
+
+
+def test_a_failed_execution_leaves_the_chapter_stale(tree: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def failing(source: Path, output: Path, parameters=None, timeout=0) -> float:
+        raise RuntimeError("cell 3 raised")
+
+    monkeypatch.setattr(bb, "execute_notebook", failing)
+    assert bb.execute_changed(["one"]) == 1
+    assert "one" not in json.loads(bb.MANIFEST.read_text())["chapters"]
+
+
+def _import_cell(path: Path) -> str:
+    cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
+    for i, cell in enumerate(cells):
+        if cell["cell_type"] == "markdown" and "## Imports" in "".join(cell["source"]):
+            return "".join(next(c for c in cells[i + 1:] if c["cell_type"] == "code")["source"])
+    raise AssertionError(f"{path.name} has no Imports cell")
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "notebooks").glob("*.ipynb")), ids=lambda p: p.stem)
+def test_static_inputs_cover_the_modules_a_chapter_loads(path: Path) -> None:
+    """Every module of the package that the chapter's imports load (sys.modules after running its
+    Imports cell) is among the inputs the build hashes."""
+    probe = ("import sys, json\n" + _import_cell(path) + "\n"
+             "print(json.dumps(sorted(getattr(m, '__file__', None) or '' for n, m in sys.modules.items()"
+             " if n == 'amd' or n.startswith('amd.'))))")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=path.parent, capture_output=True, text=True,
+                         env={"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(out.stdout.splitlines()[-1]) if f}
+    static = set(bb.chapter_inputs(path.stem))
+    assert loaded, "the probe loaded no module of the package"
+    assert loaded <= static, f"loaded but not hashed: {sorted(loaded - static)}"
+
+
+def test_glue_values_are_read_back_as_python_values(tmp_path: Path) -> None:
+    def glue_output(name: str, text: str) -> dict:
+        prefix = "application/papermill.record/"
+        return {"output_type": "display_data", "data": {prefix + "text/plain": text},
+                "metadata": {"scrapbook": {"name": name, "mime_prefix": prefix}}}
+
+    nb = {"cells": [{"cell_type": "code", "source": "", "metadata": {},
+                     "outputs": [glue_output("n", "361"), glue_output("x", "np.float64(0.25)"),
+                                 glue_output("s", "'yes'"), glue_output("t", "D = 5, 25 %"),
+                                 {"output_type": "stream", "name": "stdout", "text": "hi"}]}]}
+    (tmp_path / "a.ipynb").write_text(json.dumps(nb))
+    glue = bb.collect_glue(tmp_path, ["a"], "fast")
+    assert glue["values"] == {"n": 361, "x": 0.25, "s": "yes", "t": "D = 5, 25 %"}
+    (tmp_path / "b.ipynb").write_text(json.dumps(nb))
+    with pytest.raises(ValueError, match="glued by both"):
+        bb.collect_glue(tmp_path, ["a", "b"], "fast")
