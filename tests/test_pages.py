@@ -1,0 +1,203 @@
+"""Every page of the built (FAST) book as a reader's browser shows it: Debian's Chromium, Playwright.
+
+The book that ``scripts/build_book.py --fast`` built (``artifacts/book-fast/_build/html``) is served
+on 127.0.0.1 and each page is opened at a laptop's window size. A page fails on
+
+* a console error or an uncaught exception (e.g. a script declared twice),
+* a request answered 404 (or any error status), or a request that fails (the book must work offline),
+* content wider than the content column: an element of the article that sticks out of it, or that
+  hides part of its content behind a horizontal scrollbar (tables, figures, equations, code),
+* an ``<audio>`` element without a name (``aria-label`` or a ``<figcaption>`` of its ``<figure>``),
+  or one whose sound the browser cannot decode.
+
+A full-page screenshot of every page goes to ``artifacts/screenshots/`` (kept by CI). Run after the
+FAST build (``make test`` does); without that build the test is skipped locally and fails under CI.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import os
+import threading
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.built_book]
+
+ROOT = Path(__file__).resolve().parent.parent
+HTML = ROOT / "artifacts" / "book-fast" / "_build" / "html"
+SCREENSHOTS = ROOT / "artifacts" / "screenshots"
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--no-first-run"]
+VIEWPORT = {"width": 1280, "height": 900}
+LOAD_MS = 60_000
+#: Slack in CSS pixels for sub-pixel rounding.
+SLACK = 1.5
+
+
+def _pages() -> list[str]:
+    """The book's pages, relative to the HTML root (the redirecting index.html left out)."""
+    if not HTML.is_dir():
+        return []
+    skip = {"_static", "_sources", "_images"}
+    pages = []
+    for path in sorted(HTML.rglob("*.html")):
+        rel = path.relative_to(HTML)
+        if rel.parts[0] in skip:
+            continue
+        if rel == Path("index.html") and 'http-equiv="Refresh"' in path.read_text(errors="replace"):
+            continue
+        pages.append(rel.as_posix())
+    return pages
+
+
+PAGES = _pages() or ["(no FAST book built)"]
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, format: str, *args: object) -> None:  # noqa: A002 - the base's name
+        pass
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    """The built book over HTTP on a free 127.0.0.1 port (so that 404s are real 404s)."""
+    if not HTML.is_dir():
+        message = f"no FAST book at {HTML.relative_to(ROOT)}: run `make test` (or scripts/build_book.py --fast)"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    if not CHROMIUM.exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"{CHROMIUM} is missing on CI: install it with apt-get install -y chromium")
+        pytest.skip(f"{CHROMIUM} not installed (apt-get install -y chromium)")
+    handler = functools.partial(_QuietHandler, directory=str(HTML))
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{httpd.server_address[1]}/"
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+
+
+@pytest.fixture(scope="module")
+def browser(server: str) -> Iterator[object]:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        chromium = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+
+
+#: Resolves once MathJax (if the page has it) has typeset the page.
+TYPESET_JS = """() => new Promise(resolve => {
+    const done = () => requestAnimationFrame(() => resolve(true));
+    const mj = window.MathJax;
+    if (mj && mj.startup && mj.startup.promise) { mj.startup.promise.then(done, done); }
+    else { done(); }
+})"""
+
+#: What sticks out of the content column or hides content behind a scrollbar.
+OVERFLOW_JS = """(slack) => {
+    const article = document.querySelector('.bd-article') || document.querySelector('main');
+    if (!article) { return {column: null, offenders: ['no .bd-article on the page']}; }
+    const box = article.getBoundingClientRect();
+    const describe = el => {
+        const cls = (el.getAttribute('class') || '').split(/\\s+/).slice(0, 3).join('.');
+        const text = (el.textContent || el.getAttribute('src') || '').trim().replace(/\\s+/g, ' ').slice(0, 60);
+        const section = el.closest('section');
+        const where = section && section.id ? ' in #' + section.id : '';
+        return `<${el.tagName.toLowerCase()}${cls ? '.' + cls : ''}>${where} "${text}"`;
+    };
+    const offenders = [];
+    const seen = new Set();
+    for (const el of article.querySelectorAll('*')) {
+        const style = getComputedStyle(el);
+        if (style.display === 'none' || style.visibility === 'hidden') { continue; }
+        const r = el.getBoundingClientRect();
+        if (r.width === 0 || r.height === 0) { continue; }
+        // Inside an element already reported (or inside an equation, judged as a whole).
+        if ([...seen].some(p => p.contains(el))) { continue; }
+        if (el.closest('mjx-container') && el.tagName.toLowerCase() !== 'mjx-container') { continue; }
+        let why = null;
+        if (r.right > box.right + slack || r.left < box.left - slack) {
+            why = `${Math.round(r.width)} px wide, column ${Math.round(box.width)} px`;
+        } else if (['auto', 'scroll', 'hidden'].includes(style.overflowX)
+                   && el.scrollWidth > el.clientWidth + slack) {
+            why = `scrolls: ${el.scrollWidth} px of content in ${el.clientWidth} px`;
+        }
+        if (why) {
+            offenders.push(`${describe(el)}: ${why}`);
+            seen.add(el);
+        }
+    }
+    return {column: box.width, offenders};
+}"""
+
+#: <audio> elements without a name.
+UNLABELLED_AUDIO_JS = """() => [...document.querySelectorAll('audio')].filter(a => {
+    if ((a.getAttribute('aria-label') || '').trim()) { return false; }
+    const fig = a.closest('figure');
+    const cap = fig && fig.querySelector('figcaption');
+    return !(cap && cap.textContent.trim());
+}).length"""
+
+
+#: Durations (s) of the page's <audio> elements once decoded (NaN: not decodable).
+AUDIO_DURATIONS_JS = """() => Promise.all([...document.querySelectorAll('audio')].map(a => new Promise(resolve => {
+    if (a.readyState >= 1) { resolve(a.duration); return; }
+    a.addEventListener('loadedmetadata', () => resolve(a.duration), {once: true});
+    a.addEventListener('error', () => resolve(NaN), {once: true});
+    setTimeout(() => resolve(NaN), 10000);
+    a.load();
+})))"""
+
+
+def _console(message: object) -> str | None:
+    if message.type != "error":  # type: ignore[attr-defined]
+        return None
+    where = (message.location or {}).get("url", "")  # type: ignore[attr-defined]
+    return f"console error: {message.text}" + (f" ({where})" if where else "")  # type: ignore[attr-defined]
+
+
+def _shot_name(page: str) -> str:
+    return page.removesuffix(".html").replace("/", "__") + ".png"
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> None:
+    problems: list[str] = []
+    context = browser.new_context(viewport=VIEWPORT)  # type: ignore[attr-defined]
+    tab = context.new_page()
+    tab.on("console", lambda m: problems.append(_console(m)) if _console(m) else None)
+    tab.on("pageerror", lambda e: problems.append(f"uncaught: {e}"))
+    tab.on("response", lambda r: problems.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None)
+    tab.on("requestfailed", lambda r: problems.append(f"request failed ({r.failure}): {r.url}"))
+    try:
+        tab.goto(server + page, wait_until="load", timeout=LOAD_MS)
+        tab.wait_for_load_state("networkidle", timeout=LOAD_MS)
+        tab.evaluate(TYPESET_JS)
+        tab.wait_for_timeout(300)  # widgets and fonts settle
+        layout = tab.evaluate(OVERFLOW_JS, SLACK)
+        unlabelled = tab.evaluate(UNLABELLED_AUDIO_JS)
+        durations = tab.evaluate(AUDIO_DURATIONS_JS)
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        tab.screenshot(path=str(SCREENSHOTS / _shot_name(page)), full_page=True)
+    finally:
+        context.close()
+    problems += [f"wider than the content column: {o}" for o in layout["offenders"]]
+    if unlabelled:
+        problems.append(f"{unlabelled} <audio> element(s) without aria-label or figcaption")
+    silent = [i for i, d in enumerate(durations) if not (d is not None and d == d and d > 0)]
+    if silent:
+        problems.append(f"<audio> element(s) {silent} (in page order) do not decode")
+    assert not problems, f"{page} ({len(problems)} problems):\n  " + "\n  ".join(problems[:40])
