@@ -91,7 +91,14 @@ def plot_steps_vs_dim_grid(rows: Sequence[Mapping[str, Any]], axes: Any = None,
                 axes[i, j].set_xlabel("")
             if j > 0:
                 axes[i, j].set_ylabel("")
-    axes[0, -1].legend(fontsize=8, loc="upper left")
+    # One legend for the grid, under it (inside a panel it hid the curves at this size).
+    entries: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    fig = axes[0, 0].figure
+    fig.legend(list(entries.values()), list(entries.keys()), loc="upper center", ncol=len(entries),
+               bbox_to_anchor=(0.5, 0.0), fontsize=8, frameon=False, handlelength=1.8, columnspacing=1.2)
     return drawn
 
 

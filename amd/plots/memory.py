@@ -73,7 +73,7 @@ def plot_partition(memory: IHDR, x: np.ndarray, level: int = 1, dims: tuple[int,
                          s=5, lw=0)
     ax.set_xlabel(f"$x_{{{dims[0]}}}$")
     ax.set_ylabel(f"$x_{{{dims[1]}}}$")
-    ax.set_title(f"branches {level} level{'s' if level > 1 else ''} below the root")
+    ax.set_title(f"branches at depth {level}")  # short: three of these share a page-wide figure
     ax.set_aspect("equal", adjustable="datalim")
     return scatter
 
