@@ -226,20 +226,35 @@ def kernel_config() -> Any:
 
 
 def execute_notebook(source: Path, output: Path, parameters: dict[str, Any] | None = None,
-                     timeout: int = EXECUTION_TIMEOUT) -> float:
+                     timeout: int = EXECUTION_TIMEOUT, log: Path | None = None) -> float:
     """Execute ``source`` with papermill into ``output`` (written only when the run succeeds);
-    returns the seconds it took. ``parameters=None`` injects nothing (the chapter's own values)."""
+    returns the seconds it took. ``parameters=None`` injects nothing (the chapter's own values).
+
+    ``log``: where the kernel's own messages go (it writes to the inherited standard error, e.g.
+    when it is stopped at the end); shown by the caller only when the run fails."""
     import papermill
 
     output.parent.mkdir(parents=True, exist_ok=True)
     partial = output.with_name(output.stem + ".partial.ipynb")
     env_fast = os.environ.pop("AMD_FAST", None)  # the kernel inherits the environment
+    saved_stderr = None
+    if log is not None:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        sys.stderr.flush()
+        saved_stderr = os.dup(2)
+        log_fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(log_fd, 2)
+        os.close(log_fd)
     start = time.perf_counter()
     try:
         papermill.execute_notebook(str(source), str(partial), parameters=parameters or {},
                                    kernel_name="python3", cwd=str(source.parent), progress_bar=False,
                                    execution_timeout=timeout, config=kernel_config())
     finally:
+        if saved_stderr is not None:
+            sys.stderr.flush()
+            os.dup2(saved_stderr, 2)
+            os.close(saved_stderr)
         if env_fast is not None:
             os.environ["AMD_FAST"] = env_fast
     os.replace(partial, output)
@@ -266,14 +281,17 @@ def execute_changed(names: list[str]) -> int:
         f"({len(names) - len(todo)} up to date)")
     for name, current, reasons in todo:
         shown = "; ".join(reasons[:3]) + (f"; and {len(reasons) - 3} more" if len(reasons) > 3 else "")
-        say(f"  {name}: {shown}")
+        say(f"  {name}: executing, because {shown} ...")
         chapters.pop(name, None)  # a failed run leaves no claim to be up to date
         write_atomic(MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+        log = FULL_BUILD / "logs" / f"{name}.kernel.log"
         try:
             seconds = execute_notebook(ROOT / "notebooks" / f"{name}.ipynb",
-                                       FULL_EXECUTED / f"{name}.ipynb")
+                                       FULL_EXECUTED / f"{name}.ipynb", log=log)
         except Exception as exc:  # papermill's error names the cell and the traceback
             say(f"  {name}: FAILED\n{exc}")
+            if log.is_file() and log.read_text(errors="replace").strip():
+                say(f"  the kernel's messages ({rel(log)}):\n" + log.read_text(errors="replace")[-3000:])
             say(f"  (the partial notebook: {rel(FULL_EXECUTED / (name + '.partial.ipynb'))})")
             return 1
         say(f"  {name}: executed in {seconds:.0f} s")

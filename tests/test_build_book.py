@@ -53,6 +53,7 @@ def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
         (tmp_path / name).write_text(text)
     monkeypatch.setattr(bb, "ROOT", tmp_path)
     monkeypatch.setattr(bb, "DATA", tmp_path / "data")
+    monkeypatch.setattr(bb, "FULL_BUILD", tmp_path / "_build")
     monkeypatch.setattr(bb, "FULL_EXECUTED", tmp_path / "_build" / "executed")
     monkeypatch.setattr(bb, "MANIFEST", tmp_path / "_build" / "executed" / "manifest.json")
     return tmp_path
@@ -77,7 +78,7 @@ def test_exactly_the_changed_chapters_execute_again(tree: Path, monkeypatch: pyt
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     executed: list[str] = []
 
-    def fake_execute(source: Path, output: Path, parameters=None, timeout=0) -> float:
+    def fake_execute(source: Path, output: Path, **options) -> float:
         executed.append(source.stem)
         output.parent.mkdir(parents=True, exist_ok=True)
         output.write_text(source.read_text())
@@ -104,7 +105,7 @@ def test_exactly_the_changed_chapters_execute_again(tree: Path, monkeypatch: pyt
 
 
 def test_a_failed_execution_leaves_the_chapter_stale(tree: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    def failing(source: Path, output: Path, parameters=None, timeout=0) -> float:
+    def failing(source: Path, output: Path, **options) -> float:
         raise RuntimeError("cell 3 raised")
 
     monkeypatch.setattr(bb, "execute_notebook", failing)

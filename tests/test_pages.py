@@ -28,8 +28,10 @@ import pytest
 pytestmark = [pytest.mark.browser, pytest.mark.built_book]
 
 ROOT = Path(__file__).resolve().parent.parent
-HTML = ROOT / "artifacts" / "book-fast" / "_build" / "html"
-SCREENSHOTS = ROOT / "artifacts" / "screenshots"
+#: The FAST book; AMD_BOOK_HTML=_build/html checks the full book instead (screenshots then go to
+#: artifacts/screenshots-full/).
+HTML = ROOT / os.environ.get("AMD_BOOK_HTML", "artifacts/book-fast/_build/html")
+SCREENSHOTS = ROOT / "artifacts" / ("screenshots" if "AMD_BOOK_HTML" not in os.environ else "screenshots-full")
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
@@ -67,7 +69,7 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
 def server() -> Iterator[str]:
     """The built book over HTTP on a free 127.0.0.1 port (so that 404s are real 404s)."""
     if not HTML.is_dir():
-        message = f"no FAST book at {HTML.relative_to(ROOT)}: run `make test` (or scripts/build_book.py --fast)"
+        message = f"no book at {HTML.relative_to(ROOT)}: run `make test` (or scripts/build_book.py --fast)"
         if os.environ.get("CI"):
             pytest.fail(message)
         pytest.skip(message)
