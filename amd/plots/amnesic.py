@@ -68,5 +68,5 @@ def plot_window(schedules: Mapping[str, AmnesicSchedule], n: np.ndarray,
     lines += [ax.loglog(n, effective_window(n, s), label=label)[0] for label, s in schedules.items()]
     ax.set(xlabel="number of samples n", ylabel="effective window (samples)",
            title="Effective memory window")
-    ax.legend()
+    ax.legend(loc="lower right", fontsize="small")  # below the diagonal, where no curve runs
     return lines
