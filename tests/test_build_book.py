@@ -121,21 +121,32 @@ def _import_cell(path: Path) -> str:
     raise AssertionError(f"{path.name} has no Imports cell")
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "notebooks").glob("*.ipynb")), ids=lambda p: p.stem)
-def test_static_inputs_cover_the_modules_a_chapter_loads(path: Path) -> None:
-    """Every module of the package that the chapter's imports load (sys.modules after running its
-    Imports cell) is among the inputs the build hashes."""
-    probe = ("import sys, json\n" + _import_cell(path) + "\n"
-             "print(json.dumps(sorted(getattr(m, '__file__', None) or '' for n, m in sys.modules.items()"
-             " if n == 'amd' or n.startswith('amd.'))))")
-    out = subprocess.run([sys.executable, "-c", probe], cwd=path.parent, capture_output=True, text=True,
-                         env={"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
-                         timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(out.stdout.splitlines()[-1]) if f}
-    static = set(bb.chapter_inputs(path.stem))
-    assert loaded, "the probe loaded no module of the package"
-    assert loaded <= static, f"loaded but not hashed: {sorted(loaded - static)}"
+def test_static_inputs_cover_the_modules_each_chapter_loads() -> None:
+    """Every module of the package that a chapter's imports load (sys.modules after running its
+    Imports cell, in a fresh interpreter per chapter, all at once) is among the inputs the build
+    hashes for that chapter."""
+    notebooks = sorted((ROOT / "notebooks").glob("*.ipynb"))
+    env = {"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
+    probes = {}
+    for path in notebooks:
+        code = ("import sys, json\n" + _import_cell(path) + "\n"
+                "print(json.dumps(sorted(getattr(m, '__file__', None) or '' for n, m in sys.modules.items()"
+                " if n == 'amd' or n.startswith('amd.'))))")
+        probes[path] = subprocess.Popen([sys.executable, "-c", code], cwd=path.parent, env=env, text=True,
+                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    problems = []
+    for path, probe in probes.items():
+        out, err = probe.communicate(timeout=300)
+        if probe.returncode != 0:
+            problems.append(f"{path.stem}: the Imports cell failed:\n{err[-1500:]}")
+            continue
+        loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(out.splitlines()[-1]) if f}
+        missing = sorted(loaded - set(bb.chapter_inputs(path.stem)))
+        if not loaded:
+            problems.append(f"{path.stem}: the probe loaded no module of the package")
+        elif missing:
+            problems.append(f"{path.stem}: loaded but not hashed: {missing}")
+    assert len(probes) >= 8 and not problems, "\n".join(problems)
 
 
 def test_glue_values_are_read_back_as_python_values(tmp_path: Path) -> None:
