@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import sys
 import timeit
 from pathlib import Path
 from typing import Any, Callable

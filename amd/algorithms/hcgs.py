@@ -26,8 +26,8 @@ stated in Chapter 4, *DSKI plus CG, and HCGS*.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Any, ClassVar, NamedTuple
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -37,13 +37,9 @@ from amd.algorithms.cg import CGResult, conjugate_gradient
 from amd.algorithms.dski import dski_flat, top_ranked
 from amd.core.emmp import TAU, maturity
 from amd.core.learner import BatchedLearner, check_state_field
-from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_array, check_choice, check_int, check_real
 
-__all__ = ["HCGSConfig", "HCGS", "REORGANIZE_MODES", "puq_backup", "boltzmann_exploration",
-           "fig10", "fig10_curve", "Fig10Curve", "FIG10_COLUMNS", "FIG10_TASK", "FIG10_RUNS",
-           "FIG10_ITERATIONS", "stagnation", "STAGNATION_COLUMNS", "compare_with_dudc",
-           "COMPARE_COLUMNS", "cost_per_step"]
+__all__ = ["HCGSConfig", "HCGS", "REORGANIZE_MODES", "puq_backup", "boltzmann_exploration"]
 
 #: ``"pull"``: Eq. 12–13 and reset; ``"top_k"``: keep the best ``keep_top`` clusters [JW03, Sec. 4.5].
 REORGANIZE_MODES = ("pull", "top_k")

@@ -28,7 +28,6 @@ Chapter 7; app: ``app/teach.ipynb`` (:mod:`amd.app.server`).
 
 from __future__ import annotations
 
-import base64
 import html
 import os
 from functools import partial
@@ -37,10 +36,10 @@ from typing import Any
 
 import ipywidgets as widgets
 import numpy as np
-from IPython.display import Audio
 
 from amd.algorithms.registry import learner_names
 from amd.core.rewards import REWARD_LABELS, Reward, parse_reward
+from amd.plots.audio import audio_element_html
 from amd.plots.teaching import ProgressView, formants_hz
 from amd.speech.vowels import VOWELS, vowel_point
 from amd.teaching.session import Session, SessionFileError, StaleAttemptError
@@ -56,19 +55,11 @@ _REWARD_ORDER = (Reward.GOOD, Reward.NONE, Reward.BAD)
 
 
 def audio_html(samples: np.ndarray, rate: int, *, autoplay: bool, label: str, nonce: int = 0) -> str:
-    """An ``<audio controls>`` element with the sound embedded as a base64 WAV.
-
-    Samples within ``[-1, 1]`` are written as they are (so loudness differences stay audible);
-    louder ones are normalised. ``label`` goes into ``data-label``; ``nonce`` makes a repeated
-    sound a new value, so the browser plays it again.
-    """
-    samples = np.asarray(samples, dtype=float)
-    peak = float(np.max(np.abs(samples))) if samples.size else 0.0
-    wav = Audio(samples, rate=rate, normalize=peak > 1.0).data
-    src = "data:audio/wav;base64," + base64.b64encode(wav).decode("ascii")
-    play = " autoplay" if autoplay else ""
-    return (f'<audio controls{play} data-label="{html.escape(label)}" data-nonce="{nonce}" '
-            f'src="{src}"></audio>')
+    """An ``<audio controls>`` element named by ``aria-label``, the sound embedded as a base64 WAV
+    (:func:`amd.plots.audio.audio_element_html`). Samples within ``[-1, 1]`` are written as they are
+    (so loudness differences stay audible); ``nonce`` makes a repeated sound a new value, so the
+    browser plays it again."""
+    return audio_element_html(samples, rate, label, autoplay=autoplay, nonce=nonce)
 
 
 def status_text(session: Session) -> str:

@@ -6,13 +6,11 @@ scans them all on retrieval (``O(N d)`` per query).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from amd.core.amnesic import AmnesicSchedule
-from amd.core.validation import check_array, check_int, check_real
+from amd.core.validation import check_int, check_real
 from amd.memory.distances import SQ_EXACT_BELOW, check_vector, exact_norm, nearest_row, rank_near_rows
 from amd.memory.ihdr import _check_not_empty, _check_pair
 from amd.memory.tree import _Leaf

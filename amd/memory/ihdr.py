@@ -52,8 +52,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from amd.core.amnesic import AmnesicSchedule
-from amd.core.validation import check_array, check_choice, check_int, check_real
-from amd.memory.distances import (MAX_MAGNITUDE, SQ_EXACT_BELOW, check_vector, exact_norm, nearest_row,
+from amd.core.validation import check_choice, check_int, check_real
+from amd.memory.distances import (SQ_EXACT_BELOW, check_vector, exact_norm, nearest_row,
                                   rank_near_rows)
 from amd.memory.tree import _Leaf, _Node, _weighted_kmeans, gram_schmidt, sdnll_weights, split_due
 

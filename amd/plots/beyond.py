@@ -11,6 +11,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
+from amd.plots.style import PAGE_WIDTH
+
 __all__ = ["LEARNER_STYLES", "plot_steps_vs_dim", "plot_steps_vs_dim_grid", "plot_sensitivity",
            "plot_belief_trace"]
 
@@ -77,8 +79,9 @@ def plot_steps_vs_dim_grid(rows: Sequence[Mapping[str, Any]], axes: Any = None,
     rates = sorted({float(r["error_rate"]) for r in rows})
     targets = list(dict.fromkeys(r["target"] for r in rows))
     if axes is None:
+        width = PAGE_WIDTH / len(targets)  # the page's width shared by the columns
         _, axes = plt.subplots(len(rates), len(targets), sharex=True, sharey=True,
-                               figsize=(3.6 * len(targets), 3.2 * len(rates)), squeeze=False)
+                               figsize=(PAGE_WIDTH, 0.95 * width * len(rates)), squeeze=False)
     axes = np.asarray(axes).reshape(len(rates), len(targets))
     drawn = {}
     for i, p in enumerate(rates):
@@ -88,7 +91,14 @@ def plot_steps_vs_dim_grid(rows: Sequence[Mapping[str, Any]], axes: Any = None,
                 axes[i, j].set_xlabel("")
             if j > 0:
                 axes[i, j].set_ylabel("")
-    axes[0, -1].legend(fontsize=8, loc="upper left")
+    # One legend for the grid, under it (inside a panel it hid the curves at this size).
+    entries: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    fig = axes[0, 0].figure
+    fig.legend(list(entries.values()), list(entries.keys()), loc="upper center", ncol=len(entries),
+               bbox_to_anchor=(0.5, 0.0), fontsize=8, frameon=False, handlelength=1.8, columnspacing=1.2)
     return drawn
 
 
