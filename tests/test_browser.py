@@ -132,6 +132,7 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
     from playwright.sync_api import expect, sync_playwright
 
     url, folder, log = app
+    names: dict[str, str] = {}  # the module's other tests share the server's folder: check these two
     ARTIFACTS.mkdir(exist_ok=True)
     with sync_playwright() as pw:
         browser = _browser(pw)
@@ -145,10 +146,10 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
                 label = ("Good", "No reward", "Bad")[n % 3]
                 panel.get_by_role("button", name=label, exact=True).click()
                 expect(_status(tab1)).to_have_text(re.compile(rf"^Iteration {n} "), timeout=STEP_MS)
-            first_file = _file_of(tab1)
+            first_file = names["first"] = _file_of(tab1)
             assert Session.load(folder / first_file).iteration == 20  # autosaved
             _open(tab2, url)  # a second tab: a fresh session with a file of its own
-            second_file = _file_of(tab2)
+            second_file = names["second"] = _file_of(tab2)
             assert second_file != first_file
             tab2.locator(".amd-teaching-panel").get_by_role("button", name="Bad", exact=True).click()
             expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 1 "), timeout=STEP_MS)
@@ -168,8 +169,8 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
             _run(tab1, log, "teach_app_reload", body)
         finally:
             browser.close()
-    files = sorted(p.name for p in folder.glob("session-*.npz"))
-    assert sorted(Session.load(folder / f).iteration for f in files) == [1, 21]
+    assert Session.load(folder / names["first"]).iteration == 21
+    assert Session.load(folder / names["second"]).iteration == 1
 
 
 def _teach_in_browser(page: "Page", url: str) -> None:
