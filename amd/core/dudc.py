@@ -29,10 +29,17 @@ from amd.core.emmp import TAU, perturb, random_unit_vectors
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_choice, check_int, check_real
 
-__all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS"]
+__all__ = ["DUDCConfig", "DUDC", "BAD_COUNTER_RESETS", "T_COUNTS", "C_INITS"]
 
 #: When the cumulative Bad counter is reset: only when d grows (adopted), also on Good, or never.
 BAD_COUNTER_RESETS = ("growth", "good", "never")
+#: How EMMP's age ``t`` is counted: iterations since the last restart (adopted), iterations since
+#: the run began (never reset), or only the iterations whose attempt was kept (since the last restart).
+T_COUNTS = ("restart", "run", "moves")
+#: How ``C`` starts: a random unit vector at the start and at every restart (adopted); random at the
+#: start and kept at restarts (only ``t`` restarts); or the diagonal ``(1, …, 1)/√D`` at the start and
+#: random at restarts.
+C_INITS = ("random", "keep", "diagonal")
 
 
 @dataclass(frozen=True)
@@ -70,6 +77,10 @@ class DUDCConfig:
     restart_on_good : bool
         A Good restarts EMMP (t = 0, new random ``C``) because ``d`` changed (Sec. 3: "the learning of
         the direction cosines starts afresh with every change in the step size").
+    t_count : {"restart", "run", "moves"}
+        How the age ``t`` of Eq. 2 is counted, see :data:`T_COUNTS` (adopted ``"restart"``).
+    c_init : {"random", "keep", "diagonal"}
+        How ``C`` starts and restarts, see :data:`C_INITS` (adopted ``"random"``).
     """
 
     learning_rate: float = 0.1
@@ -84,6 +95,8 @@ class DUDCConfig:
     renormalize: bool = True
     reversible: bool = True
     restart_on_good: bool = True
+    t_count: str = "restart"
+    c_init: str = "random"
 
     def __post_init__(self) -> None:
         check_real("learning_rate", self.learning_rate, low=0.0, high=1.0, low_open=True)
@@ -95,6 +108,8 @@ class DUDCConfig:
         check_real("max_step_factor", self.max_step_factor, low=1.0)
         check_int("bad_threshold", self.bad_threshold, low=1)
         check_choice("bad_counter_reset", self.bad_counter_reset, BAD_COUNTER_RESETS)
+        check_choice("t_count", self.t_count, T_COUNTS)
+        check_choice("c_init", self.c_init, C_INITS)
         for flag in ("return_after_bad", "renormalize", "reversible", "restart_on_good"):
             if not isinstance(getattr(self, flag), bool):
                 raise TypeError(f"{flag} must be a bool")
@@ -141,7 +156,10 @@ class DUDC(BatchedLearner):
                  rng: np.random.Generator | int | None = None, start: Any = None) -> None:
         super().__init__(dim, runs, config, rng)
         self.position = self.start_points(start)
-        self.c = random_unit_vectors(self.rng, self.runs, self.dim)
+        if self.config.c_init == "diagonal":
+            self.c = np.full((self.runs, self.dim), 1.0 / np.sqrt(self.dim))
+        else:
+            self.c = random_unit_vectors(self.rng, self.runs, self.dim)
         self.d = np.full(self.runs, self.config.d0)
         self.t = np.zeros(self.runs)
         self.bad_count = np.zeros(self.runs, dtype=np.int64)
@@ -174,7 +192,7 @@ class DUDC(BatchedLearner):
         bad = rewards == -1
         moves = ~bad if cfg.return_after_bad else np.ones_like(bad)
         self.position[moves] = attempts[moves]
-        self.t += 1.0
+        self.t += moves if cfg.t_count == "moves" else 1.0
         self.bad_count[bad] += 1
         if cfg.bad_counter_reset == "good":
             self.bad_count[good] = 0
@@ -187,5 +205,7 @@ class DUDC(BatchedLearner):
         restart = grow | (good if cfg.restart_on_good else np.zeros_like(good))
         n_restart = int(restart.sum())
         if n_restart:
-            self.t[restart] = 0.0
-            self.c[restart] = random_unit_vectors(self.rng, n_restart, self.dim)
+            if cfg.t_count != "run":
+                self.t[restart] = 0.0
+            if cfg.c_init != "keep":
+                self.c[restart] = random_unit_vectors(self.rng, n_restart, self.dim)

@@ -59,11 +59,16 @@ class SyntheticTeacher:
         Good radius for learners without a step length (the convergence radius).
     rng : numpy.random.Generator or int, optional
         Source of the reward errors.
+    good_radius : float or array_like, optional
+        A predetermined Good bound (scalar or one per run) used *instead of* ``β·step_length``
+        for every learner: Sec. 3.4's "within certain predetermined bounds" read as a fixed bound.
+        ``None`` (default) keeps the step-relative bound.
     """
 
     def __init__(self, target: Any, error_rate: Any = 0.0, beta: float = 1.0,
                  not_better_is_bad: bool = True, error_model: str = "uniform",
-                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None) -> None:
+                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None,
+                 good_radius: Any = None) -> None:
         self.target = np.atleast_2d(check_array("target", target, low=0.0, high=1.0))
         if self.target.ndim != 2:
             raise ValueError(f"target must have shape (D,) or (runs, D), got {np.shape(target)}")
@@ -79,6 +84,8 @@ class SyntheticTeacher:
         self.fallback_radius = (None if fallback_radius is None
                                 else check_array("fallback_radius", fallback_radius, low=0.0))
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.good_radius = (None if good_radius is None
+                            else check_array("good_radius", good_radius, low=0.0))
 
     @property
     def dim(self) -> int:
@@ -97,7 +104,9 @@ class SyntheticTeacher:
         """The error-free reward of each attempt [JW03, Sec. 3.4] (ints in {-1, 0, 1})."""
         d_attempt = self.distance(attempt)
         d_point = self.distance(point)
-        if step_length is not None:
+        if self.good_radius is not None:
+            radius = self.good_radius
+        elif step_length is not None:
             radius = self.beta * np.asarray(step_length, dtype=float)
         elif self.fallback_radius is not None:
             radius = self.fallback_radius
@@ -123,3 +132,5 @@ class SyntheticTeacher:
             self.error_rate = self.error_rate[mask]
         if self.fallback_radius is not None and self.fallback_radius.ndim == 1:
             self.fallback_radius = self.fallback_radius[mask]
+        if self.good_radius is not None and self.good_radius.ndim == 1:
+            self.good_radius = self.good_radius[mask]

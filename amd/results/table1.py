@@ -27,13 +27,20 @@ from amd.core.validation import check_choice, check_int, check_real
 __all__ = ["TARGETS", "STARTS", "Task", "LEARNERS", "register_learner", "make_learner",
            "target_points", "start_points", "BOUNDARY_PLACEMENTS", "steps_to_converge", "table1", "trace_run",
            "TABLE1_COLUMNS", "TABLE1_LEARNERS", "compare_table1",
-           "table1_summary", "run_cells"]
+           "table1_summary", "run_cells", "GOOD_BOUNDS", "CONVERGENCE_READINGS", "goal_radii"]
 
 TARGETS = ("center", "boundary", "random")
 STARTS = ("corner", "center", "random")
 #: Where a *boundary* target lies: the corner opposite the start (adopted) or a uniform point on
 #: one of the D faces ``x_i = 1`` opposite the start corner.
 BOUNDARY_PLACEMENTS = ("corner", "face")
+#: The Good bound: ``β·d`` of the learner's step (adopted) or a predetermined fixed bound, ``β`` times
+#: the run's initial distance to the target [JW03, Sec. 3.4: "within certain predetermined bounds"].
+GOOD_BOUNDS = ("step", "fixed")
+#: What "converged" is measured against [JW03, Sec. 5.5: "reduction in the distance to the target by
+#: factor of 20 from the starting distance, or 5% proximity"]: the initial distance (adopted), the
+#: cube's side, or the cube's diagonal; the radius is that length / ``convergence_factor``.
+CONVERGENCE_READINGS = ("initial", "side", "diagonal")
 TABLE1_COLUMNS = ("learner", "dim", "error_rate", "target", "runs", "mean_steps", "median_steps",
                   "capped")
 
@@ -101,6 +108,12 @@ class Task:
         How a wrong reward is chosen.
     boundary_placement : {"corner", "face"}
         The boundary target: the opposite corner (adopted) or a uniform point on a far face.
+    good_bound : {"step", "fixed"}
+        Good within ``β·d`` (adopted) or within the fixed bound ``β ·`` initial distance, see
+        :data:`GOOD_BOUNDS`.
+    convergence_reading : {"initial", "side", "diagonal"}
+        The length the convergence radius is a ``1/convergence_factor`` of, see
+        :data:`CONVERGENCE_READINGS` (adopted ``"initial"``).
     """
 
     dim: int
@@ -113,6 +126,8 @@ class Task:
     not_better_is_bad: bool = True
     error_model: str = "uniform"
     boundary_placement: str = "corner"
+    good_bound: str = "step"
+    convergence_reading: str = "initial"
 
     def __post_init__(self) -> None:
         check_int("dim", self.dim, low=1)
@@ -124,6 +139,8 @@ class Task:
         check_real("beta", self.beta, low=0.0, low_open=True)
         check_choice("error_model", self.error_model, ERROR_MODELS)
         check_choice("boundary_placement", self.boundary_placement, BOUNDARY_PLACEMENTS)
+        check_choice("good_bound", self.good_bound, GOOD_BOUNDS)
+        check_choice("convergence_reading", self.convergence_reading, CONVERGENCE_READINGS)
 
 
 def target_points(kind: str, dim: int, runs: int, rng: np.random.Generator,
@@ -150,6 +167,16 @@ def start_points(kind: str, dim: int, runs: int, rng: np.random.Generator) -> np
     if kind == "center":
         return np.full((runs, dim), 0.5)
     return rng.random((runs, dim))
+
+
+def goal_radii(task: Task, targets: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Convergence radius of each run of one cell, shape ``(runs,)`` (see :attr:`Task.convergence_reading`)."""
+    if task.convergence_reading == "initial":
+        length = np.linalg.norm(targets - starts, axis=1)
+    else:
+        side = 1.0 if task.convergence_reading == "side" else np.sqrt(task.dim)
+        length = np.full(len(targets), side)
+    return length / task.convergence_factor
 
 
 @dataclass
@@ -225,25 +252,27 @@ def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
         raise ValueError("run_cells needs tasks with one step cap")
     cap = caps.pop()
     check_int("runs", runs, low=1)
-    targets, starts, goals, rates = [], [], [], []
+    targets, starts, goals, rates, bounds = [], [], [], [], []
     for i, task in enumerate(tasks):
         place = _cell_rng(seed, dim, 1000 + i)
         tgt = target_points(task.target, dim, runs, place, task.boundary_placement)
         st = start_points(task.start, dim, runs, place)
         targets.append(tgt)
         starts.append(st)
-        goals.append(np.linalg.norm(tgt - st, axis=1) / task.convergence_factor)
+        goals.append(goal_radii(task, tgt, st))
         rates.append(np.full(runs, task.error_rate))
-    teacher_keys = {(t.beta, t.not_better_is_bad, t.error_model) for t in tasks}
+        bounds.append(task.beta * np.linalg.norm(tgt - st, axis=1))
+    teacher_keys = {(t.beta, t.not_better_is_bad, t.error_model, t.good_bound) for t in tasks}
     if len(teacher_keys) != 1:
         raise ValueError("run_cells needs tasks with one teacher configuration")
-    beta, nbb, model = teacher_keys.pop()
+    beta, nbb, model, good_bound = teacher_keys.pop()
     rng = _cell_rng(seed, dim)
     goal = np.concatenate(goals)
     lrn = make_learner(learner, dim, runs * len(tasks), rng, np.concatenate(starts), config)
     teacher = SyntheticTeacher(np.concatenate(targets), np.concatenate(rates), beta=beta,
                                not_better_is_bad=nbb, error_model=model, fallback_radius=goal,
-                               rng=rng)
+                               rng=rng,
+                               good_radius=np.concatenate(bounds) if good_bound == "fixed" else None)
     res = steps_to_converge(lrn, teacher, goal, cap)
     return [BatchResult(res.steps[i * runs:(i + 1) * runs], res.capped[i * runs:(i + 1) * runs])
             for i in range(len(tasks))]
@@ -304,11 +333,13 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
     place = _cell_rng(seed, task.dim, 1000)
     tgt = target_points(task.target, task.dim, 1, place, task.boundary_placement)
     st = start_points(task.start, task.dim, 1, place)
-    goal = float(np.linalg.norm(tgt - st) / task.convergence_factor)
+    goal = float(goal_radii(task, tgt, st)[0])
     lrn = make_learner(learner, task.dim, 1, rng, st, config)
+    fixed = task.beta * np.linalg.norm(tgt - st, axis=1) if task.good_bound == "fixed" else None
     teacher = SyntheticTeacher(tgt, task.error_rate, beta=task.beta,
                                not_better_is_bad=task.not_better_is_bad,
-                               error_model=task.error_model, fallback_radius=goal, rng=rng)
+                               error_model=task.error_model, fallback_radius=goal, rng=rng,
+                               good_radius=fixed)
     out: dict[str, list[float]] = {k: [] for k in ("distance", "attempt_distance", "step_length",
                                                    "true_reward", "reward")}
     limit = task.cap if steps is None else steps
@@ -330,7 +361,7 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
             break
     result = {k: np.asarray(v) for k, v in out.items()}
     result["goal"] = np.asarray(goal)
-    result["start_distance"] = np.asarray(goal * task.convergence_factor)
+    result["start_distance"] = np.asarray(float(np.linalg.norm(tgt - st)))
     return result
 
 
