@@ -1,0 +1,356 @@
+"""The family of DUDC specifications that Table 1 is fitted over [JW03, Sec. 3.3-3.4, 5.5, Table 1].
+
+The paper states DUDC's equations (Eq. 1-5), ``a = 0.1``, ``τ = 40``, the convergence rule ("factor
+of 20 from the starting distance, or 5% proximity") and the 18 cells of Table 1, and leaves the rest
+unstated. Every unstated choice is a parameter here, so that one :class:`Spec` — a value for each —
+*is* one reading of the paper, runnable with :func:`amd.results.table1.table1` (:func:`spec_run`).
+
+*Continuous* parameters (:data:`CONTINUOUS`) are fitted by CMA-ES in the coordinates
+:meth:`Continuous.to_unit` (``[0, 10]``, log-scaled where the range spans orders of magnitude):
+
+========================  ==============================================================  ========
+parameter                 meaning                                                         adopted
+========================  ==============================================================  ========
+``d0``                    initial step size                                               4
+``shrink``                factor on ``d`` after Good                                      0.95
+``grow``                  factor on ``d`` when the Bad count exceeds ``T``                1/0.95
+``bad_threshold``         ``T`` (an integer: rounded)                                     20
+``beta``                  Good bound factor, Good within ``β·d`` (``good_bound="step"``)  1
+``good_fraction``         the fixed Good bound / initial distance (``good_bound="fixed"``)  —
+``max_step_factor``       the step cap: ``d ≤ max_step_factor · d0``                      4
+========================  ==============================================================  ========
+
+*Discrete* choices (:data:`DISCRETE`): the start point, where the boundary target lies, the error
+model, whether Good is ``β·d`` or a predetermined fixed bound, when the Bad counter resets, whether
+the learner returns after Bad, how EMMP's age ``t`` is counted, how ``C`` starts, and what the
+convergence radius is measured against (the initial distance — "factor of 20" — or the cube's side
+or diagonal — "5 % proximity"), whether ``C`` is renormalised and whether an attempt exactly as far
+as the point is Bad. The paper's stated values (``a``, ``τ``, the factor 20) and what defines DUDC
+itself (the reversible rule on, a Good restarts EMMP) are not parameters; nor is the protocol
+(100 runs per cell, the 10 000-step cap).
+
+Named specifications (:data:`NAMED_SPECS`): ``adopted`` (the book's default, Chapter 2),
+``literal`` (the paper read literally: no return after Bad, ``C`` not renormalised) and ``fitted``
+(rank 1 of ``data/fit_table1.csv``, the committed result of ``python -m amd fit table1``).
+Notebook: ``notebooks/09_what_the_paper_ran.ipynb``.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from amd.core.dudc import BAD_COUNTER_RESETS, C_INITS, T_COUNTS, DUDCConfig
+from amd.core.rewards import ERROR_MODELS
+from amd.core.validation import check_choice, check_real
+from amd.data import paper_table1, read_csv
+from amd.results.table1 import BOUNDARY_PLACEMENTS, CONVERGENCE_READINGS, GOOD_BOUNDS, table1
+
+__all__ = ["Continuous", "Discrete", "CONTINUOUS", "DISCRETE", "PARAMETERS", "Spec", "ADOPTED",
+           "LITERAL_OVERRIDES", "active_continuous", "make_spec", "spec_run", "spec_key",
+           "NAMED_SPECS", "named_spec", "discrete_grid", "code_version", "CODE_FILES", "task_payload",
+           "evaluate_spec"]
+
+
+@dataclass(frozen=True)
+class Continuous:
+    """A continuous parameter of the family.
+
+    Parameters
+    ----------
+    name : str
+        Its name (a :class:`~amd.core.dudc.DUDCConfig` or :class:`~amd.results.table1.Task` field,
+        except ``good_fraction``, which is ``Task.beta`` under the fixed Good bound).
+    low, high : float
+        The range searched, ``low < high``.
+    log : bool
+        Search ``log(value)`` uniformly (for ranges over orders of magnitude).
+    adopted : float
+        The adopted specification's value (Chapter 2).
+    integer : bool
+        The value is rounded to an integer.
+    doc : str
+        One line: what it is.
+    """
+
+    name: str
+    low: float
+    high: float
+    log: bool
+    adopted: float
+    integer: bool = False
+    doc: str = ""
+
+    def _g(self, v: float) -> float:
+        return math.log(v) if self.log else v
+
+    def to_unit(self, value: float) -> float:
+        """The CMA-ES coordinate of ``value``: ``[low, high] → [0, 10]`` (log-scaled if ``log``)."""
+        v = min(max(float(value), self.low), self.high)
+        return 10.0 * (self._g(v) - self._g(self.low)) / (self._g(self.high) - self._g(self.low))
+
+    def from_unit(self, x: float) -> float:
+        """The value at CMA-ES coordinate ``x`` (clipped to ``[0, 10]``; rounded if ``integer``)."""
+        u = min(max(float(x), 0.0), 10.0) / 10.0
+        g = self._g(self.low) + u * (self._g(self.high) - self._g(self.low))
+        v = math.exp(g) if self.log else g
+        v = min(max(v, self.low), self.high)
+        return float(round(v)) if self.integer else float(v)
+
+
+@dataclass(frozen=True)
+class Discrete:
+    """A discrete choice of the family: its name, allowed values and adopted value."""
+
+    name: str
+    values: tuple[Any, ...]
+    adopted: Any
+    doc: str = ""
+
+
+#: The continuous parameters, in CSV column order.
+CONTINUOUS: tuple[Continuous, ...] = (
+    Continuous("d0", 0.05, 16.0, True, 4.0, doc="initial step size"),
+    Continuous("shrink", 0.3, 0.99, False, 0.95, doc="factor on d after Good"),
+    Continuous("grow", 1.01, 4.0, True, 1.0 / 0.95, doc="factor on d when the Bad count exceeds T"),
+    Continuous("bad_threshold", 1.0, 100.0, True, 20.0, integer=True, doc="T, the Bad threshold"),
+    Continuous("beta", 0.3, 4.0, True, 1.0, doc="Good within beta * d (step-relative bound)"),
+    Continuous("good_fraction", 0.02, 1.0, True, 0.25,
+               doc="fixed Good bound as a fraction of the initial distance"),
+    Continuous("max_step_factor", 1.0, 16.0, True, 4.0, doc="step cap: d <= max_step_factor * d0"),
+)
+#: The discrete choices, in CSV column order.
+DISCRETE: tuple[Discrete, ...] = (
+    Discrete("start", ("corner", "random"), "corner", "start point (corner 0 or uniform)"),
+    Discrete("boundary_placement", BOUNDARY_PLACEMENTS, "corner", "boundary target: far corner or far face"),
+    Discrete("error_model", ERROR_MODELS, "uniform", "a wrong reward: either other one, or Bad<->None"),
+    Discrete("good_bound", GOOD_BOUNDS, "step", "Good as beta*d or a predetermined fixed bound"),
+    Discrete("bad_counter_reset", BAD_COUNTER_RESETS, "growth", "when the Bad counter restarts"),
+    Discrete("return_after_bad", (True, False), True, "go back to the previous point after Bad"),
+    Discrete("t_count", T_COUNTS, "restart", "how EMMP's age t is counted"),
+    Discrete("c_init", C_INITS, "random", "how C starts (and restarts)"),
+    Discrete("convergence_reading", CONVERGENCE_READINGS, "initial",
+             "converged within 1/20 of: the initial distance, the cube's side or its diagonal"),
+    Discrete("renormalize", (True, False), True, "C renormalised to unit length after Eq. 1"),
+    Discrete("not_better_is_bad", (True, False), True, "an attempt exactly as far as the point is Bad"),
+)
+#: Every parameter name, discrete first (the CSV's parameter columns).
+PARAMETERS: tuple[str, ...] = tuple(d.name for d in DISCRETE) + tuple(c.name for c in CONTINUOUS)
+_CONT = {c.name: c for c in CONTINUOUS}
+_DISC = {d.name: d for d in DISCRETE}
+_CONFIG_FIELDS = ("d0", "shrink", "grow", "bad_threshold", "max_step_factor", "bad_counter_reset",
+                  "return_after_bad", "t_count", "c_init", "renormalize")
+
+#: A specification: a value for every parameter of :data:`PARAMETERS` (see :func:`make_spec`).
+Spec = dict
+
+#: The adopted specification of Chapter 2 (DUDCConfig() and Task() defaults).
+ADOPTED: dict[str, Any] = {**{d.name: d.adopted for d in DISCRETE},
+                           **{c.name: c.adopted for c in CONTINUOUS}}
+#: What the literal reading changes (:meth:`DUDCConfig.literal`).
+LITERAL_OVERRIDES: dict[str, Any] = {"return_after_bad": False, "renormalize": False}
+
+
+def active_continuous(spec: Mapping[str, Any]) -> tuple[Continuous, ...]:
+    """The continuous parameters that act under ``spec``'s discrete choices (β or the fixed bound)."""
+    unused = "good_fraction" if spec.get("good_bound", "step") == "step" else "beta"
+    return tuple(c for c in CONTINUOUS if c.name != unused)
+
+
+def make_spec(values: Mapping[str, Any] | None = None, **overrides: Any) -> dict[str, Any]:
+    """A complete, checked and canonical specification: the adopted one with ``values`` and
+    ``overrides`` applied.
+
+    Continuous values must lie in their range (:data:`CONTINUOUS`); ``bad_threshold`` is rounded.
+    Canonical means: floats as Python floats, the integer parameter rounded, so equal readings
+    have equal :func:`spec_key`.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For an unknown parameter or a value outside its allowed range or values.
+    """
+    out = dict(ADOPTED)
+    for k, v in {**(values or {}), **overrides}.items():
+        if k not in ADOPTED:
+            raise ValueError(f"unknown parameter {k!r}; parameters are {PARAMETERS}")
+        out[k] = v
+    for d in DISCRETE:
+        v = out[d.name]
+        if isinstance(v, (bool, np.bool_)) or d.values == (True, False):
+            if not isinstance(v, (bool, np.bool_)):
+                raise TypeError(f"{d.name} must be a bool, got {type(v).__name__}")
+            out[d.name] = bool(v)
+        else:
+            out[d.name] = check_choice(d.name, v, tuple(d.values))
+    for c in CONTINUOUS:
+        v = check_real(c.name, out[c.name], low=c.low, high=c.high)
+        out[c.name] = float(round(v)) if c.integer else float(v)
+    return out
+
+
+def spec_run(spec: Mapping[str, Any]) -> tuple[DUDCConfig, dict[str, Any]]:
+    """The :class:`DUDCConfig` and the :class:`~amd.results.table1.Task` options of a specification.
+
+    Pass them on as ``table1(config=config, **task_options)``.
+    """
+    s = make_spec(spec)
+    cfg = {k: s[k] for k in _CONFIG_FIELDS}
+    cfg["bad_threshold"] = int(cfg["bad_threshold"])
+    config = DUDCConfig(**cfg)
+    beta = s["beta"] if s["good_bound"] == "step" else s["good_fraction"]
+    task = {"start": s["start"], "boundary_placement": s["boundary_placement"],
+            "error_model": s["error_model"], "good_bound": s["good_bound"], "beta": beta,
+            "convergence_reading": s["convergence_reading"],
+            "not_better_is_bad": s["not_better_is_bad"]}
+    return config, task
+
+
+def spec_key(spec: Mapping[str, Any]) -> str:
+    """A canonical JSON text of a specification (sorted keys; inactive parameters dropped)."""
+    s = make_spec(spec)
+    drop = {c.name for c in CONTINUOUS} - {c.name for c in active_continuous(s)}
+    return json.dumps({k: v for k, v in s.items() if k not in drop}, sort_keys=True)
+
+
+def discrete_grid(choices: Mapping[str, Iterable[Any]] | None = None) -> list[dict[str, Any]]:
+    """All combinations of the discrete choices (each over ``choices[name]`` or all its values)."""
+    combos: list[dict[str, Any]] = [{}]
+    for d in DISCRETE:
+        values = list(choices[d.name]) if choices and d.name in choices else list(d.values)
+        combos = [{**c, d.name: v} for c in combos for v in values]
+    return combos
+
+
+def task_payload(spec: Mapping[str, Any], seed: int, runs: int, caps: Mapping[int, int] | int,
+                 abort_loss: float | None = None, dims: Sequence[int] = (2, 5, 10)) -> dict[str, Any]:
+    """The JSON description of one evaluation (what its cache key hashes, with the code version).
+
+    ``caps`` is the step cap, one for all dimensions or one per dimension; ``abort_loss``, if
+    given, stops an evaluation whose cells so far already give a loss above it (see
+    :func:`evaluate_spec`).
+    """
+    caps = {int(d): int(caps if isinstance(caps, (int, np.integer)) else caps[d]) for d in dims}
+    return {"kind": "table1", "spec": dict(spec), "seed": int(seed), "runs": int(runs),
+            "caps": {str(d): c for d, c in caps.items()}, "dims": [int(d) for d in dims],
+            "abort_loss": None if abort_loss is None else float(abort_loss)}
+
+
+def evaluate_spec(payload: Mapping[str, Any]) -> dict[str, Any]:
+    """Run one evaluation: Table 1 [JW03, Sec. 5.5] for one specification and seed.
+
+    The dimensions run in the order given, each with its own cap. With ``abort_loss`` set, once the
+    cells run so far give a mean squared log ratio to the paper (summed over them, divided by
+    the 18 cells of Table 1) above ``abort_loss``, the remaining dimensions are skipped: their
+    cells are reported at the cap with every run capped and ``skipped`` true — a specification so
+    far from the paper can only be rejected, and skipping saves its slowest runs.
+
+    Parameters
+    ----------
+    payload : dict
+        From :func:`task_payload`.
+
+    Returns
+    -------
+    dict
+        ``cells``: one dict per cell with ``dim``, ``error_rate``, ``target``, ``mean_steps``,
+        ``median_steps``, ``capped``, ``runs``, ``skipped``; ``aborted``; and ``seconds``, the wall
+        time (informative only).
+    """
+    config, task = spec_run(payload["spec"])
+    paper = paper_table1()
+    runs = int(payload["runs"])
+    abort = payload.get("abort_loss")
+    t0 = time.perf_counter()
+    cells: list[dict[str, Any]] = []
+    total = 0.0
+    aborted = False
+    for dim in payload["dims"]:
+        cap = int(payload["caps"][str(dim)])
+        if aborted:
+            rows = [{"dim": dim, "error_rate": c[1], "target": c[2], "mean_steps": float(cap),
+                     "median_steps": float(cap), "capped": runs, "runs": runs} for c in sorted(paper)
+                    if c[0] == dim]
+        else:
+            rows = table1(runs=runs, seed=int(payload["seed"]), config=config, dims=(dim,), cap=cap, **task)
+        for r in rows:
+            cells.append({**{k: r[k] for k in ("dim", "error_rate", "target", "mean_steps", "median_steps",
+                                               "capped", "runs")}, "skipped": aborted})
+            key = (int(r["dim"]), float(r["error_rate"]), str(r["target"]))
+            if key in paper:
+                total += math.log(float(r["mean_steps"]) / paper[key]) ** 2
+        if abort is not None and total / len(paper) > float(abort):
+            aborted = True
+    return {"cells": cells, "aborted": aborted, "seconds": time.perf_counter() - t0}
+
+
+def _fitted() -> dict[str, Any]:
+    rows = read_csv("fit_table1.csv")
+    best = min(rows, key=lambda r: r["rank"])
+    values: dict[str, Any] = {}
+    for d in DISCRETE:
+        v = best[d.name]
+        values[d.name] = (str(v) == "True") if d.values == (True, False) else str(v)
+    for c in CONTINUOUS:
+        if best[c.name] != "":  # an inactive parameter (beta or good_fraction) is left empty
+            values[c.name] = float(best[c.name])
+    return make_spec(values)
+
+
+def named_spec(name: str) -> dict[str, Any]:
+    """A named specification: ``adopted``, ``literal`` or ``fitted`` (rank 1 of data/fit_table1.csv)."""
+    check_choice("spec", name, NAMED_SPECS)
+    if name == "adopted":
+        return make_spec()
+    if name == "literal":
+        return make_spec(LITERAL_OVERRIDES)
+    return _fitted()
+
+
+#: The names :func:`named_spec` and ``reproduce table1 --spec`` accept.
+NAMED_SPECS = ("adopted", "literal", "fitted")
+
+#: The source files whose code decides a Table 1 number (the cache's code version hashes them).
+CODE_FILES = ("core/dudc.py", "core/emmp.py", "core/learner.py", "core/rewards.py", "core/teacher.py",
+              "core/validation.py", "core/task.py", "core/loop.py", "results/table1.py",
+              "results/family.py", "data.py", "../data/paper_table1.csv")
+
+
+def code_version() -> str:
+    """SHA-256 (16 hex digits) of the :data:`CODE_FILES` that exist: a cached result is reused only
+    by the code that computed it.
+
+    A Python file is hashed by its syntax tree without docstrings, so editing a comment or a
+    docstring keeps the cache; any change to the code itself starts it afresh.
+    """
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for rel in CODE_FILES:
+        path = root / rel
+        if not path.is_file():
+            continue
+        h.update(rel.encode())
+        if path.suffix == ".py":
+            h.update(_code_only(path.read_text(encoding="utf-8")).encode())
+        else:
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _code_only(source: str) -> str:
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                and body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
