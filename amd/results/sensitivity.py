@@ -19,7 +19,7 @@ runs at least :data:`MATTERS_CAPPED` larger than the adopted value does. Noteboo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from amd.core.dudc import DUDCConfig
 from amd.results.table1 import Task, compare_table1, table1, table1_summary
@@ -28,6 +28,8 @@ from amd.core.validation import check_int
 __all__ = ["Variation", "VARIATIONS", "SENSITIVITY_COLUMNS", "EFFECT_COLUMNS", "MATTERS_CELLS",
            "MATTERS_CAPPED", "variation_config", "score_variation", "sensitivity", "choice_effects"]
 
+#: ``mapper(func, calls) -> [func(**kw) for kw in calls]``, how :func:`sensitivity` runs its variations.
+Mapper = Callable[[Callable[..., Any], list[dict[str, Any]]], list[Any]]
 #: Columns of :func:`sensitivity`.
 SENSITIVITY_COLUMNS = ("choice", "value", "adopted", "mean_abs_log_ratio", "cells_within_x2",
                        "cells", "capped", "capped_fraction", "runs")
@@ -140,10 +142,12 @@ def score_variation(variation: Variation, runs: int = 100, seed: int = 0,
 
 
 def sensitivity(runs: int = 100, seed: int = 0, choices: Iterable[str] | None = None,
-                cap: int | None = None) -> list[dict[str, Any]]:
+                cap: int | None = None, mapper: Mapper | None = None) -> list[dict[str, Any]]:
     """Score every variation of :data:`VARIATIONS` (or of the listed ``choices``).
 
     The adopted specification is run once and reported as the adopted value of every choice.
+    ``mapper(func, calls)`` (e.g. :meth:`amd.results.engine.Engine.map`, to run on a Dask cluster)
+    returns ``[func(**kw) for kw in calls]``; by default the variations run here, one by one.
 
     Returns
     -------
@@ -155,15 +159,23 @@ def sensitivity(runs: int = 100, seed: int = 0, choices: Iterable[str] | None = 
     for c in wanted:
         if c not in known:
             raise ValueError(f"choices must be among {known}, got {c!r}")
-    baseline = score_variation(Variation("adopted", "adopted"), runs, seed, cap)
+    todo = [Variation("adopted", "adopted")] + [v for v in VARIATIONS if v.choice in wanted and not v.adopted]
+    calls = [{"variation": v, "runs": runs, "seed": seed, "cap": cap} for v in todo]
+    results = (mapper or _serial)(score_variation, calls)
+    scored = {id(v): r for v, r in zip(todo, results)}
+    baseline = results[0]
     out = []
     for v in VARIATIONS:
         if v.choice not in wanted:
             continue
-        row = score_variation(v, runs, seed, cap) if not v.adopted else dict(baseline)
+        row = dict(scored[id(v)]) if not v.adopted else dict(baseline)
         row.update(choice=v.choice, value=v.value, adopted=v.adopted)
         out.append(row)
     return out
+
+
+def _serial(func: Callable[..., Any], calls: Iterable[dict[str, Any]]) -> list[Any]:
+    return [func(**kw) for kw in calls]
 
 
 def choice_effects(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
