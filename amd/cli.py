@@ -161,8 +161,8 @@ def _parser() -> argparse.ArgumentParser:
     fit = sub.add_parser("fit", help="fit the unstated choices to a result of the paper; print CSV")
     fits = fit.add_subparsers(dest="target", required=True)
     ft1 = fits.add_parser("table1", help="fit DUDC's unstated choices to Table 1 (Sec. 5.5)")
-    ft1.add_argument("--budget", type=_int_at_least(20), default=300,
-                     help="evaluations of the main search (cross-validation adds half as many per fold)")
+    ft1.add_argument("--budget", type=_int_at_least(20), default=200,
+                     help="evaluations of the main search (cross-validation: a third as many per fold)")
     ft1.add_argument("--seed", type=_nonneg_int, default=0, help="seed of the search")
     ft1.add_argument("--runs", type=_positive_int, default=100, help="runs per cell and seed")
     ft1.add_argument("--scheduler", default=None, metavar="ADDRESS",

@@ -17,18 +17,19 @@ over the discrete combinations:
 
 1. *global*: CMA-ES from the adopted specification over the continuous parameters, with the
    adopted discrete choices;
-2. *sweeps*: every one-choice change of the current best combination (the combinations worth
-   trying) gets its own CMA-ES, warm-started at the current best point, and the candidates are
-   raced by successive halving (each round the better half gets twice the generations). The
-   combination of all the changes that improved on their own is entered too. The winner becomes
-   the current best; sweeps repeat until one does not improve or the budget is spent;
+2. *sweeps*: every one-choice change of the current best combination is first evaluated at the
+   current best point (the screen); the best third (:data:`RACE_SHARE`) — the combinations worth
+   trying — each get their own CMA-ES, warm-started there, and race the current combination by
+   successive halving (each round the better half gets twice the generations). The combination of
+   all the changes that improved on their own is entered too. The winner becomes the current
+   best; sweeps repeat until one does not improve or the budget is spent;
 3. *polish*: the best combinations' CMA-ES continue with what is left of the budget.
 
 **Validation** (:func:`validate`): the best specifications are rerun on fresh seeds; a 3-fold
 cross-validation over cells (the Latin-square folds :data:`FOLDS`: each fold holds out one target
-per dimension at both error rates) reruns the whole search on 12 cells and predicts the other 6;
-profiles show how much the loss rises when one parameter moves (continuous: a slice through the
-optimum; discrete: each other value, re-optimised by one CMA-ES generation).
+per dimension at both error rates) reruns the whole search, with a third of the budget, on 12
+cells and predicts the other 6; profiles show how much the loss rises when one parameter moves,
+the others held at the optimum (continuous: across its range; discrete: every other value).
 Notebook: ``notebooks/09_what_the_paper_ran.ipynb``.
 """
 
@@ -80,6 +81,8 @@ POPSIZE = 8
 GLOBAL_SIGMA, LOCAL_SIGMA = 1.5, 1.0
 #: The share of the budget the global CMA-ES gets before the sweeps.
 GLOBAL_SHARE = 0.4
+#: The share of a sweep's screened one-choice changes (the best at the current point) that race on.
+RACE_SHARE = 1 / 3
 #: Columns of the fit's CSV (``python -m amd fit table1``).
 FIT_COLUMNS: tuple[str, ...] = ("rank", "loss", "within2", "median_ratio") + PARAMETERS
 
@@ -111,7 +114,7 @@ class FitSettings:
     ----------
     budget : int
         Objective evaluations of the main search (≥ 20); cross-validation runs the search again
-        with half of it per fold.
+        with a third of it per fold.
     seed : int
         Seed of the search (CMA-ES samples); the same seed gives the same fit.
     runs : int
@@ -128,7 +131,7 @@ class FitSettings:
         How many of the best specifications are rerun on fresh seeds (≥ 1).
     """
 
-    budget: int = 300
+    budget: int = 200
     seed: int = 0
     runs: int = 100
     cap: int = 10_000
@@ -185,6 +188,12 @@ class Objective:
         self.evaluations = 0
         self.best: tuple[float, dict[str, Any]] = (math.inf, {})
         self.records: dict[str, tuple[dict[str, Any], dict[Cell, float]]] = {}
+        self.aborted: dict[str, bool] = {}
+
+    def archive(self) -> list[dict[str, Any]]:
+        """Every specification this objective scored and was not aborted, with its 18 cell means."""
+        return [{"spec": s, "means": [m[c] for c in CELLS]} for k, (s, m) in self.records.items()
+                if not self.aborted.get(k, False)]
 
     def means(self, specs: Sequence[Mapping[str, Any]], seeds: Sequence[int] | None = None,
               protocol: bool = False) -> list[dict[Cell, float]]:
@@ -208,11 +217,13 @@ class Objective:
         out = []
         for i in range(len(specs)):
             pooled: dict[Cell, list[float]] = {}
-            for res in results[i * len(seeds):(i + 1) * len(seeds)]:
+            chunk = results[i * len(seeds):(i + 1) * len(seeds)]
+            for res in chunk:
                 for c in res["cells"]:
                     pooled.setdefault((int(c["dim"]), float(c["error_rate"]), str(c["target"])), []).append(
                         float(c["mean_steps"]))
             out.append({k: float(np.mean(v)) for k, v in pooled.items()})
+            self.aborted[spec_key(specs[i])] = any(res.get("aborted", False) for res in chunk)
         return out
 
     def losses(self, specs: Sequence[Mapping[str, Any]]) -> list[float]:
@@ -361,8 +372,11 @@ def search(objective: Objective, budget: int, seed: int = 0,
             break
         # Screen: every one-choice change at the current best point; the better half race on.
         at_best = objective.losses([{**current.best[1], **c} for c in moves])
-        order = sorted(range(len(moves)), key=lambda i: at_best[i])[:max(1, (len(moves) + 1) // 2)]
+        racers = max(1, min(math.ceil(len(moves) * RACE_SHARE), left() // POPSIZE))
+        order = sorted(range(len(moves)), key=lambda i: at_best[i])[:racers]
         cands = [new_run(moves[i], current.best[1], LOCAL_SIGMA) for i in order]
+        for i, r in zip(order, cands):  # a racer starts from its screened point, which it may keep
+            r.best = (at_best[i], make_spec({**current.best[1], **moves[i]}))
         pop = cands[0].popsize
         entrants = [current] + cands
         record: dict[str, float] = {}
@@ -403,7 +417,7 @@ def search(objective: Objective, budget: int, seed: int = 0,
 
 
 def _profiles(objective: Objective, best: Mapping[str, Any],
-              choices: Mapping[str, Sequence[Any]], points: int = 7) -> dict[str, Any]:
+              choices: Mapping[str, Sequence[Any]], points: int = 5) -> dict[str, Any]:
     """How the loss rises when one parameter moves away from ``best``, the others held: ``points``
     values across each active continuous parameter's range, and every other value of each
     discrete choice."""
@@ -451,7 +465,7 @@ def validate(engine: Engine, settings: FitSettings, fitted: Mapping[str, Any], r
         for k, test in enumerate(FOLDS):
             train = tuple(c for c in CELLS if c not in test)
             obj = Objective(engine, settings, train)
-            res = search(obj, max(20, settings.budget // 2), settings.seed + 1 + k, allowed)
+            res = search(obj, max(20, settings.budget // 3), settings.seed + 1 + k, allowed)
             spec = res["best"][1]
             m_fit = obj.means([spec], protocol=True)[0]
             m_fresh = obj.means([spec], seeds=settings.fresh_seeds, protocol=True)[0]
@@ -487,7 +501,10 @@ def fit_table1(engine: Engine, settings: FitSettings, cross_validate: bool = Tru
     objective = Objective(engine, settings)
     result = search(objective, settings.budget, settings.seed, _allowed(settings))
     for c in result["combos"]:
-        c["scores"] = scores(objective.means([c["spec"]])[0])  # on the search's own evaluation
+        m = objective.means([c["spec"]])[0]  # on the search's own evaluation
+        c["scores"] = scores(m)
+        c["means"] = [m[cell] for cell in CELLS]
+    result["archive"] = objective.archive()
     best = result["best"][1]
     report = validate(engine, settings, best, result["combos"], cross_validate)
     settings_json = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()}
