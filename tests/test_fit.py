@@ -26,8 +26,8 @@ from amd.results import family
 from amd.results.engine import DiskCache, Engine, ProgressBar
 from amd.results.family import (ADOPTED, CONTINUOUS, DISCRETE, PARAMETERS, evaluate_spec, make_spec,
                                 named_spec, spec_key, spec_run, task_payload)
-from amd.results.fit import (CELLS, FIT_COLUMNS, FOLDS, FitSettings, Objective, fit_rows, fit_table1,
-                             loss, scores, search, write_fit)
+from amd.results.fit import (CELLS, FIT_COLUMNS, FOLDS, POPSIZE, FitSettings, Objective, fit_rows,
+                             fit_table1, loss, scores, search, write_fit)
 from amd.results.sensitivity import sensitivity
 from amd.results.table1 import TABLE1_COLUMNS, Task, goal_radii, table1, trace_run
 
@@ -263,7 +263,7 @@ def test_progress_bar_is_quiet_without_a_terminal(capsys):
 def cluster():
     from dask.distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as lc:
         yield lc.scheduler_address
 
 
@@ -296,9 +296,15 @@ def test_search_never_leaves_the_allowed_values_and_improves_on_its_start(tmp_pa
         obj = Objective(eng, st)
         start = make_spec({k: v[0] for k, v in TINY_CHOICES.items()})
         start_loss = obj.losses([start])[0]
-        res = search(obj, 20, seed=0, choices=TINY_CHOICES)
+        res = search(obj, 60, seed=0, choices=TINY_CHOICES)
     assert res["best"][0] <= start_loss
-    assert res["evaluations"] >= 20
+    assert res["evaluations"] == obj.evaluations - 1
+    assert 60 - POPSIZE <= res["evaluations"] <= 60 + POPSIZE
+    sweep = res["sweeps"][0]
+    # the screen tries exactly the one-choice changes inside the grid
+    changed = sorted(tuple(k for k in s["combo"] if s["combo"][k] != sweep["from"][k]) for s in sweep["screen"])
+    assert changed == [("c_init",), ("convergence_reading",)]
+    assert all(c["combo"][k] in v for c in res["combos"] for k, v in TINY_CHOICES.items())
 
 
 def test_write_fit_and_fitted_spec_round_trip(cluster, tmp_path, monkeypatch):

@@ -535,7 +535,9 @@ def write_fit(fit: Mapping[str, Any], folder: str | os.PathLike[str], command: s
     writer = csv.DictWriter(buf, fieldnames=list(FIT_COLUMNS), lineterminator="\n", extrasaction="ignore")
     writer.writeheader()
     for row in fit_rows(fit):
-        writer.writerow({k: (repr(round(v, 6)) if isinstance(v, float) else v) for k, v in row.items()})
+        # metrics rounded; parameters in full, so ``--spec fitted`` runs exactly the fitted specification
+        writer.writerow({k: (repr(round(v, 6) if k in FIT_COLUMNS[:4] else v) if isinstance(v, float) else v)
+                         for k, v in row.items()})
     with atomic_write(csv_path, "w") as fh:
         fh.write(buf.getvalue())
     with atomic_write(json_path, "w") as fh:
