@@ -4,7 +4,8 @@ One evaluation is what the fit runs: one specification × the 18 cells of Table 
 seed (:func:`amd.results.family.evaluate_spec`). The same ``N`` evaluations (the adopted
 specification on ``N`` seeds, so they cost about the same) run
 
-* directly, one after the other in this process;
+* directly, one after the other, in a fresh Python process of their own (so that, like a worker,
+  they share no interpreter with the Dask scheduler's threads);
 * through :class:`amd.results.engine.Engine` on a LocalCluster of 1 worker, then of 2 workers
   (cache off; cluster start-up and worker imports are excluded, as in a fit that runs for minutes).
 
@@ -19,7 +20,10 @@ Usage: ``python benchmarks/bench_fit.py [--evals 8] [--repeats 3] [--runs 100]``
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -32,11 +36,18 @@ def payloads(n: int, runs: int, offset: int) -> list[dict]:
     return [task_payload(ADOPTED, seed=10_000 + offset + i, runs=runs, caps=10_000) for i in range(n)]
 
 
-def direct(batch: list[dict]) -> float:
+def _direct_here(batch: list[dict]) -> float:
     start = time.perf_counter()
     for p in batch:
         evaluate_spec(p)
     return time.perf_counter() - start
+
+
+def direct(batch: list[dict]) -> float:
+    """Wall time of the batch run directly in a separate process (imports excluded)."""
+    out = subprocess.run([sys.executable, __file__, "--direct"], input=json.dumps(batch), capture_output=True,
+                         text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def on_engine(engine: Engine, batch: list[dict]) -> float:
@@ -50,7 +61,12 @@ def main() -> None:
     parser.add_argument("--evals", type=int, default=8, help="evaluations per measurement (even)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--runs", type=int, default=100)
+    parser.add_argument("--direct", action="store_true", help=argparse.SUPPRESS)  # internal: time stdin's batch
     args = parser.parse_args()
+    if args.direct:
+        _direct_here(payloads(1, 2, offset=-200))  # warm up, as the workers are
+        print(_direct_here(json.loads(sys.stdin.read())))
+        return
     n = args.evals
     times: dict[str, list[float]] = {"direct": [], "1 worker": [], "2 workers": []}
     with Engine(None, workers=1, cache=False) as one, Engine(None, workers=2, cache=False) as two:

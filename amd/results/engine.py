@@ -43,6 +43,11 @@ __all__ = ["Engine", "DiskCache", "DEFAULT_CACHE", "ProgressBar"]
 DEFAULT_CACHE = Path(__file__).resolve().parent.parent.parent / ".cache" / "fit"
 
 
+#: Dask settings of the LocalCluster's workers (see :attr:`Engine.client`).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.system-monitor.gil.enabled": False}
+
+
 class DiskCache:
     """One JSON file per task under ``root/<2 hex>/<key>.json``, written atomically.
 
@@ -171,11 +176,15 @@ class Engine:
         if self.scheduler == "inprocess":
             return None
         if self._client is None:
+            import dask
             from dask.distributed import Client, LocalCluster
 
             if self.scheduler is None:
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=":0")
+                # The workers' statistical profiler and GIL monitor wake every 1-10 ms and take the
+                # GIL from numpy's many small operations: off, they cost a batched evaluation nothing.
+                with dask.config.set(WORKER_CONFIG):
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                                 processes=True, dashboard_address=":0")
                 self._client = Client(self._cluster)
             else:
                 self._client = Client(self.scheduler)
