@@ -10,7 +10,11 @@ specification on ``N`` seeds, so they cost about the same) run
   (cache off; cluster start-up and worker imports are excluded, as in a fit that runs for minutes).
 
 The three are measured side by side, interleaved ``--repeats`` times, and the medians reported:
-the machine is shared, so only ratios measured together mean anything. Targets (issue 14): scaling
+the machine is shared, so only ratios measured together mean anything. Besides the wall time the
+table shows the CPU time per evaluation (of the direct process, or summed over the workers'
+processes) and the cores the runs actually got (CPU / wall): when other processes load the machine,
+the wall-time scaling is bounded by the cores left over, while the CPU time per evaluation still
+shows the engine's own overhead. Targets (issue 14): scaling
 from 1 to 2 workers ≥ 1.7× on 2 cores; task overhead (1 worker against the direct call) ≤ 10 %.
 Speed is never asserted in the tests.
 
@@ -36,24 +40,32 @@ def payloads(n: int, runs: int, offset: int) -> list[dict]:
     return [task_payload(ADOPTED, seed=10_000 + offset + i, runs=runs, caps=10_000) for i in range(n)]
 
 
-def _direct_here(batch: list[dict]) -> float:
-    start = time.perf_counter()
+def _direct_here(batch: list[dict]) -> tuple[float, float]:
+    start, cpu = time.perf_counter(), time.process_time()
     for p in batch:
         evaluate_spec(p)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
-def direct(batch: list[dict]) -> float:
-    """Wall time of the batch run directly in a separate process (imports excluded)."""
+def direct(batch: list[dict]) -> tuple[float, float]:
+    """Wall and CPU time of the batch run directly in a separate process (imports excluded)."""
     out = subprocess.run([sys.executable, __file__, "--direct"], input=json.dumps(batch), capture_output=True,
                          text=True, check=True)
-    return float(out.stdout.strip().splitlines()[-1])
+    wall, cpu = json.loads(out.stdout.strip().splitlines()[-1])
+    return float(wall), float(cpu)
 
 
-def on_engine(engine: Engine, batch: list[dict]) -> float:
+def _worker_cpu(engine: Engine) -> float:
+    return float(sum(engine.client.run(time.process_time).values()))
+
+
+def on_engine(engine: Engine, batch: list[dict]) -> tuple[float, float]:
+    """Wall time of the batch on the engine and the CPU time its workers spent (all their threads)."""
+    cpu = _worker_cpu(engine)
     start = time.perf_counter()
     engine.evaluate(batch)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    return wall, _worker_cpu(engine) - cpu
 
 
 def main() -> None:
@@ -65,28 +77,37 @@ def main() -> None:
     args = parser.parse_args()
     if args.direct:
         _direct_here(payloads(1, 2, offset=-200))  # warm up, as the workers are
-        print(_direct_here(json.loads(sys.stdin.read())))
+        print(json.dumps(_direct_here(json.loads(sys.stdin.read()))))
         return
     n = args.evals
-    times: dict[str, list[float]] = {"direct": [], "1 worker": [], "2 workers": []}
+    walls: dict[str, list[float]] = {"direct": [], "1 worker": [], "2 workers": []}
+    cpus: dict[str, list[float]] = {k: [] for k in walls}
     with Engine(None, workers=1, cache=False) as one, Engine(None, workers=2, cache=False) as two:
         for eng in (one, two):  # start the clusters and import amd on every worker
             eng.evaluate(payloads(2, 2, offset=-100))
         for r in range(args.repeats):
             batch = payloads(n, args.runs, offset=r * n)  # new seeds each repeat, the same for all three
-            times["direct"].append(direct(batch))
-            times["1 worker"].append(on_engine(one, batch))
-            times["2 workers"].append(on_engine(two, batch))
-    med = {k: float(np.median(v)) for k, v in times.items()}
-    print(f"{'run on':<12}{'evaluations':>12}{'wall (s), median':>18}{'evals / s':>12}   all walls (s)")
-    for k, v in times.items():
-        print(f"{k:<12}{n:>12}{med[k]:>18.2f}{n / med[k]:>12.3f}   " + ", ".join(f"{t:.2f}" for t in v))
+            for name, run in (("direct", lambda: direct(batch)), ("1 worker", lambda: on_engine(one, batch)),
+                              ("2 workers", lambda: on_engine(two, batch))):
+                wall, cpu = run()
+                walls[name].append(wall)
+                cpus[name].append(cpu)
+    med = {k: float(np.median(v)) for k, v in walls.items()}
+    cpu_per = {k: float(np.median(v)) / n for k, v in cpus.items()}
+    print(f"{'run on':<12}{'evals':>7}{'wall (s), median':>18}{'evals / s':>11}{'CPU s / eval':>14}"
+          f"{'cores used':>12}   all walls (s)")
+    for k, v in walls.items():
+        cores = float(np.median(np.array(cpus[k]) / np.array(v)))
+        print(f"{k:<12}{n:>7}{med[k]:>18.2f}{n / med[k]:>11.3f}{cpu_per[k]:>14.3f}{cores:>12.2f}   "
+              + ", ".join(f"{t:.2f}" for t in v))
     scaling = med["1 worker"] / med["2 workers"]
     overhead = med["1 worker"] / med["direct"] - 1.0
-    print(f"\nscaling 1 -> 2 workers: {scaling:.2f}x   (target >= 1.7x on 2 cores)")
-    print(f"task overhead, 1 worker vs direct call: {100 * overhead:+.1f} %   (target <= 10 %)")
+    cpu_overhead = cpu_per["1 worker"] / cpu_per["direct"] - 1.0
+    print(f"\nscaling 1 -> 2 workers (wall): {scaling:.2f}x   (target >= 1.7x on 2 cores)")
+    print(f"task overhead, 1 worker vs direct call: wall {100 * overhead:+.1f} %, CPU {100 * cpu_overhead:+.1f} %"
+          "   (target <= 10 %)")
     print(f"cores: {os.cpu_count()}; load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
-          " (other processes share the machine)")
+          " (other processes share the machine: 'cores used' is the CPU the runs got)")
 
 
 if __name__ == "__main__":
