@@ -1,5 +1,5 @@
-"""Command line: ``python -m amd reproduce NAME`` prints a result of the book as CSV; ``amd teach``
-serves the teaching app.
+"""Command line: ``python -m amd reproduce NAME`` prints a result of the book as CSV; ``amd fit table1``
+fits the unstated choices to Table 1; ``amd teach`` serves the teaching app.
 
 The targets are :data:`amd.results.RESULTS`, the same functions the chapters call, so the numbers
 printed here are the numbers in the book. ``python -m amd list`` names them with their chapters.
@@ -71,8 +71,56 @@ def _add_option(parser: argparse.ArgumentParser, option: Option) -> None:
 def _reproduce(result: Result) -> Callable[[argparse.Namespace], None]:
     def run(args: argparse.Namespace) -> None:
         kwargs = {n: getattr(args, n) for n in result.option_names() if getattr(args, n) is not None}
-        write_csv(result(**kwargs), result.columns)
+        if result.name == "table1" and (args.spec is not None or args.scheduler is not None):
+            write_csv(_table1_on_engine(args, kwargs), result.columns)
+        elif result.name == "sensitivity" and args.scheduler is not None:
+            from amd.results.engine import Engine  # Dask: loaded only when asked for
+
+            with Engine(args.scheduler, cache=False) as engine:
+                write_csv(result(**kwargs, mapper=engine.map), result.columns)
+        else:
+            write_csv(result(**kwargs), result.columns)
     return run
+
+
+def _table1_on_engine(args: argparse.Namespace, kwargs: dict[str, Any]) -> list[dict[str, Any]]:
+    """Table 1 of a named specification (``--spec``) and/or on a Dask scheduler (``--scheduler``)."""
+    from amd.results.family import named_spec, spec_run
+    from amd.algorithms.registry import TABLE1_LEARNERS
+    from amd.results.table1 import table1
+
+    learner = kwargs.get("learner", "dudc")
+    names = list(TABLE1_LEARNERS) if learner == "all" else [learner]
+    options: dict[str, Any] = {}
+    if args.spec is not None:
+        if names != ["dudc"]:
+            raise ValueError("--spec names a DUDC specification: use it with --learner dudc")
+        config, task = spec_run(named_spec(args.spec))
+        options = {"config": config, **task}
+    calls = [{"runs": kwargs.get("runs", 100), "seed": kwargs.get("seed", 0), "learner": name, "dims": (dim,),
+              **options} for name in names for dim in (2, 5, 10)]
+    if args.scheduler is None:
+        tables = [table1(**c) for c in calls]
+    else:
+        from amd.results.engine import Engine
+
+        with Engine(args.scheduler, cache=False) as engine:
+            tables = engine.map(table1, calls)
+    return [row for t in tables for row in t]
+
+
+def _fit(args: argparse.Namespace) -> None:
+    from amd.results.engine import Engine, ProgressBar  # Dask: loaded only when asked for
+    from amd.results.fit import FIT_COLUMNS, FitSettings, fit_rows, fit_table1, write_fit
+
+    settings = FitSettings(budget=args.budget, seed=args.seed, runs=args.runs)
+    cache = False if args.no_cache else args.cache
+    with Engine(args.scheduler, workers=args.workers, cache=cache, progress=ProgressBar()) as engine:
+        fit = fit_table1(engine, settings, cross_validate=not args.no_cv)
+        engine.progress.close()
+    if args.data is not None:
+        write_fit(fit, args.data, command=" ".join(["python -m amd", *sys.argv[1:]]))
+    write_csv(fit_rows(fit), FIT_COLUMNS)
 
 
 def _list(args: argparse.Namespace) -> None:
@@ -96,10 +144,34 @@ def _parser() -> argparse.ArgumentParser:
         target = targets.add_parser(result.name, help=result.summary, description=result.summary)
         for option in result.options:
             _add_option(target, option)
-        target.set_defaults(func=_reproduce(result))
+        if result.name == "table1":
+            target.add_argument("--spec", default=None, choices=("adopted", "literal", "fitted"),
+                                help="a named DUDC specification (default: the adopted one, Chapter 9)")
+        if result.name in ("table1", "sensitivity"):
+            target.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                                help="run on this Dask scheduler (tcp://host:port); default in-process")
+        target.set_defaults(func=_reproduce(result), spec=None, scheduler=None)
 
     lst = sub.add_parser("list", help="list the results with their chapters (CSV)")
     lst.set_defaults(func=_list)
+
+    fit = sub.add_parser("fit", help="fit the unstated choices to a result of the paper; print CSV")
+    fits = fit.add_subparsers(dest="target", required=True)
+    ft1 = fits.add_parser("table1", help="fit DUDC's unstated choices to Table 1 (Sec. 5.5)")
+    ft1.add_argument("--budget", type=_int_in(20, MAX_ITERATIONS), default=200,
+                     help="evaluations of the main search (cross-validation: a third as many per fold)")
+    ft1.add_argument("--seed", type=_int_in(0, MAX_SEED), default=0, help="seed of the search")
+    ft1.add_argument("--runs", type=_int_in(1, MAX_RUNS), default=100, help="runs per cell and seed")
+    ft1.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="an existing Dask scheduler (tcp://host:port); default a LocalCluster")
+    ft1.add_argument("--workers", type=_int_in(1, 1024), default=None,
+                     help="LocalCluster workers (default: one per core)")
+    ft1.add_argument("--cache", default=None, metavar="DIR", help="cache folder (default .cache/fit)")
+    ft1.add_argument("--no-cache", action="store_true", help="do not read or write the cache")
+    ft1.add_argument("--no-cv", action="store_true", help="skip the cross-validation")
+    ft1.add_argument("--data", default=None, metavar="DIR",
+                     help="also write DIR/fit_table1.csv and DIR/fit_table1.json with provenance")
+    ft1.set_defaults(func=_fit)
 
     teach = sub.add_parser("teach", help="serve the teaching app (Voila) on 127.0.0.1")
     teach.add_argument("--port", type=_int_in(1, MAX_PORT), default=8866)

@@ -19,8 +19,9 @@ import numpy as np
 from amd.core.rewards import ERROR_MODELS
 from amd.core.validation import check_choice, check_int, check_real
 
-__all__ = ["TARGETS", "STARTS", "BOUNDARY_PLACEMENTS", "CONVERGENCE_FACTOR", "Task",
-           "target_points", "start_points", "goal_radius"]
+__all__ = ["TARGETS", "STARTS", "BOUNDARY_PLACEMENTS", "CONVERGENCE_FACTOR", "GOOD_BOUNDS",
+           "CONVERGENCE_READINGS", "Task", "target_points", "start_points", "goal_radius", "goal_radii",
+           "fixed_good_radii"]
 
 TARGETS = ("center", "boundary", "random")
 STARTS = ("corner", "center", "random")
@@ -29,6 +30,13 @@ STARTS = ("corner", "center", "random")
 BOUNDARY_PLACEMENTS = ("corner", "face")
 #: Converged within the initial distance divided by this [JW03, Sec. 5.5: "a factor of 20"].
 CONVERGENCE_FACTOR = 20.0
+#: The Good bound: ``β·d`` of the learner's step (adopted) or a predetermined fixed bound, ``β`` times
+#: the run's initial distance to the target [JW03, Sec. 3.4: "within certain predetermined bounds"].
+GOOD_BOUNDS = ("step", "fixed")
+#: What "converged" is measured against [JW03, Sec. 5.5: "reduction in the distance to the target by
+#: factor of 20 from the starting distance, or 5% proximity"]: the initial distance (adopted), the
+#: cube's side, or the cube's diagonal; the radius is that length / ``convergence_factor``.
+CONVERGENCE_READINGS = ("initial", "side", "diagonal")
 
 
 @dataclass(frozen=True)
@@ -57,6 +65,12 @@ class Task:
         How a wrong reward is chosen.
     boundary_placement : {"corner", "face"}
         The boundary target: the opposite corner (adopted) or a uniform point on a far face.
+    good_bound : {"step", "fixed"}
+        Good within ``β·d`` (adopted) or within the fixed bound ``β ·`` initial distance, see
+        :data:`GOOD_BOUNDS`.
+    convergence_reading : {"initial", "side", "diagonal"}
+        The length the convergence radius is a ``1/convergence_factor`` of, see
+        :data:`CONVERGENCE_READINGS` (adopted ``"initial"``).
     """
 
     dim: int
@@ -69,6 +83,8 @@ class Task:
     not_better_is_bad: bool = True
     error_model: str = "uniform"
     boundary_placement: str = "corner"
+    good_bound: str = "step"
+    convergence_reading: str = "initial"
 
     def __post_init__(self) -> None:
         check_int("dim", self.dim, low=1)
@@ -80,6 +96,8 @@ class Task:
         check_real("beta", self.beta, low=0.0, low_open=True)
         check_choice("error_model", self.error_model, ERROR_MODELS)
         check_choice("boundary_placement", self.boundary_placement, BOUNDARY_PLACEMENTS)
+        check_choice("good_bound", self.good_bound, GOOD_BOUNDS)
+        check_choice("convergence_reading", self.convergence_reading, CONVERGENCE_READINGS)
 
 
 def target_points(kind: str, dim: int, runs: int, rng: np.random.Generator,
@@ -112,3 +130,19 @@ def goal_radius(target: np.ndarray, start: np.ndarray,
                 factor: float = CONVERGENCE_FACTOR) -> np.ndarray:
     """The convergence radius of each run: its start distance divided by ``factor``."""
     return np.linalg.norm(np.asarray(target) - np.asarray(start), axis=-1) / factor
+
+
+def goal_radii(task: Task, targets: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Convergence radius of each run of one cell, shape ``(runs,)`` (:attr:`Task.convergence_reading`)."""
+    if task.convergence_reading == "initial":
+        length = np.linalg.norm(targets - starts, axis=1)
+    else:
+        side = 1.0 if task.convergence_reading == "side" else np.sqrt(task.dim)
+        length = np.full(len(targets), side)
+    return length / task.convergence_factor
+
+
+def fixed_good_radii(task: Task, targets: np.ndarray, starts: np.ndarray) -> np.ndarray | None:
+    """The predetermined Good bound ``β ·`` initial distance of each run, or ``None`` for the
+    step-relative bound (:attr:`Task.good_bound`)."""
+    return task.beta * np.linalg.norm(targets - starts, axis=1) if task.good_bound == "fixed" else None

@@ -71,6 +71,10 @@ class DistanceTeacher:
         Good radius for learners without a step length (the convergence radius).
     rng : numpy.random.Generator or int, optional
         Source of the reward errors.
+    good_radius : float or array_like, optional
+        A predetermined Good bound (scalar or one per run) used *instead of* ``β·step_length`` for
+        every learner: Sec. 3.4's "within certain predetermined bounds" read as a fixed bound
+        (Chapter 9's fit). ``None`` (default) keeps the step-relative bound.
 
     Notes
     -----
@@ -83,7 +87,7 @@ class DistanceTeacher:
 
     def __init__(self, error_rate: Any = 0.0, beta: float = 1.0, not_better_is_bad: bool = True,
                  error_model: str = "uniform", fallback_radius: Any = None,
-                 rng: np.random.Generator | int | None = None) -> None:
+                 rng: np.random.Generator | int | None = None, good_radius: Any = None) -> None:
         p = check_array("error_rate", error_rate, low=0.0, high=1.0)
         if p.ndim > 1:
             raise ValueError("error_rate must be a scalar or one value per run")
@@ -96,6 +100,8 @@ class DistanceTeacher:
         self.fallback_radius = (None if fallback_radius is None
                                 else check_array("fallback_radius", fallback_radius, low=0.0))
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.good_radius = (None if good_radius is None
+                            else check_array("good_radius", good_radius, low=0.0))
 
     # -- the distance ----------------------------------------------------------------------------
     def distance(self, points: Any) -> np.ndarray:
@@ -110,7 +116,10 @@ class DistanceTeacher:
 
     # -- the rules -------------------------------------------------------------------------------
     def radius(self, step_length: np.ndarray | None) -> np.ndarray:
-        """The Good radius: ``β · step_length``, or the fallback radius for learners without one."""
+        """The Good radius: the predetermined ``good_radius`` if given, else ``β · step_length``, or the
+        fallback radius for learners without a step length."""
+        if self.good_radius is not None:
+            return self.good_radius
         if step_length is not None:
             return self.beta * np.asarray(step_length, dtype=float)
         if self.fallback_radius is not None:
@@ -152,6 +161,8 @@ class DistanceTeacher:
             self.error_rate = self.error_rate[mask]
         if self.fallback_radius is not None and self.fallback_radius.ndim == 1:
             self.fallback_radius = self.fallback_radius[mask]
+        if self.good_radius is not None and self.good_radius.ndim == 1:
+            self.good_radius = self.good_radius[mask]
 
 
 class SyntheticTeacher(DistanceTeacher):
@@ -163,17 +174,18 @@ class SyntheticTeacher(DistanceTeacher):
     ----------
     target : array_like
         Target point(s) in ``[0, 1]^D``, shape ``(D,)`` or ``(runs, D)``.
-    error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng :
+    error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng, good_radius :
         As in :class:`DistanceTeacher`.
     """
 
     def __init__(self, target: Any, error_rate: Any = 0.0, beta: float = 1.0,
                  not_better_is_bad: bool = True, error_model: str = "uniform",
-                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None) -> None:
+                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None,
+                 good_radius: Any = None) -> None:
         self.target = np.atleast_2d(check_array("target", target, low=0.0, high=1.0))
         if self.target.ndim != 2:
             raise ValueError(f"target must have shape (D,) or (runs, D), got {np.shape(target)}")
-        super().__init__(error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng)
+        super().__init__(error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng, good_radius)
 
     @property
     def dim(self) -> int:

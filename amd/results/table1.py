@@ -18,7 +18,7 @@ from amd.algorithms.registry import LEARNERS, TABLE1_LEARNERS, make_learner
 from amd.core.dudc import DUDCConfig
 from amd.core.learner import BatchedLearner
 from amd.core.loop import Convergence, Teacher, converge, trace
-from amd.core.task import TARGETS, Task, start_points, target_points
+from amd.core.task import TARGETS, Task, fixed_good_radii, goal_radii, start_points, target_points
 from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_int
 from amd.results.base import Option, Result, RUNS, SEED
@@ -51,25 +51,26 @@ def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
         raise ValueError("run_cells needs tasks with one step cap")
     cap = caps.pop()
     check_int("runs", runs, low=1)
-    targets, starts, goals, rates = [], [], [], []
+    targets, starts, goals, rates, bounds = [], [], [], [], []
     for i, task in enumerate(tasks):
         place = _cell_rng(seed, dim, 1000 + i)
         tgt = target_points(task.target, dim, runs, place, task.boundary_placement)
         st = start_points(task.start, dim, runs, place)
         targets.append(tgt)
         starts.append(st)
-        goals.append(np.linalg.norm(tgt - st, axis=1) / task.convergence_factor)
+        goals.append(goal_radii(task, tgt, st))
         rates.append(np.full(runs, task.error_rate))
-    teacher_keys = {(t.beta, t.not_better_is_bad, t.error_model) for t in tasks}
+        bounds.append(fixed_good_radii(task, tgt, st))
+    teacher_keys = {(t.beta, t.not_better_is_bad, t.error_model, t.good_bound) for t in tasks}
     if len(teacher_keys) != 1:
         raise ValueError("run_cells needs tasks with one teacher configuration")
-    beta, nbb, model = teacher_keys.pop()
+    beta, nbb, model, good_bound = teacher_keys.pop()
     rng = _cell_rng(seed, dim)
     goal = np.concatenate(goals)
     lrn = make_learner(learner, dim, runs * len(tasks), rng, np.concatenate(starts), config)
     teacher = SyntheticTeacher(np.concatenate(targets), np.concatenate(rates), beta=beta,
                                not_better_is_bad=nbb, error_model=model, fallback_radius=goal,
-                               rng=rng)
+                               rng=rng, good_radius=np.concatenate(bounds) if good_bound == "fixed" else None)
     res = converge(lrn, teacher, goal, cap)
     return [Convergence(res.steps[i * runs:(i + 1) * runs], res.capped[i * runs:(i + 1) * runs])
             for i in range(len(tasks))]
@@ -130,16 +131,18 @@ def trace_run(task: Task, seed: int = 0, learner: str = "dudc", config: Any = No
     place = _cell_rng(seed, task.dim, 1000)
     tgt = target_points(task.target, task.dim, 1, place, task.boundary_placement)
     st = start_points(task.start, task.dim, 1, place)
-    goal = float(np.linalg.norm(tgt - st) / task.convergence_factor)
+    goal = (float(np.linalg.norm(tgt - st) / task.convergence_factor) if task.convergence_reading == "initial"
+            else float(goal_radii(task, tgt, st)[0]))
     lrn = make_learner(learner, task.dim, 1, rng, st, config)
     teacher = SyntheticTeacher(tgt, task.error_rate, beta=task.beta,
                                not_better_is_bad=task.not_better_is_bad,
-                               error_model=task.error_model, fallback_radius=goal, rng=rng)
+                               error_model=task.error_model, fallback_radius=goal, rng=rng,
+                               good_radius=fixed_good_radii(task, tgt, st))
     log = trace(lrn, teacher, task.cap if steps is None else steps,
                 goal=np.array([goal]) if steps is None else None, record=record)
     result = {k: (v[:, 0] if v.ndim > 1 else v) for k, v in log.arrays().items()}
     result["goal"] = np.asarray(goal)
-    result["start_distance"] = np.asarray(goal * task.convergence_factor)
+    result["start_distance"] = np.asarray(float(np.linalg.norm(tgt - st)))
     return result
 
 
