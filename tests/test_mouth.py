@@ -231,6 +231,17 @@ def test_invalid_cube_points_are_sorted_then_spread():
     assert batch.shape == (2, 10)
 
 
+def test_a_raised_formant_passes_the_check_whatever_the_rounding():
+    # f3 is raised to f2 + 50 Hz, and (f2 + 50) - f2 rounds to 49.99999999999977 here
+    point = np.random.default_rng(0).random((100_000, 10))[770]
+    hl = mouth.from_normalized(point)
+    assert np.diff(hl[1:5]).min() < mouth.MIN_FORMANT_GAP  # the rounding this test is about
+    mouth.check_hl(hl, fs=FS)
+    assert np.all(np.isfinite(Mouth().speak_normalized(point, duration=0.05)))
+    with pytest.raises(ValueError, match="formants must increase"):
+        mouth.check_hl(hl + np.r_[0, 0, 0, -1e-6, 0, 0, 0, 0, 0, 0], fs=FS)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.floats(0.0, 1.0), min_size=10, max_size=10))
 def test_every_cube_point_maps_to_a_valid_hl_vector(point):

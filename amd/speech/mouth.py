@@ -206,9 +206,9 @@ def check_hl(hl: Any, fs: float | None = None, name: str = "hl") -> np.ndarray:
     arr = _as_hl_array(hl, name)
     _check_bounds(arr, name)
     f = arr[..., _FORMANTS]
-    gaps = np.diff(f, axis=-1)
-    if np.any(gaps < MIN_FORMANT_GAP):
-        idx = tuple(np.argwhere(gaps < MIN_FORMANT_GAP)[0])
+    short = np.diff(f, axis=-1) < MIN_FORMANT_GAP - 1e-9  # from_normalized's raise can round 1 ulp low
+    if np.any(short):
+        idx = tuple(np.argwhere(short)[0])
         k = idx[-1]
         lo_name, hi_name = FORMANT_NAMES[k], FORMANT_NAMES[k + 1]
         raise ValueError(f"{name}: formants must increase, f1 < f2 < f3 < f4, each at least "
