@@ -95,6 +95,39 @@ def test_poles_to_formants_reads_frequency_and_bandwidth_from_a_root():
     assert len(lpc.poles_to_formants(poly, fs, min_frequency=2000.0)[0]) == 0
 
 
+def test_polynomial_roots_are_numpy_roots_for_every_row():
+    rng = np.random.default_rng(3)
+    a = np.concatenate([np.ones((6, 1)), rng.standard_normal((6, 7))], axis=1)
+    a[5, -1] = 0.0  # a zero trailing coefficient is a zero root
+    roots = lpc.polynomial_roots(a)
+    for row, got in zip(a, roots):
+        want = np.roots(row)
+        assert len(got) == 7
+        # every root of numpy's is one of ours (and the counts agree)
+        assert max(np.min(np.abs(got - w)) for w in want) < 1e-10
+        assert max(np.min(np.abs(want - g)) for g in got) < 1e-10 or not row[-1]
+    with pytest.raises(ValueError, match="leading"):
+        lpc.polynomial_roots([0.0, 1.0, 2.0])
+
+
+def test_frame_formants_are_the_lowest_candidates_of_each_frame():
+    fs = 8000.0
+    polys = [_poles_polynomial(f, b, fs) for f, b in (([500.0, 1500.0, 2500.0], [60.0, 90.0, 120.0]),
+                                                      ([700.0, 1100.0, 2900.0], [80.0, 80.0, 150.0]))]
+    frames = np.stack([_ar_signal(p, 512, seed=i) for i, p in enumerate(polys)])
+    freq, bw = lpc.frame_formants(frames, fs, order=8, n_formants=5, preemphasis=0.0)
+    assert freq.shape == bw.shape == (2, 5)
+    for k, frame in enumerate(frames):
+        a, _ = lpc.lpc(frame, 8, preemphasis=0.0)
+        f, b = lpc.poles_to_formants(a, fs)
+        n = min(5, len(f))
+        np.testing.assert_allclose(freq[k, :n], f[:n], rtol=1e-9)
+        np.testing.assert_allclose(bw[k, :n], b[:n], rtol=1e-7)
+        assert np.all(np.isnan(freq[k, n:]))  # fewer candidates than asked for: NaN
+    silent, _ = lpc.frame_formants(np.zeros((1, 64)), fs, order=4)
+    assert np.all(np.isnan(silent))
+
+
 def test_silent_frame_gets_the_trivial_predictor():
     a, err = lpc.levinson(np.zeros(5))
     np.testing.assert_array_equal(a, [1, 0, 0, 0, 0])

@@ -46,7 +46,7 @@ import numpy as np
 from amd.core.validation import check_array, check_choice, check_int, check_real
 
 __all__ = ["WINDOWS", "DEFAULT_PREEMPHASIS", "autocorrelation", "levinson", "lpc", "taper", "default_order",
-           "poles_to_formants", "Formants", "lpc_formants"]
+           "poles_to_formants", "polynomial_roots", "frame_formants", "Formants", "lpc_formants"]
 
 #: Analysis windows accepted by :func:`lpc` and :func:`lpc_formants`.
 WINDOWS = ("hamming", "hann", "rectangular")
@@ -186,6 +186,36 @@ def default_order(fs: float) -> int:
     return int(round(2 + fs / 1000.0))
 
 
+def polynomial_roots(a: Any) -> np.ndarray:
+    """Roots of many polynomials ``a[..., 0] z^p + … + a[..., p]`` at once, shape ``(..., p)``.
+
+    The eigenvalues of each companion matrix, as :func:`numpy.roots` computes them for one
+    polynomial (``a[..., 0]`` must be non-zero; a zero trailing coefficient gives a zero root).
+    """
+    a = check_array("a", a)
+    if a.ndim < 1 or a.shape[-1] < 2:
+        raise ValueError(f"a must have shape (..., p + 1) with p >= 1, got {a.shape}")
+    if np.any(a[..., 0] == 0):
+        raise ValueError("a[..., 0] (the leading coefficient) must be non-zero")
+    p = a.shape[-1] - 1
+    companion = np.zeros(a.shape[:-1] + (p, p))
+    companion[..., 0, :] = -a[..., 1:] / a[..., :1]
+    companion[..., np.arange(1, p), np.arange(p - 1)] = 1.0
+    return np.linalg.eigvals(companion)
+
+
+def _candidates(roots: np.ndarray, fs: float, min_frequency: float,
+                max_bandwidth: float) -> tuple[np.ndarray, np.ndarray]:
+    """Formant candidates of each row of roots, sorted by frequency; the rest of a row is ``inf``."""
+    freq = np.angle(roots) * fs / (2 * np.pi)
+    bandwidth = -np.log(np.maximum(np.abs(roots), 1e-300)) * fs / np.pi
+    keep = ((np.imag(roots) > 0) & (freq >= min_frequency) & (freq < 0.99 * fs / 2)
+            & (bandwidth <= max_bandwidth))
+    freq, bandwidth = np.where(keep, freq, np.inf), np.where(keep, bandwidth, np.inf)
+    order = np.argsort(freq, axis=-1, kind="stable")
+    return np.take_along_axis(freq, order, axis=-1), np.take_along_axis(bandwidth, order, axis=-1)
+
+
 def poles_to_formants(a: Any, fs: float, min_frequency: float = 90.0,
                       max_bandwidth: float = 600.0) -> tuple[np.ndarray, np.ndarray]:
     """Formant candidates of one polynomial ``A(z)``: frequencies and bandwidths, sorted by frequency.
@@ -198,14 +228,45 @@ def poles_to_formants(a: Any, fs: float, min_frequency: float = 90.0,
     fs = check_real("fs", fs, low=0.0, low_open=True)
     min_frequency = check_real("min_frequency", min_frequency, low=0.0)
     max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
-    roots = np.roots(a)
-    roots = roots[np.imag(roots) > 0]
-    freq = np.angle(roots) * fs / (2 * np.pi)
-    radius = np.maximum(np.abs(roots), 1e-300)
-    bandwidth = -np.log(radius) * fs / np.pi
-    keep = (freq >= min_frequency) & (freq < 0.99 * fs / 2) & (bandwidth <= max_bandwidth)
-    order = np.argsort(freq[keep])
-    return freq[keep][order], bandwidth[keep][order]
+    freq, bandwidth = _candidates(np.roots(a), fs, min_frequency, max_bandwidth)
+    found = np.isfinite(freq)
+    return freq[found], bandwidth[found]
+
+
+def frame_formants(frames: Any, fs: float, order: int | None = None, n_formants: int = 4,
+                   window: str = "hamming", preemphasis: float = DEFAULT_PREEMPHASIS,
+                   min_frequency: float = 90.0, max_bandwidth: float = 600.0) -> tuple[np.ndarray, np.ndarray]:
+    """The ``n_formants`` lowest formant candidates of every frame (:func:`lpc`, then the roots).
+
+    The per-frame step of :func:`lpc_formants`, vectorised over frames: the ``i``-th lowest
+    candidate of :func:`poles_to_formants` is the frame's ``F_{i+1}``.
+
+    Parameters
+    ----------
+    frames : array_like, shape (..., N)
+        Raw samples (last axis = time); a silent frame has no candidates.
+    fs, order, n_formants, window, preemphasis, min_frequency, max_bandwidth :
+        As in :func:`lpc_formants`.
+
+    Returns
+    -------
+    frequencies, bandwidths : numpy.ndarray, shape (..., n_formants)
+        Hz; NaN where a frame has fewer candidates.
+    """
+    x = check_array("frames", frames)
+    fs = check_real("fs", fs, low=0.0, low_open=True)
+    order = default_order(fs) if order is None else check_int("order", order, low=1)
+    n_formants = check_int("n_formants", n_formants, low=1)
+    min_frequency = check_real("min_frequency", min_frequency, low=0.0)
+    max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
+    a, _ = lpc(x, order, window=window, preemphasis=preemphasis)
+    freq, bandwidth = _candidates(polynomial_roots(a), fs, min_frequency, max_bandwidth)
+    pad = max(0, n_formants - freq.shape[-1])
+    freq = np.concatenate([freq, np.full(freq.shape[:-1] + (pad,), np.inf)], axis=-1)[..., :n_formants]
+    bandwidth = np.concatenate([bandwidth, np.full(bandwidth.shape[:-1] + (pad,), np.inf)],
+                               axis=-1)[..., :n_formants]
+    missing = ~np.isfinite(freq)
+    return np.where(missing, np.nan, freq), np.where(missing, np.nan, bandwidth)
 
 
 class Formants(NamedTuple):
@@ -277,14 +338,8 @@ def lpc_formants(signal: Any, fs: float, order: int | None = None, n_formants: i
     frames = frames[np.any(frames != 0, axis=1)]
     if len(frames) == 0:
         raise ValueError("signal is silent in its steady part: no formants to measure")
-    a, _ = lpc(frames, order, window=window, preemphasis=preemphasis)
-    tracks = np.full((len(a), n_formants), np.nan)
-    widths = np.full((len(a), n_formants), np.nan)
-    for i, poly in enumerate(a):
-        freq, bw = poles_to_formants(poly, fs, min_frequency, max_bandwidth)
-        m = min(n_formants, len(freq))
-        tracks[i, :m] = freq[:m]
-        widths[i, :m] = bw[:m]
+    tracks, widths = frame_formants(frames, fs, order, n_formants, window, preemphasis, min_frequency,
+                                    max_bandwidth)
     found = np.any(np.isfinite(tracks), axis=0)
     frequencies = np.full(n_formants, np.nan)
     bandwidths = np.full(n_formants, np.nan)
