@@ -49,3 +49,62 @@ def test_bad_options(kw, name):
 def test_wrong_point_dimension():
     with pytest.raises(ValueError, match="shape"):
         _teacher().distance(np.zeros((1, 3)))
+
+
+# -- noisy comparisons (Chapter 9) ------------------------------------------------------------
+from amd.core.teacher import NoisySyntheticTeacher  # noqa: E402
+
+
+def test_a_noiseless_noisy_teacher_is_the_synthetic_teacher():
+    rng = np.random.default_rng(0)
+    target = rng.random((200, 3))
+    point, attempt, step = rng.random((200, 3)), rng.random((200, 3)), rng.uniform(0.05, 0.5, 200)
+    exact = SyntheticTeacher(target)
+    quiet = NoisySyntheticTeacher(target)
+    np.testing.assert_array_equal(quiet.judge(point, attempt, step).true_reward,
+                                  exact.true_reward(point, attempt, step))
+
+
+def test_band_and_margin_rules():
+    t = NoisySyntheticTeacher(np.zeros(1), band=0.1, fallback_radius=0.01)
+    point, steps = np.array([[0.5]]), None
+    # 0.05 farther than the reference: within the band, "the same" -> No reward; 0.1 farther: Bad
+    assert t.judge(point, np.array([[0.55]]), steps).true_reward[0] == 0
+    assert t.judge(point, np.array([[0.6]]), steps).true_reward[0] == -1
+    m = NoisySyntheticTeacher(np.zeros(1), comparison="margin", margin=0.1, fallback_radius=0.01)
+    assert m.judge(point, np.array([[0.46]]), steps).true_reward[0] == -1   # closer by 8 %: Bad
+    assert m.judge(point, np.array([[0.44]]), steps).true_reward[0] == 0    # closer by 12 %
+    assert m.judge(point, np.array([[0.005]]), steps).true_reward[0] == 1
+
+
+def test_relative_noise_is_log_normal_with_its_sigma():
+    t = NoisySyntheticTeacher(np.zeros(1), noise=0.15, rng=3)
+    d = np.full(20000, 2.0)
+    heard = t.perceive(d)
+    assert np.std(np.log(heard / d)) == pytest.approx(0.15, rel=0.03)
+    a = NoisySyntheticTeacher(np.zeros(1), noise=0.3, noise_scale="absolute", rng=3)
+    assert np.std(a.perceive(d) - d) == pytest.approx(0.3, rel=0.03)
+
+
+def test_noisy_comparisons_err_as_thurstone_says():
+    from scipy.stats import norm
+
+    runs = 20000
+    t = NoisySyntheticTeacher(np.zeros((runs, 1)), noise=0.2, noise_scale="absolute",
+                              fallback_radius=np.zeros(runs), rng=5)
+    point, attempt = np.full((runs, 1), 1.0), np.full((runs, 1), 0.9)  # 0.1 closer
+    wrong = np.mean(t.judge(point, attempt, None).true_reward == -1)
+    assert wrong == pytest.approx(norm.cdf(-0.1 / (0.2 * np.sqrt(2))), abs=0.01)
+
+
+def test_noisy_teacher_keeps_its_runs_and_checks_its_options():
+    t = NoisySyntheticTeacher(np.zeros((3, 2)), noise=[0.1, 0.2, 0.3], band=[0.0, 0.1, 0.2])
+    t.keep(np.array([True, False, True]))
+    np.testing.assert_array_equal(t.noise, [0.1, 0.3])
+    np.testing.assert_array_equal(t.band, [0.0, 0.2])
+    with pytest.raises(ValueError, match="noise"):
+        NoisySyntheticTeacher(np.zeros(2), noise=-0.1)
+    with pytest.raises(ValueError, match="comparison"):
+        NoisySyntheticTeacher(np.zeros(2), comparison="ratio")
+    with pytest.raises(ValueError, match="margin"):
+        NoisySyntheticTeacher(np.zeros(2), margin=1.0)

@@ -14,6 +14,21 @@ learner's reference point :math:`p`, the attempt :math:`x` and the Good radius :
 then with probability ``error_rate`` the answer is replaced by a wrong one
 (:func:`amd.core.rewards.corrupt_rewards`). :class:`DistanceTeacher` holds these rules once;
 a teacher only defines its distance. Everything is batched over runs. Chapter 2.
+
+:class:`NoisyTeacher` applies the same rules to *perceived* distances (Chapter 9): every judgement
+hears the attempt and the reference afresh, each distance blurred by Thurstonian noise,
+:math:`\\tilde\\delta = \\delta e^{\\sigma \\varepsilon}` (``noise_scale="relative"``, a Weber-law
+scale: the noise is a fraction of the distance) or :math:`\\tilde\\delta = \\delta + \\sigma
+\\varepsilon` (``"absolute"``), :math:`\\varepsilon \\sim N(0, 1)`; a difference below ``band`` is
+"the same" (No reward), or with ``comparison="margin"`` only an attempt closer by the fraction
+``margin`` is "closer":
+
+.. math::
+
+    r = \\begin{cases} +1 & \\tilde\\delta(x) \\le \\rho \\\\
+                       -1 & \\tilde\\delta(x) \\ge \\tilde\\delta(p) + b
+                            \\quad (\\text{margin: } \\tilde\\delta(x) \\ge (1 - m)\\,\\tilde\\delta(p)) \\\\
+                        0 & \\text{otherwise.} \\end{cases}
 """
 
 from __future__ import annotations
@@ -26,7 +41,13 @@ from amd.core.rewards import ERROR_MODELS, flip_rewards
 from amd.core.validation import check_array, check_choice, check_real
 from amd.core.vectors import row_norms
 
-__all__ = ["DistanceTeacher", "SyntheticTeacher", "Judgement", "rewards_from_distances"]
+__all__ = ["DistanceTeacher", "SyntheticTeacher", "NoisyTeacher", "NoisySyntheticTeacher", "Judgement",
+           "rewards_from_distances", "NOISE_SCALES", "COMPARISONS"]
+
+#: How a :class:`NoisyTeacher`'s noise scales: a fraction of the distance, or in its units.
+NOISE_SCALES = ("relative", "absolute")
+#: When a :class:`NoisyTeacher` hears an attempt as closer: beyond an indifference band, or by a margin.
+COMPARISONS = ("band", "margin")
 
 
 _GOOD, _NONE, _BAD = np.int64(1), np.int64(0), np.int64(-1)
@@ -193,4 +214,111 @@ class SyntheticTeacher(DistanceTeacher):
         mask = np.asarray(mask, dtype=bool)
         if self.target.shape[0] > 1:
             self.target = self.target[mask]
+        super().keep(mask)
+
+
+class NoisyTeacher(DistanceTeacher):
+    """The rules of :class:`DistanceTeacher` on perceived distances (module docstring), Chapter 9.
+
+    Parameters
+    ----------
+    noise : float or array_like
+        Thurstonian noise σ ≥ 0 of every perceived distance (scalar or one per run).
+    noise_scale : {"relative", "absolute"}
+        σ is a fraction of the distance (log-normal) or in the distance's units (Gaussian).
+    band : float or array_like
+        Indifference band ``b ≥ 0`` (distance units): a perceived difference below it is "the same".
+    comparison : {"band", "margin"}
+        Closer means below the reference plus the band, or below ``(1 − margin)`` times it.
+    margin : float
+        The fraction in ``[0, 1)`` of the margin rule.
+    error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng :
+        As in :class:`DistanceTeacher` (``error_rate``: lapses, an answer replaced by another).
+
+    Notes
+    -----
+    :meth:`judge` returns the rewards the teacher means to give (from what it perceived) as
+    ``true_reward``, the ones the learner receives after the lapses as ``reward``, and the
+    noise-free distances. Noise is drawn only when some σ is positive.
+    """
+
+    def __init__(self, noise: Any = 0.0, noise_scale: str = "relative", band: Any = 0.0,
+                 comparison: str = "band", margin: float = 0.1, error_rate: Any = 0.0,
+                 beta: float = 1.0, not_better_is_bad: bool = True, error_model: str = "uniform",
+                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None) -> None:
+        super().__init__(error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng)
+        self.noise = check_array("noise", noise, low=0.0)
+        self.band = check_array("band", band, low=0.0)
+        for name, value in (("noise", self.noise), ("band", self.band)):
+            if value.ndim > 1:
+                raise ValueError(f"{name} must be a scalar or one value per run")
+        self.noise_scale = check_choice("noise_scale", noise_scale, NOISE_SCALES)
+        self.comparison = check_choice("comparison", comparison, COMPARISONS)
+        self.margin = check_real("margin", margin, low=0.0, high=1.0, high_open=True)
+
+    def perceive(self, distance: np.ndarray) -> np.ndarray:
+        """One hearing of each distance: the noise-free value blurred by this teacher's noise."""
+        if not np.any(self.noise > 0):
+            return distance
+        eps = self.rng.standard_normal(distance.shape)
+        if self.noise_scale == "relative":
+            return distance * np.exp(self.noise * eps)
+        return distance + self.noise * eps
+
+    def rule(self, attempt: np.ndarray, point: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        """The answers to perceived distances of attempts and references (module docstring)."""
+        bound = (1.0 - self.margin) * point if self.comparison == "margin" else point + self.band
+        return rewards_from_distances(attempt, bound, radius, self.not_better_is_bad)
+
+    def judge(self, point: np.ndarray, attempt: np.ndarray, step_length: np.ndarray | None,
+              point_distance: np.ndarray | None = None) -> Judgement:
+        d_attempt = self._distance(attempt)
+        d_point = self._distance(point) if point_distance is None else point_distance
+        heard_attempt = self.perceive(d_attempt)
+        heard_point = self.perceive(d_point)
+        meant = self.rule(heard_attempt, heard_point, self.good_radius(step_length, heard_point))
+        return Judgement(meant, self.corrupt(meant), d_attempt, d_point)
+
+    def good_radius(self, step_length: np.ndarray | None, heard_point: np.ndarray) -> np.ndarray:
+        """The Good bound of this judgement (:meth:`radius`; a teacher with a bar of its own
+        overrides it, and may read how far it heard the reference)."""
+        return self.radius(step_length)
+
+    def keep(self, mask: np.ndarray) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        if self.noise.ndim == 1:
+            self.noise = self.noise[mask]
+        if self.band.ndim == 1:
+            self.band = self.band[mask]
+        super().keep(mask)
+
+
+class NoisySyntheticTeacher(NoisyTeacher):
+    """The paper's synthetic teacher (HL distance to a target in the cube, [JW03, Sec. 5.5]) with
+    noisy comparisons: :class:`NoisyTeacher` on :class:`SyntheticTeacher`'s distance (Chapter 9).
+
+    Parameters
+    ----------
+    target : array_like
+        Target point(s) in ``[0, 1]^D``, shape ``(D,)`` or ``(runs, D)``.
+    noise, noise_scale, band, comparison, margin, error_rate, beta, not_better_is_bad, error_model, fallback_radius, rng :
+        As in :class:`NoisyTeacher`.
+    """
+
+    def __init__(self, target: Any, noise: Any = 0.0, noise_scale: str = "relative", band: Any = 0.0,
+                 comparison: str = "band", margin: float = 0.1, error_rate: Any = 0.0,
+                 beta: float = 1.0, not_better_is_bad: bool = True, error_model: str = "uniform",
+                 fallback_radius: Any = None, rng: np.random.Generator | int | None = None) -> None:
+        self._cube = SyntheticTeacher(target)
+        super().__init__(noise, noise_scale, band, comparison, margin, error_rate, beta,
+                         not_better_is_bad, error_model, fallback_radius, rng)
+
+    def _check_points(self, points: Any) -> np.ndarray:
+        return self._cube._check_points(points)
+
+    def _distance(self, points: np.ndarray) -> np.ndarray:
+        return self._cube._distance(points)
+
+    def keep(self, mask: np.ndarray) -> None:
+        self._cube.keep(mask)
         super().keep(mask)
