@@ -70,7 +70,9 @@ def step(learner: BatchedLearner, teacher: Teacher, point_distance: np.ndarray |
                       j.point_distance)
 
 
-def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int) -> Convergence:
+def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int,
+             reached: Callable[[BatchedLearner, Teacher, StepResult], np.ndarray] | None = None,
+             ) -> Convergence:
     """Step ``learner`` and ``teacher`` until every run has converged or reached ``cap`` steps.
 
     Parameters
@@ -83,6 +85,10 @@ def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int) -> 
         Convergence radius of each run, in the teacher's distance.
     cap : int
         Step cap (≥ 1).
+    reached : callable, optional
+        ``reached(learner, teacher, step) -> (runs,) bool``, read after each step, replaces "the
+        attempt is within the goal" (e.g. Chapter 9's "the learner's point is taught"; ``goal`` is
+        then only checked).
 
     Returns
     -------
@@ -99,7 +105,7 @@ def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int) -> 
     for n in range(1, cap + 1):
         s = step(learner, teacher, point_distance)
         point_distance = _next_point_distance(learner, s)
-        done = s.attempt_distance <= goal
+        done = s.attempt_distance <= goal if reached is None else reached(learner, teacher, s)
         if done.any():
             steps[active[done]] = n
             capped[active[done]] = False
