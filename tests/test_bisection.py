@@ -184,3 +184,100 @@ def test_trace_belief_ends_within_goal():
     assert tr["attempt_distance"][-1] <= tr["goal"] < tr["attempt_distance"][:-1].min()
     assert np.all((tr["error_rate_estimate"] >= 0.02) & (tr["error_rate_estimate"] <= 0.5))
     assert tr["mean_distance"].shape == tr["spread"].shape == tr["reward"].shape
+
+
+# -- the noise-aware learner (Chapter 9) -------------------------------------------------------
+from amd.algorithms.bisection import (RobustBisection, RobustBisectionConfig,  # noqa: E402
+                                      expected_probit_reduction, probit_moments)
+from amd.core.loop import converge  # noqa: E402
+from amd.core.teacher import NoisySyntheticTeacher  # noqa: E402
+
+
+def test_bisect_is_the_learner_it_was_before_the_noise_aware_one():
+    # steps of the learner at commit 502aea1 (before RobustBisection), same cells and seed
+    res = run_cells("bisect", [Task(dim=5, target="center", error_rate=0.25),
+                               Task(dim=5, target="random", error_rate=0.0)], 4, seed=2)
+    assert [r.steps.tolist() for r in res] == [[135, 136, 66, 124], [53, 46, 40, 38]]
+
+
+@pytest.mark.parametrize("alpha", [-3.0, -0.5, 0.0, 1.2])
+@pytest.mark.parametrize("rho", [0.3, 0.8, 1.0])
+@pytest.mark.parametrize("flip", [0.02, 0.2])
+def test_probit_moments_match_quadrature(alpha, rho, flip):
+    # likelihood f + (1 - 2f) Phi(a + b y) with alpha = a / sqrt(1 + b^2), rho = b / sqrt(1 + b^2)
+    b = rho / np.sqrt(1 - rho**2) if rho < 1 else None
+
+    def like(y):
+        step = ndtr(alpha * np.sqrt(1 + b * b) + b * y) if b is not None else float(y > -alpha)
+        return flip + (1 - 2 * flip) * step
+
+    def density(y):
+        return np.exp(-0.5 * y * y) / np.sqrt(2 * np.pi) * like(y)
+
+    z = integrate.quad(density, -12, 12, points=[-alpha], limit=200)[0]
+    m1 = integrate.quad(lambda y: y * density(y), -12, 12, points=[-alpha], limit=200)[0] / z
+    m2 = integrate.quad(lambda y: y * y * density(y), -12, 12, points=[-alpha], limit=200)[0] / z
+    mean, var, evidence = probit_moments(np.array(alpha), np.array(rho), np.array(flip))
+    assert evidence == pytest.approx(z, rel=1e-6)
+    assert mean == pytest.approx(m1, abs=1e-6)
+    assert var == pytest.approx(m2 - m1**2, abs=1e-6)
+
+
+def test_exact_comparisons_are_the_limit_of_the_probit_moments():
+    alpha, f = np.linspace(-3, 3, 13), 0.1
+    mean, var, _ = probit_moments(alpha, np.ones_like(alpha), f)
+    mean0, var0, _ = side_moments(alpha, f / (1 - f))
+    np.testing.assert_allclose(mean, mean0)
+    np.testing.assert_allclose(var, var0)
+
+
+def test_expected_probit_reduction_is_law_of_total_variance():
+    m, v, c, kappa, f = 0.3, 0.5, 0.1, 0.4, 0.05
+    scale = np.sqrt(v + kappa**2)
+    a, rho = (m - c) / scale, np.sqrt(v) / scale
+    m_closer, _, z_closer = probit_moments(a, rho, f)
+    m_not, _, z_not = probit_moments(-a, rho, f)
+    assert z_closer + z_not == pytest.approx(1.0)
+    want = 2.0 / v * (z_closer * m_closer**2 + z_not * m_not**2)
+    assert expected_probit_reduction(m, v, c, kappa, 2.0, f) == pytest.approx(want)
+
+
+def test_the_robust_learner_ignores_goods_and_estimates_lapses_from_consistency():
+    lrn = RobustBisection(3, 2, rng=0, start=np.full(3, 0.5))
+    before = lrn.state()
+    lrn.propose()
+    lrn.learn([1, 1])
+    np.testing.assert_array_equal(lrn.mean, before["mean"])
+    np.testing.assert_array_equal(lrn.compared, [0, 0])
+    cfg = lrn.config
+    prior = 0.5 * cfg.error_prior / (1 - 0.5 * cfg.error_prior)
+    assert lrn.flip_rate_estimate == pytest.approx(prior)
+
+
+def test_on_the_noisy_cube_the_robust_learner_needs_far_fewer_steps_than_the_exact_one():
+    def steps(name):
+        rng = np.random.default_rng(4)
+        target = np.full((20, 5), 0.5)
+        goal = np.full(20, np.linalg.norm(target[0]) / 20)
+        teacher = NoisySyntheticTeacher(target, noise=0.15, error_rate=0.25, fallback_radius=goal, rng=rng)
+        from amd.algorithms.registry import make_learner
+        return converge(make_learner(name, 5, 20, rng), teacher, goal, 3000).steps.mean()
+
+    assert steps("bisect-robust") < 0.5 * steps("bisect")
+
+
+def test_robust_state_round_trip_and_config_checks():
+    lrn = RobustBisection(3, 2, rng=1)
+    for _ in range(5):
+        lrn.propose()
+        lrn.learn([0, -1])
+    lrn.propose()
+    copy = RobustBisection.from_state(lrn.state())
+    np.testing.assert_array_equal(copy.log_noise, lrn.log_noise)
+    lrn.learn([-1, 0])
+    copy.learn([-1, 0])
+    np.testing.assert_array_equal(copy.propose(), lrn.propose())
+    with pytest.raises(ValueError, match="noise_absolute"):
+        RobustBisectionConfig(noise_absolute=1.0)
+    with pytest.raises(ValueError, match="band"):
+        RobustBisectionConfig(band=0.0)

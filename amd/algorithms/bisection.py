@@ -96,8 +96,9 @@ import numpy as np
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_int, check_real
 
-__all__ = ["GaussianBisectionConfig", "GaussianBisection", "bisector", "side_moments",
-           "answer_probabilities", "expected_variance_reduction", "ERROR_CEILING"]
+__all__ = ["GaussianBisectionConfig", "GaussianBisection", "RobustBisectionConfig", "RobustBisection",
+           "bisector", "side_moments", "probit_moments", "answer_probabilities",
+           "expected_variance_reduction", "expected_probit_reduction", "ERROR_CEILING", "FLIP_CEILING"]
 
 #: The largest error rate the learner assumes (beyond ½ a wrong answer would be as likely as a
 #: right one on the answered side).
@@ -107,6 +108,8 @@ _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 _MIN_CUT_VARIANCE = 1e-24
 #: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite).
 _MIN_VARIANCE_KEPT = 1e-6
+#: The largest probability that a relative answer is on the wrong side, the noise-aware learner assumes.
+FLIP_CEILING = 0.45
 
 
 @dataclass(frozen=True)
@@ -244,6 +247,51 @@ def expected_variance_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, sig
     return sigma_n_sq / v * (p_none * shift_none**2 + p_bad * shift_bad**2)
 
 
+def probit_moments(alpha: np.ndarray, rho: np.ndarray,
+                   flip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Moments of the standardised projection after a "closer" answer to a *noisy* comparison.
+
+    For ``y ~ N(0, 1)`` and the likelihood ``f + (1 − 2f) Φ(a + b y)`` of the answer (a comparison
+    blurred by probit noise of scale κ, then flipped with probability ``f``), with
+    ``α = a / √(1 + b²)`` and ``ρ = b / √(1 + b²)`` (``b = √v / κ``):
+
+    .. math::
+
+        Z = f + (1-2f)\\Phi(\\alpha), \\quad \\mathbb E[y] = \\frac{(1-2f)\\rho\\varphi(\\alpha)}{Z},
+        \\quad \\mathbb E[y^2] = \\frac{f + (1-2f)(\\Phi(\\alpha) - \\rho^2\\alpha\\varphi(\\alpha))}{Z}.
+
+    With ``ρ = 1`` (κ → 0) this is :func:`side_moments` with ``ε = f / (1 − f)``. For the "not
+    closer" answer use ``-alpha`` and negate the mean.
+
+    Returns
+    -------
+    mean, var, evidence : numpy.ndarray
+    """
+    from scipy.special import ndtr
+
+    alpha, rho, f = (np.asarray(x, dtype=float) for x in (alpha, rho, flip))
+    cdf = ndtr(alpha)
+    pdf = np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI
+    evidence = f + (1.0 - 2.0 * f) * cdf
+    mean = (1.0 - 2.0 * f) * rho * pdf / evidence
+    second = (f + (1.0 - 2.0 * f) * (cdf - rho**2 * alpha * pdf)) / evidence
+    return mean, np.maximum(second - mean**2, 0.0), evidence
+
+
+def expected_probit_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, kappa: np.ndarray,
+                              sigma_n_sq: np.ndarray, flip: np.ndarray) -> np.ndarray:
+    """Expected decrease of ``tr Σ`` from the answer to a noisy cut (:func:`probit_moments`).
+
+    The answer is "closer" with probability ``Z`` and "not closer" with ``1 − Z``; the decrease is
+    ``‖Σn‖²/v · (Z E_closer[y]² + (1 − Z) E_not[y]²)`` (the law of total variance along ``Σn``).
+    """
+    scale = np.sqrt(v + kappa**2)
+    alpha, rho = (m - c) / scale, np.sqrt(v) / scale
+    shift_closer, _, p_closer = probit_moments(alpha, rho, flip)
+    shift_not, _, p_not = probit_moments(-alpha, rho, flip)
+    return sigma_n_sq / v * (p_closer * shift_closer**2 + p_not * shift_not**2)
+
+
 class GaussianBisection(BatchedLearner):
     """Batched Bayesian learner: a Gaussian belief about the target, cut by every answer.
 
@@ -314,8 +362,7 @@ class GaussianBisection(BatchedLearner):
         usable = v > _MIN_CUT_VARIANCE
         v_safe = np.where(usable, v, 1.0)
         m = np.einsum("rmi,ri->rm", n, self.mean)
-        score = expected_variance_reduction(m, v_safe, c, np.sum(sigma_n**2, axis=-1),
-                                            self.error_rate_estimate[:, None])
+        score = self._score(cand, m, v_safe, c, np.sum(sigma_n**2, axis=-1))
         score[:, 0] *= 1.0 + cfg.mean_bonus
         score = np.where(usable, score, -np.inf)
         best = np.argmax(score, axis=1)
@@ -332,7 +379,7 @@ class GaussianBisection(BatchedLearner):
         informative = (rewards != 1) & (v > _MIN_CUT_VARIANCE)
         v_safe = np.where(informative, v, 1.0)
         alpha = (np.einsum("ri,ri->r", n, self.mean) - c) / np.sqrt(v_safe)
-        shift, var, _ = side_moments(alpha, 0.5 * p / (1.0 - p))
+        shift, var = self._answer_moments(alpha, v_safe, attempts, informative, p, side)
         var = np.maximum(var, _MIN_VARIANCE_KEPT)
         gain_mean = np.where(informative, shift / np.sqrt(v_safe), 0.0)
         gain_cov = np.where(informative, (var - 1.0) / v_safe, 0.0)
@@ -344,3 +391,177 @@ class GaussianBisection(BatchedLearner):
         self.reference = attempts.copy()
         self.goods += rewards == 1
         self.answers += 1.0
+
+    # -- hooks of the noise-aware learner ---------------------------------------------------------
+    def _score(self, cand: np.ndarray, m: np.ndarray, v: np.ndarray, c: np.ndarray,
+               sigma_n_sq: np.ndarray) -> np.ndarray:
+        """Expected variance reduction of each candidate (exact comparisons, error rate from Goods)."""
+        return expected_variance_reduction(m, v, c, sigma_n_sq, self.error_rate_estimate[:, None])
+
+    def _answer_moments(self, alpha: np.ndarray, v: np.ndarray, attempts: np.ndarray,
+                        informative: np.ndarray, p: np.ndarray,
+                        side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and variance of the standardised projection after the answers (exact comparisons;
+        ``side`` is +1 for "closer", −1 for "not closer")."""
+        shift, var, _ = side_moments(alpha, 0.5 * p / (1.0 - p))
+        return shift, var
+
+
+@dataclass(frozen=True)
+class RobustBisectionConfig(GaussianBisectionConfig):
+    """Parameters of :class:`RobustBisection`: those of :class:`GaussianBisectionConfig` and the
+    comparison noise it starts from and estimates.
+
+    Parameters
+    ----------
+    noise_absolute, noise_relative : float
+        Prior noise of a perceived distance difference, ``σ = σ_a + σ_r h`` with ``h`` the mean of
+        the two points' expected distances to the target (cube units; > 0; 0.02 and 0.1).
+    noise_bounds : (float, float, float, float)
+        ``σ_a`` in ``[b₀, b₁]`` and ``σ_r`` in ``[b₂, b₃]`` (all > 0).
+    noise_rate : float
+        Step of the online updates of ``log σ_a``, ``log σ_r`` and ``log b`` (> 0; 0.05).
+    band : float
+        Prior indifference band ``b`` (cube units, within ``band_bounds``; 0.01): a listener
+        calls an attempt up to ``b`` farther than the reference "the same", not worse.
+    band_bounds : (float, float)
+        ``b`` in ``[b₀, b₁]`` (both > 0).
+    """
+
+    noise_absolute: float = 0.02
+    noise_relative: float = 0.1
+    noise_bounds: tuple[float, float, float, float] = (1e-4, 0.3, 1e-3, 1.0)
+    noise_rate: float = 0.05
+    band: float = 0.01
+    band_bounds: tuple[float, float] = (1e-4, 0.2)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        lo_a, hi_a, lo_r, hi_r = (check_real(f"noise_bounds[{i}]", b, low=0.0, low_open=True)
+                                  for i, b in enumerate(self.noise_bounds))
+        check_real("noise_absolute", self.noise_absolute, low=lo_a, high=hi_a)
+        check_real("noise_relative", self.noise_relative, low=lo_r, high=hi_r)
+        check_real("noise_rate", self.noise_rate, low=0.0, low_open=True)
+        lo_b, hi_b = (check_real(f"band_bounds[{i}]", b, low=0.0, low_open=True)
+                      for i, b in enumerate(self.band_bounds))
+        check_real("band", self.band, low=lo_b, high=hi_b)
+
+    @classmethod
+    def from_dict(cls, fields: dict[str, Any]) -> "RobustBisectionConfig":
+        """Rebuild from :func:`dataclasses.asdict` (JSON turns the bounds into a list)."""
+        fields = dict(fields)
+        for key in ("noise_bounds", "band_bounds"):
+            if key in fields:
+                fields[key] = tuple(fields[key])
+        return cls(**fields)
+
+
+class RobustBisection(GaussianBisection):
+    """Gaussian bisection for a teacher whose comparisons are noisy and who lapses (Chapter 9).
+
+    The belief, the cuts and the choice of attempts are those of :class:`GaussianBisection`; what
+    changes is the likelihood of an answer. A comparison of the attempt ``a`` with the reference
+    ``x`` is heard through noise: the listener says "closer" with probability
+    ``Φ((‖x − t‖ − ‖a − t‖)/σ)``, which near the belief is ``Φ((nᵀt − c)/κ)`` with ``κ = σ h`` and
+    ``h`` the mean of the expected distances ``√(‖·− μ‖² + tr Σ)`` of ``x`` and ``a``; then the answer
+    is on the wrong side with probability ``f`` (a lapse). Moments: :func:`probit_moments`.
+
+    Both are estimated online from the answers' consistency, never from Goods (which it ignores, so
+    it does not depend on what Good means):
+
+    * ``f``: the expected number of flipped answers, each answer's responsibility
+      ``f (1 − q) / (f + (1 − 2f) q)`` under the belief before it (``q = Φ(α)`` the probability of
+      its side), plus the prior's ``w f₀`` (``f₀ = (p₀/2)/(1 − p₀/2)`` from ``error_prior``), over
+      the relative answers plus ``w``; kept in ``[f_floor, FLIP_CEILING]`` (``f_floor`` from
+      ``error_floor`` the same way);
+    * ``σ = σ_a + σ_r h``: a step of ``noise_rate`` along the gradient of the answer's log evidence
+      with respect to ``log σ_a`` and ``log σ_r`` (surprising answers widen σ, expected ones narrow
+      it), kept in ``noise_bounds``.
+
+    Registered as ``"bisect-robust"``. Chapter 9.
+    """
+
+    name: ClassVar[str] = "bisect-robust"
+    config_class: ClassVar[type] = RobustBisectionConfig
+    _run_arrays: ClassVar[tuple[str, ...]] = (*GaussianBisection._run_arrays, "flips", "compared",
+                                              "log_noise", "log_band")
+
+    def __init__(self, dim: int, runs: int = 1, config: RobustBisectionConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None) -> None:
+        super().__init__(dim, runs, config, rng, start)
+        cfg = self.config
+        self.flips = np.zeros(self.runs)
+        self.compared = np.zeros(self.runs)
+        self.log_noise = np.tile(np.log([cfg.noise_absolute, cfg.noise_relative]), (self.runs, 1))
+        self.log_band = np.full(self.runs, np.log(cfg.band))
+
+    @property
+    def flip_rate_estimate(self) -> np.ndarray:
+        """The probability ``f`` each run assumes that a relative answer is on the wrong side."""
+        cfg = self.config
+        prior, floor = (0.5 * p / (1.0 - 0.5 * p) for p in (cfg.error_prior, cfg.error_floor))
+        rate = (self.flips + cfg.error_prior_weight * prior) / (self.compared + cfg.error_prior_weight)
+        return np.clip(rate, floor, FLIP_CEILING)
+
+    @property
+    def noise_estimate(self) -> np.ndarray:
+        """``(σ_a, σ_r)`` of each run, shape ``(runs, 2)``."""
+        return np.exp(self.log_noise)
+
+    def _spread(self, points: np.ndarray) -> np.ndarray:
+        """Expected distance ``√(‖y − μ‖² + tr Σ)`` to the target of points ``(runs, ..., D)``."""
+        extra = (points.ndim - 2) * (None,)
+        total = np.einsum("rii->r", self.cov)[(slice(None), *extra)]
+        centred = points - self.mean[(slice(None), *extra, slice(None))]
+        return np.sqrt(np.sum(centred**2, axis=-1) + np.maximum(total, 0.0))
+
+    def _kappa(self, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Probit scale κ of comparing each candidate with the reference, and its parts."""
+        if candidates.ndim == 3:
+            h_ref = self._spread(self.reference)[:, None]
+            sigma = self.noise_estimate[:, None, :]
+        else:
+            h_ref = self._spread(self.reference)
+            sigma = self.noise_estimate
+        h = 0.5 * (h_ref + self._spread(candidates))
+        noise = sigma[..., 0] + sigma[..., 1] * h
+        return noise * h, h, noise
+
+    @property
+    def band_estimate(self) -> np.ndarray:
+        """The indifference band ``b`` each run assumes (cube units)."""
+        return np.exp(self.log_band)
+
+    def _score(self, cand: np.ndarray, m: np.ndarray, v: np.ndarray, c: np.ndarray,
+               sigma_n_sq: np.ndarray) -> np.ndarray:
+        kappa, h, _ = self._kappa(cand)
+        shifted = c - self.band_estimate[:, None] * h
+        return expected_probit_reduction(m, v, shifted, kappa, sigma_n_sq, self.flip_rate_estimate[:, None])
+
+    def _answer_moments(self, alpha: np.ndarray, v: np.ndarray, attempts: np.ndarray,
+                        informative: np.ndarray, p: np.ndarray,
+                        side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        from scipy.special import ndtr
+
+        cfg = self.config
+        kappa, h, noise = self._kappa(attempts)
+        scale = np.sqrt(v + kappa**2)
+        band = self.band_estimate
+        a = (alpha * np.sqrt(v) + side * band * h) / scale
+        f = self.flip_rate_estimate
+        shift, var, evidence = probit_moments(a, np.sqrt(v) / scale, f)
+        # online estimates from the answer's consistency (the belief before it)
+        q = ndtr(a)
+        self.flips += np.where(informative, f * (1.0 - q) / evidence, 0.0)
+        self.compared += informative
+        pdf = np.exp(-0.5 * a**2) * _INV_SQRT_2PI
+        d_log_kappa = (1.0 - 2.0 * f) * pdf * (-a * kappa**2 / scale**2) / evidence
+        sigma = self.noise_estimate
+        parts = np.stack([sigma[:, 0], sigma[:, 1] * h], axis=1) / noise[:, None]
+        step = cfg.noise_rate * np.where(informative, d_log_kappa, 0.0)[:, None] * parts
+        lo_a, hi_a, lo_r, hi_r = cfg.noise_bounds
+        self.log_noise = np.clip(self.log_noise + step, np.log([lo_a, lo_r]), np.log([hi_a, hi_r]))
+        d_log_band = (1.0 - 2.0 * f) * pdf * side * band * h / scale / evidence
+        self.log_band = np.clip(self.log_band + cfg.noise_rate * np.where(informative, d_log_band, 0.0),
+                                *np.log(cfg.band_bounds))
+        return shift, var
