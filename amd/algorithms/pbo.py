@@ -1,0 +1,275 @@
+"""Preferential Bayesian optimisation: a Gaussian-process utility learnt from the teacher's comparisons.
+
+A peer from the preference-learning literature for Chapter 9 (Chu & Ghahramani 2005, "Preference
+learning with Gaussian processes", ICML; González et al. 2017, "Preferential Bayesian
+optimization", ICML), written here with numpy and scipy. The teacher's relative answers [JW03, Sec.
+3.4] are *duels*: the attempt ``a`` against the learner's point ``x``.
+
+The model
+---------
+A utility ``u`` over the action space with a Gaussian-process prior,
+``u ~ GP(0, s² exp(−‖y − y'‖² / 2ℓ²))``; a duel won by ``w`` against ``l`` has the likelihood
+
+.. math:: P(w \\succ l \\mid u) = \\lambda + (1 - 2\\lambda)\\,\\Phi\\!\\left(\\frac{u_w - u_l}{\\sqrt 2\\,\\sigma}\\right)
+
+(Thurstone–Mosteller's probit with noise σ, and a lapse rate λ that bounds the influence of one
+wrong answer). No reward and Good say the attempt won (closer, the same, or sounding right), Bad
+that the point won. The posterior of ``u`` at the points shown is approximated by Laplace's method
+at its mode :math:`\\hat u`, found by Fisher scoring,
+
+.. math:: \\hat u \\leftarrow K (I + W K)^{-1} (W \\hat u + \\nabla \\log p), \\qquad
+          W = \\sum_k I_k (e_{w_k} - e_{l_k})(e_{w_k} - e_{l_k})^\\top,
+
+with the Fisher information :math:`I_k = ((1-2\\lambda)\\varphi(z_k))^2 / (P_k (1 - P_k) 2\\sigma^2)`
+of duel ``k`` (positive, unlike the Hessian of the lapse likelihood); predictions at new points are
+:math:`\\mu_* = k_*^\\top b`, :math:`\\Sigma_* = K_{**} - K_*^\\top (I + WK)^{-1} W K_*` with
+:math:`\\hat u = K b`.
+
+The duels it asks for
+---------------------
+The learner's point is its **incumbent**, the shown point of highest posterior utility. Each step
+``candidates`` points are scored — half near the incumbent (``N(x, (r ℓ)² I)``), half uniform in the
+cube — by the expected improvement of the duel, :math:`\\mathbb E[\\max(0, u_a - u_x)] = \\mu_d
+\\Phi(\\mu_d / s_d) + s_d \\varphi(\\mu_d / s_d)` with the posterior mean and SD of
+:math:`u_a - u_x`; the best one is the attempt. At most ``memory`` points are kept: a full run keeps
+its incumbent and its most recent half, and the duels among them.
+
+The hyperparameters (ℓ, s, σ, λ) are fixed choices, not fitted. Batched over runs (the runs' point
+sets are padded to the longest). Registered as ``"pbo"``. Chapter 9.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from amd.core.learner import BatchedLearner
+from amd.core.validation import check_int, check_real
+
+__all__ = ["PBOConfig", "PreferenceBO", "rbf_kernel", "expected_improvement"]
+
+_INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
+_JITTER = 1e-8
+
+
+@dataclass(frozen=True)
+class PBOConfig:
+    """Parameters of :class:`PreferenceBO` (module docstring).
+
+    Parameters
+    ----------
+    length_scale : float
+        ℓ > 0 of the squared-exponential kernel, in units of the cube's side (0.2).
+    amplitude : float
+        Prior SD ``s > 0`` of the utility (1).
+    noise : float
+        Probit noise σ > 0 of a duel, in utility units (0.5).
+    lapse : float
+        Assumed lapse rate λ in [0, ½) (0.1).
+    candidates : int
+        Candidates scored per step (≥ 2; 32).
+    local_scale : float
+        ``r > 0``: the local candidates' SD is ``r ℓ`` (0.5).
+    memory : int
+        Most points kept per run (≥ 4; 32).
+    newton : int
+        Fisher-scoring iterations per answer (≥ 1; 2).
+    """
+
+    length_scale: float = 0.2
+    amplitude: float = 1.0
+    noise: float = 0.5
+    lapse: float = 0.1
+    candidates: int = 32
+    local_scale: float = 0.5
+    memory: int = 32
+    newton: int = 2
+
+    def __post_init__(self) -> None:
+        check_real("length_scale", self.length_scale, low=0.0, low_open=True)
+        check_real("amplitude", self.amplitude, low=0.0, low_open=True)
+        check_real("noise", self.noise, low=0.0, low_open=True)
+        check_real("lapse", self.lapse, low=0.0, high=0.5, high_open=True)
+        check_int("candidates", self.candidates, low=2)
+        check_real("local_scale", self.local_scale, low=0.0, low_open=True)
+        check_int("memory", self.memory, low=4)
+        check_int("newton", self.newton, low=1)
+
+
+def rbf_kernel(a: np.ndarray, b: np.ndarray, length_scale: float, amplitude: float) -> np.ndarray:
+    """``s² exp(−‖a_i − b_j‖² / 2ℓ²)`` for batches ``a (runs, n, D)``, ``b (runs, m, D)``."""
+    sq = (np.sum(a**2, axis=-1)[:, :, None] + np.sum(b**2, axis=-1)[:, None, :]
+          - 2.0 * (a @ np.swapaxes(b, 1, 2)))
+    return amplitude**2 * np.exp(-0.5 * np.maximum(sq, 0.0) / length_scale**2)
+
+
+def expected_improvement(mean: np.ndarray, sd: np.ndarray) -> np.ndarray:
+    """``E[max(0, d)]`` for ``d ~ N(mean, sd²)`` (``sd ≥ 0``; ``max(mean, 0)`` where ``sd = 0``)."""
+    from scipy.special import ndtr
+
+    safe = np.maximum(sd, 1e-300)
+    z = np.clip(mean / safe, -40.0, 40.0)
+    ei = mean * ndtr(z) + safe * np.exp(-0.5 * z**2) * _INV_SQRT_2PI
+    return np.where(sd > 0, ei, np.maximum(mean, 0.0))
+
+
+class PreferenceBO(BatchedLearner):
+    """Batched preferential Bayesian optimisation (module docstring).
+
+    Parameters
+    ----------
+    dim : int
+        Dimension ``D`` of the cube ``[0, 1]^D``.
+    runs : int
+        Independent runs.
+    config : PBOConfig, optional
+        Parameters.
+    rng : numpy.random.Generator or int, optional
+        Random source (candidates) or seed.
+    start : array_like, optional
+        Start point(s) ``(D,)`` or ``(runs, D)`` (the first incumbent); default the corner ``0``.
+    """
+
+    name: ClassVar[str] = "pbo"
+    config_class: ClassVar[type] = PBOConfig
+    _run_arrays: ClassVar[tuple[str, ...]] = ("points", "count", "duels", "duel_count", "utility",
+                                              "incumbent")
+
+    def __init__(self, dim: int, runs: int = 1, config: PBOConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None) -> None:
+        super().__init__(dim, runs, config, rng)
+        m = self.config.memory
+        self.points = np.zeros((self.runs, m, self.dim))
+        self.points[:, 0] = self.start_points(start)
+        self.count = np.ones(self.runs, dtype=np.int64)
+        #: Duels as (winner, loser) indices into ``points``.
+        self.duels = np.zeros((self.runs, m, 2), dtype=np.int64)
+        self.duel_count = np.zeros(self.runs, dtype=np.int64)
+        self.utility = np.zeros((self.runs, m))
+        self.incumbent = np.zeros(self.runs, dtype=np.int64)
+
+    @property
+    def point(self) -> np.ndarray:
+        return self.points[np.arange(self.runs), self.incumbent].copy()
+
+    # -- the Laplace posterior -------------------------------------------------------------------
+    def _prior(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Kernel matrix of the first ``n`` points (unused slots: identity) and the slot mask."""
+        cfg = self.config
+        valid = np.arange(n)[None, :] < self.count[:, None]
+        x = self.points[:, :n]
+        k = rbf_kernel(x, x, cfg.length_scale, cfg.amplitude)
+        both = valid[:, :, None] & valid[:, None, :]
+        eye = np.eye(n)[None]
+        return np.where(both, k + _JITTER * eye, eye), valid
+
+    def _likelihood(self, f: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient of the log likelihood and the Fisher information ``W`` at utilities ``f``."""
+        from scipy.special import ndtr
+
+        cfg = self.config
+        runs = self.runs
+        kmax = int(self.duel_count.max()) if runs else 0
+        grad = np.zeros((runs, n))
+        w = np.zeros((runs, n, n))
+        if kmax == 0:
+            return grad, w
+        duels = self.duels[:, :kmax]
+        used = np.arange(kmax)[None, :] < self.duel_count[:, None]
+        win, lose = np.where(used, duels[..., 0], 0), np.where(used, duels[..., 1], 0)
+        rows = np.arange(runs)[:, None]
+        scale = np.sqrt(2.0) * cfg.noise
+        z = (f[rows, win] - f[rows, lose]) / scale
+        pdf = (1.0 - 2.0 * cfg.lapse) * np.exp(-0.5 * z**2) * _INV_SQRT_2PI
+        prob = cfg.lapse + (1.0 - 2.0 * cfg.lapse) * ndtr(z)
+        dz = np.where(used, pdf / prob, 0.0) / scale
+        info = np.where(used, pdf**2 / np.maximum(prob * (1.0 - prob), 1e-300), 0.0) / scale**2
+        r = np.broadcast_to(rows, win.shape)
+        np.add.at(grad, (r, win), dz)
+        np.add.at(grad, (r, lose), -dz)
+        np.add.at(w, (r, win, win), info)
+        np.add.at(w, (r, lose, lose), info)
+        np.add.at(w, (r, win, lose), -info)
+        np.add.at(w, (r, lose, win), -info)
+        return grad, w
+
+    def _posterior(self, iterations: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Fisher scoring from the current utilities; returns ``K``, ``B = I + WK``, ``W``, ``b``."""
+        n = int(self.count.max())
+        k, valid = self._prior(n)
+        f = np.where(valid, self.utility[:, :n], 0.0)
+        eye = np.eye(n)[None]
+        for _ in range(iterations):
+            grad, w = self._likelihood(f, n)
+            b_mat = eye + w @ k
+            b = np.linalg.solve(b_mat, (np.einsum("rij,rj->ri", w, f) + grad)[..., None])[..., 0]
+            f = np.where(valid, np.einsum("rij,rj->ri", k, b), 0.0)
+        self.utility[:, :n] = f
+        return k, b_mat, w, b
+
+    # -- the protocol ----------------------------------------------------------------------------
+    def _propose(self) -> np.ndarray:
+        cfg = self.config
+        n = int(self.count.max())
+        k, b_mat, w, b = self._posterior(1)
+        valid = np.arange(n)[None, :] < self.count[:, None]
+        half = cfg.candidates // 2
+        x_inc = self.point
+        local = x_inc[:, None, :] + cfg.local_scale * cfg.length_scale * self.rng.standard_normal(
+            (self.runs, half, self.dim))
+        spread = self.rng.random((self.runs, cfg.candidates - half, self.dim))
+        cand = np.clip(np.concatenate([local, spread], axis=1), 0.0, 1.0)
+        x = self.points[:, :n]
+        k_star = np.where(valid[:, :, None], rbf_kernel(x, cand, cfg.length_scale, cfg.amplitude), 0.0)
+        rows = np.arange(self.runs)
+        k_inc = k[rows, :, self.incumbent]
+        rhs = np.concatenate([k_star, k_inc[:, :, None]], axis=2)
+        v = np.linalg.solve(b_mat, w @ rhs)
+        mean = np.einsum("rnc,rn->rc", k_star, b)
+        var = cfg.amplitude**2 - np.einsum("rnc,rnc->rc", k_star, v[:, :, :-1])
+        var_inc = k[rows, self.incumbent, self.incumbent] - np.einsum("rn,rn->r", k_inc, v[:, :, -1])
+        cross = rbf_kernel(x_inc[:, None, :], cand, cfg.length_scale, cfg.amplitude)[:, 0]
+        cov = cross - np.einsum("rnc,rn->rc", k_star, v[:, :, -1])
+        sd = np.sqrt(np.maximum(var + var_inc[:, None] - 2.0 * cov, 0.0))
+        gain = mean - self.utility[rows, self.incumbent][:, None]
+        best = np.argmax(expected_improvement(gain, sd), axis=1)
+        return cand[rows, best]
+
+    def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        rows = np.arange(self.runs)
+        new = self.count.copy()
+        self.points[rows, new] = attempts
+        self.count += 1
+        won = rewards != -1
+        self.duels[rows, self.duel_count, 0] = np.where(won, new, self.incumbent)
+        self.duels[rows, self.duel_count, 1] = np.where(won, self.incumbent, new)
+        self.duel_count += 1
+        self.utility[rows, new] = self.utility[rows, self.incumbent]
+        self._posterior(self.config.newton)
+        n = int(self.count.max())
+        valid = np.arange(n)[None, :] < self.count[:, None]
+        self.incumbent = np.argmax(np.where(valid, self.utility[:, :n], -np.inf), axis=1)
+        self.moved_to_attempt = self.incumbent == new
+        for r in np.flatnonzero(self.count >= self.config.memory):
+            self._compact(int(r))
+
+    def _compact(self, r: int) -> None:
+        """Keep run ``r``'s incumbent and its most recent half of the points, and their duels."""
+        m = self.config.memory
+        keep = np.zeros(m, dtype=bool)
+        keep[m - m // 2:] = True
+        keep[self.incumbent[r]] = True
+        index = np.full(m, -1)
+        index[keep] = np.arange(int(keep.sum()))
+        duels = self.duels[r, :self.duel_count[r]]
+        kept = keep[duels[:, 0]] & keep[duels[:, 1]]
+        duels = index[duels[kept]]
+        count = int(keep.sum())
+        self.points[r, :count] = self.points[r, keep]
+        self.utility[r, :count] = self.utility[r, keep]
+        self.incumbent[r] = index[self.incumbent[r]]
+        self.count[r] = count
+        self.duels[r, :len(duels)] = duels
+        self.duel_count[r] = len(duels)

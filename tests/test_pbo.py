@@ -1,0 +1,67 @@
+"""Preferential Bayesian optimisation (amd.algorithms.pbo): kernel, Laplace posterior, duels, batching."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+from amd.algorithms.pbo import PBOConfig, PreferenceBO, expected_improvement, rbf_kernel
+from amd.core.loop import converge
+from amd.core.teacher import SyntheticTeacher
+
+
+def test_rbf_kernel_is_the_squared_exponential():
+    rng = np.random.default_rng(0)
+    a, b = rng.random((2, 4, 3)), rng.random((2, 5, 3))
+    k = rbf_kernel(a, b, 0.3, 2.0)
+    want = 4.0 * np.exp(-np.sum((a[:, :, None] - b[:, None]) ** 2, axis=-1) / (2 * 0.09))
+    np.testing.assert_allclose(k, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("mean, sd", [(0.3, 0.5), (-1.0, 0.4), (0.0, 2.0)])
+def test_expected_improvement_is_the_mean_of_the_positive_part(mean, sd):
+    density = lambda d: max(d, 0.0) * np.exp(-0.5 * ((d - mean) / sd) ** 2) / (sd * np.sqrt(2 * np.pi))
+    want = integrate.quad(density, mean - 12 * sd, mean + 12 * sd)[0]
+    assert expected_improvement(np.array(mean), np.array(sd)) == pytest.approx(want, abs=1e-9)
+    assert expected_improvement(np.array(0.5), np.array(0.0)) == 0.5
+
+
+def test_a_won_duel_raises_the_winner_above_the_loser():
+    lrn = PreferenceBO(2, 1, rng=0, start=[0.5, 0.5])
+    attempt = lrn.propose()
+    lrn.learn([0])  # No reward: the attempt won
+    assert lrn.utility[0, 1] > lrn.utility[0, 0]
+    assert np.array_equal(lrn.point[0], attempt[0]) and lrn.moved_to_attempt[0]
+    lrn.propose()
+    lrn.learn([-1])  # Bad: the incumbent won
+    assert lrn.utility[0, 2] < lrn.utility[0, 1]
+    np.testing.assert_array_equal(lrn.point[0], attempt[0])
+
+
+def test_it_finds_a_target_from_the_synthetic_teachers_duels_and_keeps_its_memory():
+    rng = np.random.default_rng(3)
+    target = np.array([0.3, 0.7, 0.6])
+    goal = np.full(8, 0.08)
+    teacher = SyntheticTeacher(np.tile(target, (8, 1)), fallback_radius=goal, rng=rng)
+    lrn = PreferenceBO(3, 8, PBOConfig(memory=16), rng=rng, start=np.full(3, 0.5))
+    res = converge(lrn, teacher, goal, 600)
+    assert not res.capped.any() and np.median(res.steps) < 150
+    assert np.all(lrn.count <= 16)
+
+
+def test_state_round_trip_and_bad_config():
+    lrn = PreferenceBO(2, 2, rng=5)
+    for r in ([0, -1], [-1, -1], [0, 0]):
+        lrn.propose()
+        lrn.learn(r)
+    lrn.propose()
+    copy = PreferenceBO.from_state(lrn.state())
+    for r in ([0, -1], [-1, 0]):
+        lrn.learn(r)
+        copy.learn(r)
+        np.testing.assert_array_equal(copy.propose(), lrn.propose())
+    with pytest.raises(ValueError, match="lapse"):
+        PBOConfig(lapse=0.5)
+    with pytest.raises(ValueError, match="memory"):
+        PBOConfig(memory=2)
