@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amd.algorithms.registry import (BRAIN_DUDC_D0, LEARNERS, SESSION_DUDC_D0, TABLE1_LEARNERS, USES,
-                                     default_config, learner_class, make_learner)
+from amd.algorithms.registry import (BRAIN_DUDC_D0, LEARNERS, LISTENING_LEARNERS, SESSION_DUDC_D0,
+                                     TABLE1_LEARNERS, USES, default_config, learner_class, make_learner)
 from amd.core.dudc import DUDCConfig
 from amd.teaching.session import Session
 
@@ -30,8 +30,11 @@ def _fresh(code: str) -> str:
 def test_every_learner_is_known_without_importing_it_first() -> None:
     names = json.loads(_fresh("import json; from amd.algorithms.registry import LEARNERS; "
                               "print(json.dumps(list(LEARNERS)))"))
-    assert names == ["dudc", "hcgs", "es", "es-confirm", "cma", "bisect"] == list(LEARNERS)
+    base = ["dudc", "hcgs", "es", "es-confirm", "cma", "bisect", "bisect-robust", "pbo"]
+    audible = [f"{n}-audible" for n in LISTENING_LEARNERS]
+    assert names == base + audible == list(LEARNERS)
     assert TABLE1_LEARNERS == ("dudc", "es", "es-confirm", "cma", "bisect")
+    assert set(LISTENING_LEARNERS) <= set(base)
 
 
 def test_default_configs_per_use() -> None:

@@ -15,15 +15,18 @@ from typing import Any
 
 import numpy as np
 
-from amd.algorithms.bisection import GaussianBisection
+from amd.algorithms.bisection import GaussianBisection, GaussianBisectionConfig, RobustBisection, RobustBisectionConfig
 from amd.algorithms.hcgs import HCGS
+from amd.algorithms.pbo import PreferenceBO
 from amd.algorithms.peers import ConfirmedES, OnePlusOneES, RankedCMA
+from amd.algorithms.subspace import SubspaceConfig, in_subspace
 from amd.core.dudc import DUDC, DUDCConfig
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_choice
 
-__all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "BRAIN_DUDC_D0", "SESSION_DUDC_D0",
-           "learner_class", "default_config", "make_learner", "learner_names"]
+__all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "BRAIN_DUDC_D0",
+           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION", "learner_class", "default_config",
+           "make_learner", "learner_names"]
 
 #: Where a learner runs.
 USES = ("table1", "brain", "session")
@@ -32,6 +35,16 @@ BRAIN_DUDC_D0 = 0.2
 #: DUDC's initial step in a teaching session: half the cube's side, so a person's first attempts stay
 #: near the neutral start (with ``d0 = 4`` the first ~40 attempts are extreme sounds).
 SESSION_DUDC_D0 = 0.5
+#: In the audible subspace (f1–f3, :mod:`amd.algorithms.subspace`) the five vowels lie 0.3–0.55 from
+#: the neutral start (1 in all ten parameters): DUDC's first step there is the brain's 0.2, and the
+#: Gaussian-bisection learners start from a prior SD of 0.3 instead of 1.5 (Chapter 9).
+AUDIBLE_DUDC_D0 = 0.2
+AUDIBLE_PRIOR_SCALE = 0.3
+#: The noise-aware learner for a listener (Chapter 9): it widens its belief (by 5, not 10) once it is
+#: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
+#: and expects an indifference band of 0.03 before it has estimated one.
+LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=0.03, widen=5.0,
+                                           band=0.03)
 
 
 @dataclass(frozen=True)
@@ -72,9 +85,29 @@ LEARNERS: dict[str, LearnerSpec] = {
     "es-confirm": LearnerSpec(ConfirmedES, summary="(1+1)-ES that confirms a success before moving"),
     "cma": LearnerSpec(RankedCMA, summary="CMA-ES ranking by the teacher's comparisons"),
     "bisect": LearnerSpec(GaussianBisection, summary="Gaussian bisection of the target's belief (ours)"),
+    "bisect-robust": LearnerSpec(RobustBisection, in_table1=False,
+                                 summary="Gaussian bisection with noisy comparisons and lapses (ours, Chapter 9)"),
+    "pbo": LearnerSpec(PreferenceBO, in_table1=False, summary="preferential Bayesian optimisation: a GP utility from duels"),
 }
+
+
+def _audible(inner: Any) -> dict[str, SubspaceConfig]:
+    return {use: SubspaceConfig(inner=inner) for use in ("brain", "session")}
+
+
+#: The learners of :data:`TABLE1_LEARNERS` and ours, searching only f1–f3 (Chapter 9).
+LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls), defaults, in_table1=False,
+                                                 summary=f"{name}, searching only f1–f3 (Chapter 9)")
+                 for name, defaults in (
+                     ("dudc", _audible(DUDCConfig(d0=AUDIBLE_DUDC_D0))),
+                     ("es", {}), ("es-confirm", {}), ("cma", {}),
+                     ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
+                     ("bisect-robust", _audible(LISTENER_BISECTION)),
+                     ("pbo", {}))})
 #: The learners compared on Table 1, in the book's order.
 TABLE1_LEARNERS: tuple[str, ...] = tuple(n for n, s in LEARNERS.items() if s.in_table1)
+#: The learners Chapter 9 teaches by ear (each also as ``"<name>-audible"``).
+LISTENING_LEARNERS: tuple[str, ...] = ("dudc", "es", "es-confirm", "cma", "bisect", "bisect-robust", "pbo")
 
 
 def learner_names() -> tuple[str, ...]:

@@ -1,0 +1,221 @@
+"""Searching only what the teacher can judge: any learner in a subspace of the action space (Chapter 9).
+
+A listener judges F1–F3 [JW03, Sec. 5.1: f1–f4 are the tract's natural frequencies]; f0, f4 and the
+five areas and flows barely change what it hears, so a learner that searches all ten HL parameters
+pays for directions no answer can tell apart. :class:`Subspace` lets any learner of the registry
+search only the coordinates ``dims`` of the cube and holds the others at ``held``:
+
+.. math:: x = E(y), \\qquad x_i = y_{k} \\ (i = \\text{dims}_k), \\qquad x_i = h_i \\ (\\text{otherwise}),
+
+so the inner learner of dimension ``len(dims)`` proposes ``y`` and the teacher hears ``E(y)``. The
+embedding is an isometry on the searched coordinates: step lengths and distances keep their meaning.
+
+**Ordered coordinates.** The mouth sorts its formants (:func:`amd.speech.mouth.from_normalized`), so
+every posture with ``f2 < f1`` or ``f3 < f2`` sounds like an ordered one elsewhere in the cube: the
+plain subspace holds mirror images of every vowel, and a learner can settle in a mirror that sounds
+close but never right (Chapter 9 shows it). With ``ranges`` (the physical ``(low, high)`` of each
+searched coordinate) and ``gap``, the inner coordinates ``u ∈ [0, 1]^k`` parametrise only ordered
+postures, each quantity within what the previous one leaves:
+
+.. math:: q_1 = l_1 + u_1 (h_1 - l_1), \\qquad q_k = L_k + u_k (h_k - L_k), \\quad
+          L_k = \\max(l_k, q_{k-1} + \\text{gap}),
+
+and ``y_k = (q_k − l_k)/(h_k − l_k)`` (continuous, monotone in each ``u_k``, one-to-one onto the
+ordered postures; no longer an isometry).
+It is a *choice*, stated as one: the learner is told which of its parameters a listener hears, and
+starts from a neutral vowel posture (:data:`AUDIBLE_DIMS`, :data:`NEUTRAL_VOWEL`: f0 and f4 at the
+middle of their ranges, modal glottis, lips and blade open, velum closed, no volume change), which
+is knowledge of phonation no paper's learner is given.
+
+:func:`in_subspace` makes the subspace version of a learner class; the registry lists the versions
+it offers (``"<name>-audible"``). Chapter 9.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from amd.core.learner import BatchedLearner
+from amd.core.validation import check_int, check_real
+
+__all__ = ["AUDIBLE_DIMS", "NEUTRAL_VOWEL", "FORMANT_RANGES", "FORMANT_GAP", "SubspaceConfig", "Subspace",
+           "in_subspace"]
+
+#: f1, f2, f3 of the HL vector (f0, f1, f2, f3, f4, ag, al, ab, an, ue; ``amd.speech.mouth.HL_NAMES``).
+AUDIBLE_DIMS = (1, 2, 3)
+#: A neutral vowel posture in the unit cube: f0 = 140 Hz and f1–f4 at the middle of their ranges,
+#: ag = 4 mm² (modal), al = ab = 100 mm² (open), an = 0 (velum closed), ue = 0 (tests check it
+#: against ``amd.speech.vowels.VOWEL_POSTURE``).
+NEUTRAL_VOWEL = (0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 1.0, 1.0, 0.0, 0.5)
+#: The ranges (Hz) of f1–f3 and the least gap between consecutive formants (``amd.speech.mouth``'s
+#: ``HL_BOUNDS`` and ``MIN_FORMANT_GAP``; tests check them).
+FORMANT_RANGES = ((200.0, 900.0), (600.0, 2600.0), (1500.0, 3500.0))
+FORMANT_GAP = 50.0
+
+
+@dataclass(frozen=True)
+class SubspaceConfig:
+    """Parameters of a :class:`Subspace` learner.
+
+    Parameters
+    ----------
+    dims : tuple of int
+        The searched coordinates (distinct, increasing, at least one).
+    held : tuple of float
+        A point of the cube: the values of the coordinates not searched (its ``dims`` entries are
+        unused: the searched coordinates start where the learner is started).
+    inner : optional
+        The inner learner's configuration (``None``: its class default).
+    ranges : tuple of (float, float), optional
+        Physical ``(low, high)`` of each searched coordinate: search ordered postures only (module
+        docstring; default :data:`FORMANT_RANGES`); ``None`` embeds the coordinates as they are.
+    gap : float
+        Least difference between consecutive ordered quantities (≥ 0, physical units;
+        default :data:`FORMANT_GAP`).
+    """
+
+    dims: tuple[int, ...] = AUDIBLE_DIMS
+    held: tuple[float, ...] = NEUTRAL_VOWEL
+    inner: Any = None
+    ranges: tuple[tuple[float, float], ...] | None = FORMANT_RANGES
+    gap: float = FORMANT_GAP
+
+    def __post_init__(self) -> None:
+        dims = tuple(self.dims)
+        if not dims or any(check_int(f"dims[{k}]", d, low=0) < 0 for k, d in enumerate(dims)):
+            raise ValueError("dims must list at least one coordinate")
+        if list(dims) != sorted(set(dims)):
+            raise ValueError(f"dims must be distinct and increasing, got {dims}")
+        for k, h in enumerate(self.held):
+            check_real(f"held[{k}]", h, low=0.0, high=1.0)
+        if dims[-1] >= len(self.held):
+            raise ValueError(f"dims must be below the length of held ({len(self.held)}), got {dims}")
+        check_real("gap", self.gap, low=0.0)
+        if self.ranges is not None:
+            if len(self.ranges) != len(dims):
+                raise ValueError(f"ranges must give one (low, high) per searched coordinate ({len(dims)})")
+            for k, (lo, hi) in enumerate(self.ranges):
+                check_real(f"ranges[{k}][1]", hi, low=check_real(f"ranges[{k}][0]", lo), low_open=True)
+                if k and self.ranges[k - 1][1] + self.gap > hi:
+                    raise ValueError(f"ranges[{k}]: the high end must leave room for the gap above "
+                                     f"ranges[{k - 1}]'s high end")
+
+
+class Subspace(BatchedLearner):
+    """A learner of the registry that searches only ``config.dims`` (module docstring).
+
+    Subclasses set ``inner_class`` (:func:`in_subspace`). ``point``, ``step_length``, ``keep``,
+    ``state`` / ``from_state`` follow the inner learner; ``dim`` must equal ``len(config.held)``.
+    """
+
+    name: ClassVar[str] = "subspace"
+    config_class: ClassVar[type] = SubspaceConfig
+    inner_class: ClassVar[type] = BatchedLearner
+
+    def __init__(self, dim: int, runs: int = 1, config: SubspaceConfig | None = None,
+                 rng: np.random.Generator | int | None = None, start: Any = None) -> None:
+        super().__init__(dim, runs, config, rng)
+        cfg = self.config
+        if self.dim != len(cfg.held):
+            raise ValueError(f"dim must be {len(cfg.held)} (the length of held), got {self.dim}")
+        self.dims = np.array(cfg.dims, dtype=np.int64)
+        self.held = np.array(cfg.held, dtype=float)
+        inner_config = self.inner_class.config_class() if cfg.inner is None else cfg.inner
+        self.inner = self.inner_class(len(self.dims), self.runs, inner_config, rng=self.rng,
+                                      start=self.to_inner(self.start_points(start)[:, self.dims]))
+
+    def from_inner(self, u: np.ndarray) -> np.ndarray:
+        """The searched coordinates ``y`` (cube units) of inner points ``u`` (module docstring)."""
+        cfg = self.config
+        if cfg.ranges is None:
+            return u
+        y = np.empty_like(u)
+        previous = np.full(len(u), -np.inf)
+        for k, (lo, hi) in enumerate(cfg.ranges):
+            floor = np.maximum(lo, previous + cfg.gap)
+            q = floor + u[:, k] * (hi - floor)
+            y[:, k] = (q - lo) / (hi - lo)
+            previous = q
+        return np.clip(y, 0.0, 1.0)
+
+    def to_inner(self, y: np.ndarray) -> np.ndarray:
+        """Inner points of searched coordinates ``y`` (the inverse of :meth:`from_inner` on ordered
+        postures; an unordered one is first raised to order, as the mouth does)."""
+        cfg = self.config
+        if cfg.ranges is None:
+            return y
+        u = np.empty_like(y)
+        previous = np.full(len(y), -np.inf)
+        for k, (lo, hi) in enumerate(cfg.ranges):
+            floor = np.maximum(lo, previous + cfg.gap)
+            q = np.maximum(lo + y[:, k] * (hi - lo), floor)
+            u[:, k] = (q - floor) / (hi - floor)
+            previous = q
+        return np.clip(u, 0.0, 1.0)
+
+    def embed(self, u: np.ndarray) -> np.ndarray:
+        """Points of the full cube from inner points, shape ``(runs, dim)``."""
+        x = np.tile(self.held, (len(u), 1))
+        x[:, self.dims] = self.from_inner(u)
+        return x
+
+    @property
+    def point(self) -> np.ndarray:
+        return self.embed(self.inner.point)
+
+    @property
+    def step_length(self) -> np.ndarray | None:
+        return self.inner.step_length
+
+    def _propose(self) -> np.ndarray:
+        return self.embed(self.inner.propose(copy=False))
+
+    def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        self.inner.apply(rewards)
+        self.moved_to_attempt = self.inner.moved_to_attempt
+
+    def keep(self, mask: np.ndarray) -> None:
+        self.inner.keep(mask)
+        super().keep(mask)
+
+    # -- exact state ----------------------------------------------------------------------------
+    def _extra_state(self) -> dict[str, Any]:
+        return {f"inner.{k}": v for k, v in self.inner.state().items()}
+
+    def _restore_extra(self, state: dict[str, Any]) -> None:
+        inner = {k[len("inner."):]: v for k, v in state.items() if k.startswith("inner.")}
+        self.inner = self.inner_class.from_state(inner)
+        self.rng = self.inner.rng
+        self.moved_to_attempt = None
+
+    @classmethod
+    def config_from_state(cls, state: dict[str, Any]) -> Any:
+        name = str(np.asarray(state["learner"]))
+        if name != cls.name:
+            raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
+        fields = json.loads(str(np.asarray(state["config"])))
+        if not isinstance(fields, dict) or not {"dims", "held", "inner", "ranges", "gap"} >= set(fields):
+            raise ValueError("state field 'config' must be a JSON object with dims, held and inner")
+        inner = fields.get("inner")
+        if inner is not None:
+            make = getattr(cls.inner_class.config_class, "from_dict", None)
+            inner = make(inner) if make is not None else cls.inner_class.config_class(**inner)
+        ranges = fields.get("ranges")
+        return SubspaceConfig(tuple(fields["dims"]), tuple(fields["held"]), inner,
+                              None if ranges is None else tuple(tuple(r) for r in ranges),
+                              float(fields.get("gap", 0.0)))
+
+
+def in_subspace(inner: type, suffix: str = "audible") -> type:
+    """The :class:`Subspace` version of learner class ``inner``, named ``"<inner.name>-<suffix>"``."""
+    if not (isinstance(inner, type) and issubclass(inner, BatchedLearner)):
+        raise TypeError(f"inner must be a BatchedLearner class, got {inner!r}")
+    return type(f"{inner.__name__}In{suffix.title()}", (Subspace,),
+                {"name": f"{inner.name}-{suffix}", "inner_class": inner, "__module__": __name__,
+                 "__doc__": f"{inner.__name__} searching only the audible subspace (:class:`Subspace`)."})
+
+
