@@ -102,6 +102,15 @@ def test_ear_context_has_hundreds_of_dimensions_and_a_resting_somatic_block(mout
         brain.sense()
 
 
+def test_the_brain_hears_a_repeated_token_once_and_the_same_way(mouth, monkeypatch):
+    brain = Brain(rng=0, mouth=mouth)
+    sound = mouth.speak_normalized(vowel_point("a"), duration=0.3)
+    first = brain.sense(sound)
+    monkeypatch.setattr(brain.ear, "features", lambda s: pytest.fail("the token was analysed again"))
+    np.testing.assert_array_equal(brain.sense(sound.copy()), first)
+    assert len(brain.ear.queue) == 2 * len(brain.cepstra(sound))
+
+
 class RecordingTeacher(VowelTeacher):
     """A vowel teacher that records what the brain asks of it."""
 

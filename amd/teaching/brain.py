@@ -13,6 +13,8 @@ measures them.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -28,8 +30,8 @@ from amd.speech.ear import LISTENING_EAR, Ear
 from amd.speech.mouth import Mouth
 from amd.teaching.vowel_teacher import REST_POSTURE, VowelTeacher
 
-__all__ = ["CONTEXT_MODES", "MEMORIES", "BRAIN_MEMORY", "BRAIN_IHDR_PARAMS", "NOVELTY_RADIUS", "Tick",
-           "Brain"]
+__all__ = ["CONTEXT_MODES", "MEMORIES", "BRAIN_MEMORY", "BRAIN_IHDR_PARAMS", "NOVELTY_RADIUS", "HEARD_CACHE",
+           "Tick", "Brain"]
 
 #: How the brain forms its context: the full ear + somatic context, or the heard vowel's HL
 #: parameters (the paper's Fig. 9 used "the direct internal sensory information").
@@ -42,6 +44,8 @@ BRAIN_MEMORY = "ihdr"
 #: IHDR's parameters in the brain besides ``delta_x``: nodes frozen at birth, so that prototype ids
 #: (the states) are stable.
 BRAIN_IHDR_PARAMS: dict[str, Any] = {"freeze_depth": 0}
+#: How many heard sounds' cepstra the brain remembers (the teacher repeats its tokens).
+HEARD_CACHE = 64
 #: Default memory merge radius per context mode (normalised context units). For the ear context it
 #: lies between the largest distance of a teacher's token to its vowel's mean and the smallest to
 #: another vowel's mean (measured in Chapter 6).
@@ -151,6 +155,7 @@ class Brain:
         self.learners: list[BatchedLearner] = []
         self.state_of: dict[int, int] = {}
         self.ticks = 0
+        self._heard: OrderedDict[bytes, np.ndarray] = OrderedDict()
 
     @property
     def n_states(self) -> int:
@@ -170,8 +175,23 @@ class Brain:
             return check_array("heard_hl", heard_hl, shape=(SOMATIC_DIM,), low=0.0, high=1.0)
         if sound is None:
             raise ValueError("sound is required with context='ear'")
-        self.ear.hear(sound)
+        self.ear.queue.push(self.cepstra(sound))
         return self.context.from_queue(self.ear.queue, self.rest_posture)
+
+    def cepstra(self, sound: Any) -> np.ndarray:
+        """The ear's frames of ``sound`` (``Ear.features``), remembered for the teacher's repeated
+        tokens (:data:`HEARD_CACHE` sounds, keyed by their samples)."""
+        samples = np.ascontiguousarray(sound, dtype=float)
+        key = hashlib.blake2b(samples.tobytes(), digest_size=16).digest() + bytes(str(samples.shape), "ascii")
+        if key in self._heard:
+            self._heard.move_to_end(key)
+            return self._heard[key]
+        feats = self.ear.features(samples)
+        feats.flags.writeable = False
+        self._heard[key] = feats
+        if len(self._heard) > HEARD_CACHE:
+            self._heard.popitem(last=False)
+        return feats
 
     def state_for(self, x: np.ndarray) -> tuple[int, bool]:
         """Retrieve the state of context ``x`` or create it (step 4): ``(state, created)``.
