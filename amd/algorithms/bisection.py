@@ -94,16 +94,18 @@ from typing import Any, ClassVar
 import numpy as np
 
 from amd.core.learner import BatchedLearner
-from amd.core.validation import check_int, check_real
+from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "RobustBisectionConfig", "RobustBisection",
            "bisector", "side_moments", "probit_moments", "answer_probabilities",
-           "expected_variance_reduction", "expected_probit_reduction", "ERROR_CEILING", "FLIP_CEILING"]
+           "expected_variance_reduction", "expected_probit_reduction", "ERROR_CEILING", "FLIP_CEILING", "REFERENCES"]
 
 #: The largest error rate the learner assumes (beyond ½ a wrong answer would be as likely as a
 #: right one on the answered side).
 ERROR_CEILING = 0.5
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
+#: What an attempt is compared with: the previous attempt, or the belief's mean.
+REFERENCES = ("attempt", "mean")
 #: Smallest ``nᵀΣn`` for which a cut is used (an attempt equal to its reference carries nothing).
 _MIN_CUT_VARIANCE = 1e-24
 #: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite).
@@ -140,6 +142,10 @@ class GaussianBisectionConfig:
         disables it).
     widen : float
         Factor > 1 on the standard deviations when the belief is widened (10).
+    reference : {"attempt", "mean"}
+        What the next attempt is compared with (the learner's ``point``): the previous attempt
+        (adopted for Table 1) or the belief's mean clipped to the cube (the learner's best guess,
+        what it would answer if asked; Chapter 9).
     """
 
     prior_scale: float = 1.5
@@ -152,6 +158,7 @@ class GaussianBisectionConfig:
     mean_margin: float = 1.0
     resolution: float = 0.01
     widen: float = 10.0
+    reference: str = "attempt"
 
     def __post_init__(self) -> None:
         check_real("prior_scale", self.prior_scale, low=0.0, low_open=True)
@@ -164,6 +171,7 @@ class GaussianBisectionConfig:
         check_real("mean_margin", self.mean_margin, low=0.0)
         check_real("resolution", self.resolution, low=0.0)
         check_real("widen", self.widen, low=1.0, low_open=True)
+        check_choice("reference", self.reference, REFERENCES)
 
 
 def bisector(reference: np.ndarray, attempt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -310,8 +318,9 @@ class GaussianBisection(BatchedLearner):
 
     Notes
     -----
-    ``point`` is the previous attempt (initially the start), ``step_length`` is ``None``. See the
-    module docstring for the update, the choice of attempts and the safeguards.
+    ``point`` is the previous attempt (initially the start; with ``reference="mean"`` the belief's
+    mean), ``step_length`` is ``None``. See the module docstring for the update, the choice of
+    attempts and the safeguards.
     """
 
     name: ClassVar[str] = "bisect"
@@ -388,7 +397,7 @@ class GaussianBisection(BatchedLearner):
         self.cov = 0.5 * (self.cov + np.swapaxes(self.cov, 1, 2))
         margin = cfg.mean_margin * np.sqrt(np.maximum(np.einsum("rii->ri", self.cov), 0.0))
         self.mean = np.clip(self.mean, -margin, 1.0 + margin)
-        self.reference = attempts.copy()
+        self.reference = attempts.copy() if cfg.reference == "attempt" else np.clip(self.mean, 0.0, 1.0)
         self.goods += rewards == 1
         self.answers += 1.0
 

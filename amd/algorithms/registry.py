@@ -35,7 +35,7 @@ BRAIN_DUDC_D0 = 0.2
 #: DUDC's initial step in a teaching session: half the cube's side, so a person's first attempts stay
 #: near the neutral start (with ``d0 = 4`` the first ~40 attempts are extreme sounds).
 SESSION_DUDC_D0 = 0.5
-#: In the audible subspace (f1–f3, :mod:`amd.algorithms.subspace`) the five vowels lie 0.3–0.55 from
+#: In the audible subspace (f0–f3, :mod:`amd.algorithms.subspace`) the five vowels lie 0.3–0.55 from
 #: the neutral start (1 in all ten parameters): DUDC's first step there is the brain's 0.2, and the
 #: Gaussian-bisection learners start from a prior SD of 0.3 instead of 1.5 (Chapter 9).
 AUDIBLE_DUDC_D0 = 0.2
@@ -95,9 +95,9 @@ def _audible(inner: Any) -> dict[str, SubspaceConfig]:
     return {use: SubspaceConfig(inner=inner) for use in ("brain", "session")}
 
 
-#: The learners of :data:`TABLE1_LEARNERS` and ours, searching only f1–f3 (Chapter 9).
+#: The learners of :data:`TABLE1_LEARNERS` and ours, searching only f0–f3 (Chapter 9).
 LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls), defaults, in_table1=False,
-                                                 summary=f"{name}, searching only f1–f3 (Chapter 9)")
+                                                 summary=f"{name}, searching only f0–f3 (Chapter 9)")
                  for name, defaults in (
                      ("dudc", _audible(DUDCConfig(d0=AUDIBLE_DUDC_D0))),
                      ("es", {}), ("es-confirm", {}), ("cma", {}),

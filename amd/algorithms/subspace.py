@@ -1,7 +1,7 @@
 """Searching only what the teacher can judge: any learner in a subspace of the action space (Chapter 9).
 
-A listener judges F1–F3 [JW03, Sec. 5.1: f1–f4 are the tract's natural frequencies]; f0, f4 and the
-five areas and flows barely change what it hears, so a learner that searches all ten HL parameters
+A listener judges F1–F3 [JW03, Sec. 5.1: f1–f4 are the tract's natural frequencies]; f4 and the five
+areas and flows barely change what it hears, so a learner that searches all ten HL parameters
 pays for directions no answer can tell apart. :class:`Subspace` lets any learner of the registry
 search only the coordinates ``dims`` of the cube and holds the others at ``held``:
 
@@ -14,8 +14,9 @@ embedding is an isometry on the searched coordinates: step lengths and distances
 every posture with ``f2 < f1`` or ``f3 < f2`` sounds like an ordered one elsewhere in the cube: the
 plain subspace holds mirror images of every vowel, and a learner can settle in a mirror that sounds
 close but never right (Chapter 9 shows it). With ``ranges`` (the physical ``(low, high)`` of each
-searched coordinate) and ``gap``, the inner coordinates ``u ∈ [0, 1]^k`` parametrise only ordered
-postures, each quantity within what the previous one leaves:
+searched coordinate that must increase, ``None`` for one that need not) and ``gap``, the inner
+coordinates ``u ∈ [0, 1]^k`` parametrise only ordered postures, each ordered quantity within what the
+previous one leaves:
 
 .. math:: q_1 = l_1 + u_1 (h_1 - l_1), \\qquad q_k = L_k + u_k (h_k - L_k), \\quad
           L_k = \\max(l_k, q_{k-1} + \\text{gap}),
@@ -45,15 +46,18 @@ from amd.core.validation import check_int, check_real
 __all__ = ["AUDIBLE_DIMS", "NEUTRAL_VOWEL", "FORMANT_RANGES", "FORMANT_GAP", "SubspaceConfig", "Subspace",
            "in_subspace"]
 
-#: f1, f2, f3 of the HL vector (f0, f1, f2, f3, f4, ag, al, ab, an, ue; ``amd.speech.mouth.HL_NAMES``).
-AUDIBLE_DIMS = (1, 2, 3)
+#: f0, f1, f2, f3 of the HL vector (f0, f1, f2, f3, f4, ag, al, ab, an, ue; ``amd.speech.mouth.HL_NAMES``).
+#: f0 is searched with the formants because the LPC formants of a voiced vowel depend a little on
+#: where its harmonics fall: held at 140 Hz, the nearest /e/ would stay 1.6 limens from the teacher's
+#: (Chapter 9 measures it).
+AUDIBLE_DIMS = (0, 1, 2, 3)
 #: A neutral vowel posture in the unit cube: f0 = 140 Hz and f1–f4 at the middle of their ranges,
 #: ag = 4 mm² (modal), al = ab = 100 mm² (open), an = 0 (velum closed), ue = 0 (tests check it
 #: against ``amd.speech.vowels.VOWEL_POSTURE``).
 NEUTRAL_VOWEL = (0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 1.0, 1.0, 0.0, 0.5)
-#: The ranges (Hz) of f1–f3 and the least gap between consecutive formants (``amd.speech.mouth``'s
-#: ``HL_BOUNDS`` and ``MIN_FORMANT_GAP``; tests check them).
-FORMANT_RANGES = ((200.0, 900.0), (600.0, 2600.0), (1500.0, 3500.0))
+#: The ranges (Hz) of f1–f3 (f0 is not ordered) and the least gap between consecutive formants
+#: (``amd.speech.mouth``'s ``HL_BOUNDS`` and ``MIN_FORMANT_GAP``; tests check them).
+FORMANT_RANGES = (None, (200.0, 900.0), (600.0, 2600.0), (1500.0, 3500.0))
 FORMANT_GAP = 50.0
 
 
@@ -70,9 +74,10 @@ class SubspaceConfig:
         unused: the searched coordinates start where the learner is started).
     inner : optional
         The inner learner's configuration (``None``: its class default).
-    ranges : tuple of (float, float), optional
-        Physical ``(low, high)`` of each searched coordinate: search ordered postures only (module
-        docstring; default :data:`FORMANT_RANGES`); ``None`` embeds the coordinates as they are.
+    ranges : tuple of (float, float) or None, optional
+        Physical ``(low, high)`` of each searched coordinate that must increase (``None`` for one
+        that need not): search ordered postures only (module docstring; default
+        :data:`FORMANT_RANGES`); ``ranges=None`` embeds the coordinates as they are.
     gap : float
         Least difference between consecutive ordered quantities (≥ 0, physical units;
         default :data:`FORMANT_GAP`).
@@ -81,7 +86,7 @@ class SubspaceConfig:
     dims: tuple[int, ...] = AUDIBLE_DIMS
     held: tuple[float, ...] = NEUTRAL_VOWEL
     inner: Any = None
-    ranges: tuple[tuple[float, float], ...] | None = FORMANT_RANGES
+    ranges: tuple[tuple[float, float] | None, ...] | None = FORMANT_RANGES
     gap: float = FORMANT_GAP
 
     def __post_init__(self) -> None:
@@ -98,11 +103,16 @@ class SubspaceConfig:
         if self.ranges is not None:
             if len(self.ranges) != len(dims):
                 raise ValueError(f"ranges must give one (low, high) per searched coordinate ({len(dims)})")
-            for k, (lo, hi) in enumerate(self.ranges):
+            previous = None
+            for k, r in enumerate(self.ranges):
+                if r is None:
+                    continue
+                lo, hi = r
                 check_real(f"ranges[{k}][1]", hi, low=check_real(f"ranges[{k}][0]", lo), low_open=True)
-                if k and self.ranges[k - 1][1] + self.gap > hi:
-                    raise ValueError(f"ranges[{k}]: the high end must leave room for the gap above "
-                                     f"ranges[{k - 1}]'s high end")
+                if previous is not None and previous + self.gap > hi:
+                    raise ValueError(f"ranges[{k}]: the high end must leave room for the gap above the "
+                                     "previous ordered coordinate's high end")
+                previous = hi
 
 
 class Subspace(BatchedLearner):
@@ -133,9 +143,12 @@ class Subspace(BatchedLearner):
         cfg = self.config
         if cfg.ranges is None:
             return u
-        y = np.empty_like(u)
+        y = u.copy()
         previous = np.full(len(u), -np.inf)
-        for k, (lo, hi) in enumerate(cfg.ranges):
+        for k, r in enumerate(cfg.ranges):
+            if r is None:
+                continue
+            lo, hi = r
             floor = np.maximum(lo, previous + cfg.gap)
             q = floor + u[:, k] * (hi - floor)
             y[:, k] = (q - lo) / (hi - lo)
@@ -148,9 +161,12 @@ class Subspace(BatchedLearner):
         cfg = self.config
         if cfg.ranges is None:
             return y
-        u = np.empty_like(y)
+        u = y.copy()
         previous = np.full(len(y), -np.inf)
-        for k, (lo, hi) in enumerate(cfg.ranges):
+        for k, r in enumerate(cfg.ranges):
+            if r is None:
+                continue
+            lo, hi = r
             floor = np.maximum(lo, previous + cfg.gap)
             q = np.maximum(lo + y[:, k] * (hi - lo), floor)
             u[:, k] = (q - floor) / (hi - floor)
@@ -206,7 +222,7 @@ class Subspace(BatchedLearner):
             inner = make(inner) if make is not None else cls.inner_class.config_class(**inner)
         ranges = fields.get("ranges")
         return SubspaceConfig(tuple(fields["dims"]), tuple(fields["held"]), inner,
-                              None if ranges is None else tuple(tuple(r) for r in ranges),
+                              None if ranges is None else tuple(None if r is None else tuple(r) for r in ranges),
                               float(fields.get("gap", 0.0)))
 
 
