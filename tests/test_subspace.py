@@ -64,7 +64,7 @@ def test_every_audible_learner_moves_only_f0_to_f3_and_keeps_its_state():
 @pytest.mark.parametrize("kw, match", [(dict(dims=()), "dims"), (dict(dims=(3, 1)), "increasing"),
                                        (dict(held=(0.5, 2.0)), r"held\[1\]"), (dict(dims=(12,)), "length"),
                                        (dict(ranges=((0, 1),)), "ranges"),
-                                       (dict(ranges=(None, (0, 1000), (0, 900), None)), "gap")])
+                                       (dict(ranges=(None, (1, 1000), (1, 900), None)), "gap")])
 def test_bad_configs_name_the_field(kw, match):
     with pytest.raises(ValueError, match=match):
         SubspaceConfig(**kw)

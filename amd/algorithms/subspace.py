@@ -22,7 +22,11 @@ previous one leaves:
           L_k = \\max(l_k, q_{k-1} + \\text{gap}),
 
 and ``y_k = (q_k − l_k)/(h_k − l_k)`` (continuous, monotone in each ``u_k``, one-to-one onto the
-ordered postures; no longer an isometry).
+ordered postures; no longer an isometry). With ``log`` (the default) the ordered quantities are
+interpolated on a logarithmic scale, :math:`\\ln q_k = \\ln L_k + u_k (\\ln h_k - \\ln L_k)`: a
+difference limen is a fixed fraction of a formant's frequency (Chapter 9), so equal steps of ``u``
+sound about equally large for every formant (a choice: the learner is told its parameters are
+frequencies).
 It is a *choice*, stated as one: the learner is told which of its parameters a listener hears, and
 starts from a neutral vowel posture (:data:`AUDIBLE_DIMS`, :data:`NEUTRAL_VOWEL`: f0 and f4 at the
 middle of their ranges, modal glottis, lips and blade open, velum closed, no volume change), which
@@ -81,6 +85,8 @@ class SubspaceConfig:
     gap : float
         Least difference between consecutive ordered quantities (≥ 0, physical units;
         default :data:`FORMANT_GAP`).
+    log : bool
+        Interpolate the ordered quantities on a logarithmic scale (their lows must be > 0; default).
     """
 
     dims: tuple[int, ...] = AUDIBLE_DIMS
@@ -88,6 +94,7 @@ class SubspaceConfig:
     inner: Any = None
     ranges: tuple[tuple[float, float] | None, ...] | None = FORMANT_RANGES
     gap: float = FORMANT_GAP
+    log: bool = True
 
     def __post_init__(self) -> None:
         dims = tuple(self.dims)
@@ -100,6 +107,8 @@ class SubspaceConfig:
         if dims[-1] >= len(self.held):
             raise ValueError(f"dims must be below the length of held ({len(self.held)}), got {dims}")
         check_real("gap", self.gap, low=0.0)
+        if not isinstance(self.log, bool):
+            raise TypeError("log must be a bool")
         if self.ranges is not None:
             if len(self.ranges) != len(dims):
                 raise ValueError(f"ranges must give one (low, high) per searched coordinate ({len(dims)})")
@@ -108,7 +117,8 @@ class SubspaceConfig:
                 if r is None:
                     continue
                 lo, hi = r
-                check_real(f"ranges[{k}][1]", hi, low=check_real(f"ranges[{k}][0]", lo), low_open=True)
+                check_real(f"ranges[{k}][1]", hi, low=check_real(f"ranges[{k}][0]", lo,
+                                                                 low=0.0, low_open=self.log), low_open=True)
                 if previous is not None and previous + self.gap > hi:
                     raise ValueError(f"ranges[{k}]: the high end must leave room for the gap above the "
                                      "previous ordered coordinate's high end")
@@ -150,7 +160,10 @@ class Subspace(BatchedLearner):
                 continue
             lo, hi = r
             floor = np.maximum(lo, previous + cfg.gap)
-            q = floor + u[:, k] * (hi - floor)
+            if cfg.log:
+                q = floor * np.exp(u[:, k] * np.log(hi / floor))
+            else:
+                q = floor + u[:, k] * (hi - floor)
             y[:, k] = (q - lo) / (hi - lo)
             previous = q
         return np.clip(y, 0.0, 1.0)
@@ -169,7 +182,7 @@ class Subspace(BatchedLearner):
             lo, hi = r
             floor = np.maximum(lo, previous + cfg.gap)
             q = np.maximum(lo + y[:, k] * (hi - lo), floor)
-            u[:, k] = (q - floor) / (hi - floor)
+            u[:, k] = np.log(q / floor) / np.log(hi / floor) if cfg.log else (q - floor) / (hi - floor)
             previous = q
         return np.clip(u, 0.0, 1.0)
 
@@ -214,7 +227,7 @@ class Subspace(BatchedLearner):
         if name != cls.name:
             raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
         fields = json.loads(str(np.asarray(state["config"])))
-        if not isinstance(fields, dict) or not {"dims", "held", "inner", "ranges", "gap"} >= set(fields):
+        if not isinstance(fields, dict) or not {"dims", "held", "inner", "ranges", "gap", "log"} >= set(fields):
             raise ValueError("state field 'config' must be a JSON object with dims, held and inner")
         inner = fields.get("inner")
         if inner is not None:
@@ -223,7 +236,7 @@ class Subspace(BatchedLearner):
         ranges = fields.get("ranges")
         return SubspaceConfig(tuple(fields["dims"]), tuple(fields["held"]), inner,
                               None if ranges is None else tuple(None if r is None else tuple(r) for r in ranges),
-                              float(fields.get("gap", 0.0)))
+                              float(fields.get("gap", 0.0)), bool(fields.get("log", False)))
 
 
 def in_subspace(inner: type, suffix: str = "audible") -> type:
