@@ -13,8 +13,17 @@ import pytest
 
 from amd.core.dudc import DUDC
 from amd.core.rewards import Reward
-from amd.teaching.session import (ACTION_DIM, FORMAT_VERSION, SESSION_DUDC_D0, Session, SessionFileError,
-                         StaleAttemptError, vowel_point)
+from amd.algorithms.registry import SESSION_LEARNER
+from amd.teaching.session import ACTION_DIM, FORMAT_VERSION, SESSION_DUDC_D0, SessionFileError, StaleAttemptError
+from amd.teaching.session import Session as _Session
+from amd.teaching.session import vowel_point
+
+
+class Session(_Session):
+    """These tests exercise a session of DUDC, the paper's learner (the default is SESSION_LEARNER)."""
+
+    def __init__(self, *args, learner: str = "dudc", **kw) -> None:
+        super().__init__(*args, learner=learner, **kw)
 
 CUBE_TARGET = np.linspace(0.2, 0.8, ACTION_DIM)
 
@@ -129,10 +138,28 @@ def test_stale_attempt_id_changes_nothing() -> None:
     assert s.iteration == 2
 
 
+def test_the_default_learner_is_the_one_that_needs_fewest_rewards_from_a_listener() -> None:
+    assert _Session(target="a", seed=0).learner_name == SESSION_LEARNER == "bisect-robust-audible"
+
+
+def test_the_hint_is_the_listeners_answer() -> None:
+    s = Session(target="a", seed=0)
+    listener = s.listener()
+    assert listener.noise.max() == 0 and listener.error_rate.max() == 0
+    for _ in range(20):
+        d_point, d_attempt = listener.distance(s.point[None])[0], listener.distance(s.attempt[None])[0]
+        expected = (Reward.GOOD if d_attempt <= listener.tolerance else
+                    Reward.BAD if d_attempt >= d_point + listener.band[()] else Reward.NONE)
+        assert s.hint() is expected
+        s.reward(s.hint())
+    with pytest.raises(ValueError, match="judge"):
+        s.hint("oracle")
+
+
 def test_hint_is_the_synthetic_teachers_reward() -> None:
     s = Session(target=CUBE_TARGET, seed=0)
     for _ in range(40):
-        hint = s.hint()
+        hint = s.hint("synthetic")
         point, attempt, d = s.point, s.attempt, s.step_length
         da, dp = np.linalg.norm(attempt - CUBE_TARGET), np.linalg.norm(point - CUBE_TARGET)
         expected = Reward.GOOD if da <= d else (Reward.BAD if da >= dp else Reward.NONE)
@@ -143,9 +170,13 @@ def test_hint_is_the_synthetic_teachers_reward() -> None:
 def test_follow_hint_gets_closer() -> None:
     s = Session(target="a", seed=0)
     start = s.distance(s.point)
-    s.follow_hint(150)
+    s.follow_hint(150, judge="synthetic")
     assert s.iteration == 150
     assert s.distance(s.point) < start
+    heard = _Session(target="a", seed=0)
+    start = heard.listener().distance(heard.point[None])[0]
+    heard.follow_hint(40)
+    assert heard.listener().distance(heard.point[None])[0] < start / 2
 
 
 def test_no_target() -> None:

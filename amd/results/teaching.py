@@ -1,8 +1,8 @@
 """Teaching sessions scripted by the synthetic teacher's hint (Chapter 7) [JW03, Sec. 3.4, 5.2].
 
-A :class:`amd.teaching.session.Session` rewarded by its own hint (the error-free synthetic teacher)
+A :class:`amd.teaching.session.Session` of DUDC rewarded by the error-free synthetic teacher's hint
 shows how many rewards a person would give before a vowel is learnt, and how that depends on DUDC's
-first step ``d0``.
+first step ``d0``. (Chapter 9 teaches by ear.)
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ def d0_comparison(target: str = "a", d0s: Iterable[float] = (SESSION_DUDC_D0, 4.
     for d0 in d0s:
         curves = []
         for s in range(seed, seed + seeds):
-            session = Session(target=target, seed=s, config=DUDCConfig(d0=d0))
+            session = Session(target=target, learner="dudc", seed=s, config=DUDCConfig(d0=d0))
             curve = []
             for _ in range(checkpoints[-1]):
-                session.reward(session.hint())
+                session.reward(session.hint("synthetic"))
                 curve.append(session.distance(session.point))
             curves.append([curve[n - 1] for n in checkpoints])
         medians = np.median(curves, axis=0)

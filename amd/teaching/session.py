@@ -14,8 +14,9 @@ enough for the current step size, so the step may shrink; **Bad** (relative) —
 **No reward** — unchanged or better, but not yet close enough. The learner never sees the target: a
 person may teach any sound, and ``target=None`` is allowed [JW03, Sec. 5.2: "the internal
 parameters are never controlled by the teacher"]. A known target only feeds the progress view
-(distance in the unit cube) and the optional synthetic-teacher hint (:class:`amd.core.teacher.SyntheticTeacher`,
-error-free).
+(distance in the unit cube) and the optional hint: what an attentive listener would answer
+(:class:`amd.teaching.listener.Listener`, noise-free, no lapses, fixed tolerance; Chapter 9), or the
+error-free synthetic teacher (:class:`amd.core.teacher.SyntheticTeacher`) with ``judge="synthetic"``.
 
 Sessions are saved to one file (a ZIP in the ``.npz`` layout): a ``session.json`` member (format name,
 version, target, learner name, seed, the learner's scalar state including the exact
@@ -38,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from amd.algorithms.registry import LEARNERS, SESSION_DUDC_D0, learner_class, make_learner
+from amd.algorithms.registry import LEARNERS, SESSION_DUDC_D0, SESSION_LEARNER, learner_class, make_learner
 from amd.algorithms.registry import default_config as _registry_default
 from amd.core.atomic import atomic_write
 from amd.core.learner import BatchedLearner
@@ -49,10 +50,11 @@ from amd.core.teacher import SyntheticTeacher
 from amd.core.validation import check_array, check_choice, check_int, check_real
 from amd.speech.mouth import Mouth
 from amd.speech.vowels import VOICES, VOWELS, vowel_point
+from amd.teaching.listener import Listener
 
 __all__ = ["Session", "Step", "SessionFileError", "StaleAttemptError", "FORMAT_NAME",
            "FORMAT_VERSION", "READABLE_VERSIONS", "ACTION_DIM", "VOWELS", "VOICES", "vowel_point",
-           "default_config", "SESSION_DUDC_D0", "DEFAULT_DURATION"]
+           "default_config", "SESSION_DUDC_D0", "DEFAULT_DURATION", "HINT_JUDGES"]
 
 #: Name and version written into every session file. Version 2 nests HCGS's amnesic schedule in
 #: its config; version-1 files still load.
@@ -64,6 +66,8 @@ ACTION_DIM = 10
 #: Length of each attempt's sound in seconds (the paper's system works in steps of one second,
 #: [JW03, Sec. 5.1]; half a second keeps a lesson brisk).
 DEFAULT_DURATION = 0.5
+#: Who gives the hint: an attentive listener (Chapter 9) or the paper's synthetic teacher.
+HINT_JUDGES = ("listener", "synthetic")
 
 _JSON_MEMBER = "session.json"
 _LEARNER_PREFIX = "learner."
@@ -121,7 +125,9 @@ class Session:
         The vowel the teacher has in mind (only for the progress view, the hint and *Play target*;
         the learner never sees it), a point of ``[0, 1]^10``, or ``None``.
     learner : str
-        A learner of :data:`amd.algorithms.registry.LEARNERS`, default ``"dudc"``.
+        A learner of :data:`amd.algorithms.registry.LEARNERS`, default
+        :data:`~amd.algorithms.registry.SESSION_LEARNER` (the one that needs the fewest rewards from a
+        listener, Chapter 9).
     seed : int
         Seed (≥ 0) of the learner's random generator: same seed, same attempts.
     voice : {"male", "female"}
@@ -143,7 +149,7 @@ class Session:
     (1, 'Good')
     """
 
-    def __init__(self, target: Any = "a", learner: str = "dudc", seed: int = 0, *,
+    def __init__(self, target: Any = "a", learner: str = SESSION_LEARNER, seed: int = 0, *,
                  voice: str = "male", start: Any = None, config: Any = None,
                  duration: float = DEFAULT_DURATION) -> None:
         self._voice = check_choice("voice", voice, VOICES)
@@ -302,26 +308,42 @@ class Session:
         self._learner.propose()
         return self.attempt_id
 
-    def hint(self) -> Reward | None:
-        """What the error-free synthetic teacher would answer for the current attempt [JW03, Sec. 3.4].
+    def hint(self, judge: str = "listener") -> Reward | None:
+        """What a teacher would answer for the current attempt [JW03, Sec. 3.4]; ``None`` without a target.
 
-        ``None`` without a target. Good when the attempt is within the step length of the target,
-        Bad when it is not closer than the reference point, No reward otherwise.
+        ``judge="listener"`` (default): an attentive listener (:meth:`listener`) — Good when the attempt
+        sounds like the target, Bad when it sounds worse than the learner's point, No reward when closer
+        or the same. ``judge="synthetic"``: the error-free synthetic teacher [JW03, Sec. 5.5] — Good
+        within the step length of the target in the cube, Bad when not closer, No reward otherwise.
         """
+        check_choice("judge", judge, HINT_JUDGES)
         if self._target_point is None:
             return None
+        if judge == "listener":
+            r = self.listener().judge(self._learner.point, self._learner.pending, None).true_reward
+            return Reward(int(r[0]))
         radius = np.linalg.norm(self._start_point - self._target_point) / CONVERGENCE_FACTOR
         teacher = SyntheticTeacher(self._target_point, 0.0, fallback_radius=radius)
         r = teacher.true_reward(self._learner.point, self._learner.pending, self._learner.step_length)
         return Reward(int(r[0]))
 
-    def follow_hint(self, steps: int) -> None:
-        """Give the hint as the reward ``steps`` times (a scripted synthetic teacher)."""
+    def listener(self) -> Listener | None:
+        """The listener of the hint and the progress view: it hears the target spoken by the mouth,
+        without noise or lapses, with a fixed tolerance (Chapter 9); ``None`` without a target."""
+        if self._target_point is None:
+            return None
+        if self._listener_obj is None:
+            self._listener_obj = Listener(self._target_point, noise=0.0, lapse=0.0,
+                                          labels=[self._target] if self._target in VOWELS else None)
+        return self._listener_obj
+
+    def follow_hint(self, steps: int, judge: str = "listener") -> None:
+        """Give the hint of ``judge`` as the reward ``steps`` times (a scripted teacher)."""
         check_int("steps", steps, low=0)
         if self._target_point is None:
             raise ValueError("follow_hint needs a target: the session was started with target=None")
         for _ in range(steps):
-            self.reward(self.hint())
+            self.reward(self.hint(judge))
 
     # -- files ----------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -366,6 +388,7 @@ class Session:
                              distances=float(d))
         self._audio_cache: tuple[int, np.ndarray] | None = None
         self._mouth_obj: Any = None
+        self._listener_obj: Listener | None = None
 
     def _mouth(self) -> Any:
         if self._mouth_obj is None:
