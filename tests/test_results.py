@@ -42,6 +42,14 @@ TINY: dict[str, dict] = {
     "cma-sort-cost": {},
     "sensitivity": {"runs": 1, "choices": ("shrink",)},
     "sensitivity-effects": {"runs": 1, "cap": 50},
+    "listening": {"learners": ("dudc", "bisect-robust"), "runs": 1, "cap": 30, "vowels": ("a",),
+                  "lapses": (0.25,), "noises": (1.0,)},
+    "listening-robustness": {"learners": ("bisect-robust",), "runs": 1, "cap": 30, "vowels": ("i",),
+                             "protocols": ("shaping",)},
+    "fig9-by-ear": {"iterations": 4, "runs": 1, "vowels": ("u",), "every": 2},
+    "noisy-cube": {"learners": ("bisect-robust",), "runs": 2, "dims": (2,), "cap": 60},
+    "fig8": {"tokens": 3},
+    "fig8-overlap": {"tokens": 3},
 }
 TIMED = {"hcgs-cost"}  # wall-clock results: not deterministic
 OTHERS = [r for r in RESULTS if r.chapter != "05_memory_ihdr"]

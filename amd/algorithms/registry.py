@@ -10,6 +10,7 @@ first step (brain 0.2, session 0.5) climbs with No-reward moves and shrinks only
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,8 +25,10 @@ from amd.core.dudc import DUDC, DUDCConfig
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_choice
 
-__all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "BRAIN_DUDC_D0",
-           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION", "learner_class", "default_config",
+__all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
+           "BRAIN_DUDC_D0",
+           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
+           "BRAIN_LISTENER_BISECTION", "learner_class", "default_config",
            "make_learner", "learner_names"]
 
 #: Where a learner runs.
@@ -45,6 +48,11 @@ AUDIBLE_PRIOR_SCALE = 0.3
 #: and expects an indifference band of 0.03 before it has estimated one.
 LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=0.03, widen=5.0,
                                            band=0.03)
+#: In the brain, which keeps learning long after a vowel is taught (Fig. 9 by ear, Chapter 9), the same
+#: learner compares each attempt with its best guess (its belief's mean), scores 48 candidates and
+#: refines its belief down to 0.005 of the cube, finer than one limen.
+BRAIN_LISTENER_BISECTION = dataclasses.replace(LISTENER_BISECTION, reference="mean", resolution=0.005,
+                                               candidates=48)
 
 
 @dataclass(frozen=True)
@@ -91,8 +99,9 @@ LEARNERS: dict[str, LearnerSpec] = {
 }
 
 
-def _audible(inner: Any) -> dict[str, SubspaceConfig]:
-    return {use: SubspaceConfig(inner=inner) for use in ("brain", "session")}
+def _audible(inner: Any, brain: Any = None) -> dict[str, SubspaceConfig]:
+    return {"brain": SubspaceConfig(inner=inner if brain is None else brain),
+            "session": SubspaceConfig(inner=inner)}
 
 
 #: The learners of :data:`TABLE1_LEARNERS` and ours, searching only f0–f3 (Chapter 9).
@@ -102,10 +111,13 @@ LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls),
                      ("dudc", _audible(DUDCConfig(d0=AUDIBLE_DUDC_D0))),
                      ("es", {}), ("es-confirm", {}), ("cma", {}),
                      ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
-                     ("bisect-robust", _audible(LISTENER_BISECTION)),
+                     ("bisect-robust", _audible(LISTENER_BISECTION, BRAIN_LISTENER_BISECTION)),
                      ("pbo", {}))})
 #: The learners compared on Table 1, in the book's order.
 TABLE1_LEARNERS: tuple[str, ...] = tuple(n for n, s in LEARNERS.items() if s.in_table1)
+#: The learner a teaching session starts with: the one that needs the fewest rewards under the
+#: listener (Chapter 9).
+SESSION_LEARNER = "bisect-robust-audible"
 #: The learners Chapter 9 teaches by ear (each also as ``"<name>-audible"``).
 LISTENING_LEARNERS: tuple[str, ...] = ("dudc", "es", "es-confirm", "cma", "bisect", "bisect-robust", "pbo")
 

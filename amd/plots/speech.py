@@ -15,6 +15,7 @@ from matplotlib.axes import Axes
 from amd.speech.mouth import HL_BOUNDS, HL_NAMES
 from amd.speech.mouth import format_vowel_axes
 from amd.core.validation import check_array
+from amd.core.vectors import principal_axes
 
 __all__ = ["VOWEL_COLORS", "principal_components", "plot_convergence", "plot_context_pca",
            "plot_token_formants", "plot_cepstra", "plot_context_learning", "plot_teachers"]
@@ -38,9 +39,8 @@ def principal_components(x: Any, n: int = 2) -> tuple[np.ndarray, np.ndarray]:
     explained fractions :math:`s_k^2 / \\sum_j s_j^2`.
     """
     x = check_array("x", x, shape=(None, None))
-    centred = x - x.mean(axis=0)
-    u, s, _ = np.linalg.svd(centred, full_matrices=False)
-    return u[:, :n] * s[:n], s[:n] ** 2 / np.sum(s ** 2)
+    pca = principal_axes(x, n)
+    return pca.project(x), pca.explained
 
 
 def plot_convergence(rows: Sequence[Mapping[str, Any]], ax: Axes | None = None, key: str = "vowel",

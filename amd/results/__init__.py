@@ -6,14 +6,14 @@ them. The command line (``python -m amd reproduce NAME``), the chapters and the 
 
 from __future__ import annotations
 
-from amd.results import amnesic, beyond, emmp, hcgs, memory, sensitivity, table1, teaching, vowels
+from amd.results import amnesic, beyond, emmp, hcgs, listening, memory, sensitivity, table1, teaching, vowels
 from amd.results.base import Option, Result
 
 __all__ = ["RESULTS", "Result", "Option", "result", "names"]
 
 RESULTS: tuple[Result, ...] = (*emmp.RESULTS, *table1.RESULTS, *amnesic.RESULTS, *hcgs.RESULTS,
                                *memory.RESULTS, *vowels.RESULTS, *teaching.RESULTS, *beyond.RESULTS,
-                               *sensitivity.RESULTS)
+                               *sensitivity.RESULTS, *listening.RESULTS)
 
 
 def names() -> tuple[str, ...]:

@@ -19,7 +19,7 @@ from amd.core.dudc import DUDCConfig
 from amd.core.learner import BatchedLearner
 from amd.core.loop import Convergence, Teacher, converge, trace
 from amd.core.task import TARGETS, Task, start_points, target_points
-from amd.core.teacher import SyntheticTeacher
+from amd.core.teacher import NoisySyntheticTeacher, SyntheticTeacher
 from amd.core.validation import check_int
 from amd.results.base import Option, Result, RUNS, SEED
 
@@ -35,11 +35,13 @@ def _cell_rng(seed: int, *key: int) -> np.random.Generator:
 
 
 def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
-              config: Any = None) -> list[Convergence]:
+              config: Any = None, noise: float = 0.0) -> list[Convergence]:
     """Run several cells of the same dimension in one batch; one :class:`~amd.core.loop.Convergence` per task.
 
     Targets and starts are drawn from a stream that depends only on ``(seed, dim, cell index)``, so
-    every learner meets the same targets.
+    every learner meets the same targets. ``noise > 0`` blurs the teacher's comparisons with
+    Thurstonian noise of that fraction of the distance (:class:`~amd.core.teacher.NoisySyntheticTeacher`,
+    Chapter 9).
     """
     tasks = list(tasks)
     dims = {t.dim for t in tasks}
@@ -67,9 +69,14 @@ def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
     rng = _cell_rng(seed, dim)
     goal = np.concatenate(goals)
     lrn = make_learner(learner, dim, runs * len(tasks), rng, np.concatenate(starts), config)
-    teacher = SyntheticTeacher(np.concatenate(targets), np.concatenate(rates), beta=beta,
-                               not_better_is_bad=nbb, error_model=model, fallback_radius=goal,
-                               rng=rng)
+    if noise > 0:
+        teacher: Teacher = NoisySyntheticTeacher(np.concatenate(targets), noise, error_rate=np.concatenate(rates),
+                                                 beta=beta, not_better_is_bad=nbb, error_model=model,
+                                                 fallback_radius=goal, rng=rng)
+    else:
+        teacher = SyntheticTeacher(np.concatenate(targets), np.concatenate(rates), beta=beta,
+                                   not_better_is_bad=nbb, error_model=model, fallback_radius=goal,
+                                   rng=rng)
     res = converge(lrn, teacher, goal, cap)
     return [Convergence(res.steps[i * runs:(i + 1) * runs], res.capped[i * runs:(i + 1) * runs])
             for i in range(len(tasks))]

@@ -92,14 +92,16 @@ def fig9_rows(points: Mapping[str, Any]) -> list[dict[str, Any]]:
 def fig9_points(iterations: int = 600, runs: int = 10, seed: int = 0, context: str = "ear",
                 vowels: tuple[str, ...] = VOWELS, learner: str = "dudc", learner_config: Any = None,
                 token_sd: float = 0.25, voice: str = "male", judge: str = "hl",
-                record: tuple[int, ...] = (), memory: str | None = None) -> dict[str, Any]:
+                record: tuple[int, ...] = (), memory: str | None = None,
+                listener: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The runs behind :func:`fig9`: the brain's answer to each vowel at every iteration.
 
     Returns ``{vowel: (runs, iterations + 1, 10)}`` points (iteration 0 = the rest posture),
     ``"vowels"``, ``"<vowel>/target"`` (the target point) and ``"<vowel>/states"`` (``(runs,)``
     states created).
     ``judge="acoustic"`` lets :class:`amd.teaching.acoustic.AcousticTeacher` reward instead of the
-    synthetic teacher. ``record`` lists iterations at which run 0's attempt is spoken and kept, in
+    synthetic teacher, ``judge="listener"`` the :class:`amd.teaching.listener.Listener` (with the
+    keywords ``listener``; Chapter 9). ``record`` lists iterations at which run 0's attempt is spoken and kept, in
     ``"<vowel>/sounds"`` (``(len(record), samples)``), for listening to the robot learn.
     """
     iterations = check_int("iterations", iterations, low=1)
@@ -112,7 +114,8 @@ def fig9_points(iterations: int = 600, runs: int = 10, seed: int = 0, context: s
         sounds = []
         for r in range(runs):
             rng = _rng(seed, 9, vi, r)
-            teacher = VowelTeacher({vowel: vowel}, voice=voice, token_sd=token_sd, judge=judge, rng=rng)
+            teacher = VowelTeacher({vowel: vowel}, voice=voice, token_sd=token_sd, judge=judge, rng=rng,
+                                   listener=listener)
             brain = Brain(context=context, learner=learner, learner_config=learner_config,
                           memory=memory, rng=rng)
             points[r, 0] = brain.rest_posture

@@ -2,7 +2,8 @@
 
 It says a token of a vowel; the robot answers with a point of the HL cube; the answer is judged by
 a distance teacher (:class:`amd.core.teacher.DistanceTeacher`) for the wanted vowel — the paper's
-synthetic teacher (HL distance) or the acoustic one (what the answer sounds like). Chapter 6.
+synthetic teacher (HL distance), the acoustic one (what the answer sounds like, Chapter 6) or the
+listener, who hears it as a person does (:class:`amd.teaching.listener.Listener`, Chapter 9).
 """
 
 from __future__ import annotations
@@ -18,11 +19,12 @@ from amd.speech.context import SOMATIC_DIM
 from amd.speech.mouth import Mouth
 from amd.speech.vowels import VOWELS, vowel_point, vowel_targets, vowel_tokens
 from amd.teaching.acoustic import AcousticTeacher
+from amd.teaching.listener import Listener
 
 __all__ = ["VowelTeacher", "JUDGES", "REST_POSTURE"]
 
-#: Who judges the answers: the synthetic teacher (HL distance) or the acoustic teacher.
-JUDGES = ("hl", "acoustic")
+#: Who judges the answers: the synthetic teacher (HL distance), the acoustic teacher or the listener.
+JUDGES = ("hl", "acoustic", "listener")
 #: The mouth's rest posture: the centre of the normalised HL space (a neutral vowel).
 REST_POSTURE = np.full(SOMATIC_DIM, 0.5)
 
@@ -52,10 +54,14 @@ class VowelTeacher:
     error_rate, beta :
         As in :class:`amd.core.teacher.SyntheticTeacher` (a learner without a step length gets Good
         within a twentieth of the distance from rest to the target, Table 1's convergence radius).
-    judge : {"hl", "acoustic"}
-        Reward by the HL distance (the paper's synthetic teacher) or by listening
+    judge : {"hl", "acoustic", "listener"}
+        Reward by the HL distance (the paper's synthetic teacher), by the acoustic distance
         (:class:`amd.teaching.acoustic.AcousticTeacher`, whose template is the teacher's own utterance of the
-        wanted vowel's reference parameters).
+        wanted vowel's reference parameters) or as a person hears
+        (:class:`amd.teaching.listener.Listener`, whose template is that utterance too).
+    listener : mapping, optional
+        Keywords of the :class:`~amd.teaching.listener.Listener` with ``judge="listener"``
+        (``protocol``, ``noise``, ``tolerance``, ...); ``error_rate`` is its lapse rate.
     rng : numpy.random.Generator or int, optional
         Draws the repertoire, the token choice and the reward errors.
     mouth : amd.speech.mouth.Mouth, optional
@@ -65,7 +71,8 @@ class VowelTeacher:
     def __init__(self, mapping: Mapping[str, str] | None = None, voice: str = "male",
                  token_sd: float = 0.25, tokens: int = 8, duration: float = 0.3,
                  error_rate: float = 0.0, beta: float = 1.0, judge: str = "hl",
-                 rng: np.random.Generator | int | None = None, mouth: Any = None) -> None:
+                 rng: np.random.Generator | int | None = None, mouth: Any = None,
+                 listener: Mapping[str, Any] | None = None) -> None:
         self.mapping = dict({v: v for v in VOWELS} if mapping is None else mapping)
         targets = vowel_targets(voice=voice)
         for heard, wanted in self.mapping.items():
@@ -87,6 +94,9 @@ class VowelTeacher:
             self._teachers = {v: SyntheticTeacher(p, error_rate=error_rate, beta=beta, rng=self.rng,
                                                   fallback_radius=np.linalg.norm(p - REST_POSTURE)
                                                   / CONVERGENCE_FACTOR)
+                              for v, p in self._targets.items()}
+        elif self.judge == "listener":
+            self._teachers = {v: Listener(p, labels=[v], lapse=error_rate, rng=self.rng, **dict(listener or {}))
                               for v, p in self._targets.items()}
         else:
             self._teachers = {v: AcousticTeacher(self.mouth.speak_normalized(p, duration=self.duration),

@@ -1,0 +1,360 @@
+"""Teaching by ear (Chapter 9): learners taught by a listener that only hears [JW03, Sec. 3.4, 5.2, 5.5].
+
+* :func:`listening`, the sweep of the chapter: every learner of
+  :data:`amd.algorithms.registry.LISTENING_LEARNERS` taught each of /a e i o u/ by a
+  :class:`amd.teaching.listener.Listener` under both protocols (fixed tolerance, shaping), three lapse
+  rates and two noise levels. All runs of one learner — every cell — advance together as one batch
+  through the run loop (:func:`amd.core.loop.converge`); a run is done at the first step after which
+  the learner's point is *taught* (:meth:`~amd.teaching.listener.Listener.taught`: recognised as the
+  vowel and within the listener's tolerance), and the rewards it took are counted (a run still going
+  at the cap counts at the cap and is *capped*).
+* :func:`robustness`: the same with Good given early (at 3× the tolerance) and with the margin rule.
+* :func:`fig9_by_ear`: Fig. 9 [JW03, Sec. 5.5] with the listener as the brain's teacher, beside the
+  paper's synthetic teacher, measured by ear (limens) and in the HL cube.
+* :func:`noisy_cube`: Table 1 [JW03, Sec. 5.5] with noisy comparisons, beside the paper.
+* :func:`fig8`: Fig. 8 [JW03, Sec. 5.3] as the paper draws it: four vowels' contexts on their first two
+  principal components, with the two ends of the search space.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from amd.algorithms.registry import LISTENING_LEARNERS, SESSION_LEARNER, default_config, make_learner
+from amd.algorithms.subspace import NEUTRAL_VOWEL
+from amd.core.loop import converge
+from amd.core.tables import paper_table1
+from amd.core.task import TARGETS, Task
+from amd.core.validation import check_choice, check_int
+from amd.core.vectors import principal_axes
+from amd.results.base import Option, Result, RUNS, SEED
+from amd.results.table1 import run_cells
+from amd.results.vowels import fig9_points, vowel_contexts
+from amd.speech.context import Context, load_context_stats
+from amd.speech.ear import LISTENING_EAR, Ear
+from amd.speech.mouth import Mouth
+from amd.speech.vowels import VOWELS
+from amd.teaching.listener import PROTOCOLS, RECOGNISED, Listener, template_points
+from amd.teaching.vowel_teacher import REST_POSTURE
+
+__all__ = ["LISTENING_COLUMNS", "SPACES", "LAPSES", "NOISES", "LISTENING_CAP", "listening", "taught_rewards",
+           "ROBUSTNESS_COLUMNS", "RULES", "robustness", "FIG9_EAR_COLUMNS", "FIG9_TEACHERS", "fig9_by_ear",
+           "FIG9_EAR_SUMMARY_COLUMNS", "fig9_by_ear_summary", "NOISY_CUBE_COLUMNS", "CUBE_NOISE", "noisy_cube",
+           "noisy_cube_checks", "FIG8_COLUMNS", "FIG8_VOWELS", "fig8", "fig8_overlap", "OVERLAP_COLUMNS",
+           "RESULTS"]
+
+LISTENING_COLUMNS = ("learner", "vowel", "protocol", "lapse", "noise", "runs", "median_rewards", "p90_rewards",
+                     "capped")
+#: Where the learners search: the audible subspace f1–f3 (a choice, :mod:`amd.algorithms.subspace`) or
+#: all ten HL parameters.
+SPACES = ("audible", "full")
+#: The lapse rates and the noise levels (× the limens) of the sweep.
+LAPSES = (0.0, 0.1, 0.25)
+NOISES = (1.0, 2.0)
+#: Rewards after which a run is capped.
+LISTENING_CAP = 1500
+
+
+def _learner_name(learner: str, space: str) -> str:
+    return f"{learner}-audible" if space == "audible" else learner
+
+
+def _start(space: str) -> np.ndarray:
+    return np.array(NEUTRAL_VOWEL) if space == "audible" else REST_POSTURE.copy()
+
+
+def taught_rewards(learner: str, cells: Sequence[dict[str, Any]], runs: int, cap: int = LISTENING_CAP,
+                   seed: int = 0, space: str = "audible", config: Any = None,
+                   **listener_options: Any) -> list[np.ndarray]:
+    """Rewards until taught of every run of every cell, one batch through the run loop.
+
+    Parameters
+    ----------
+    learner : str
+        A name of :data:`~amd.algorithms.registry.LISTENING_LEARNERS`.
+    cells : sequence of dict
+        Each with ``vowel``, ``protocol``, ``lapse`` and ``noise``.
+    runs, cap, seed, space :
+        Runs per cell, the reward cap, the seed, where the learner searches (:data:`SPACES`).
+    config : optional
+        The learner's configuration (default: the registry's for a session).
+    **listener_options
+        Further :class:`~amd.teaching.listener.Listener` keywords (``early``, ``comparison``, ...).
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Per cell, the rewards of its runs (``cap`` for capped runs) and, as a second array, which
+        runs were capped: ``[steps_0, capped_0, steps_1, capped_1, ...]``.
+    """
+    check_choice("space", space, SPACES)
+    runs = check_int("runs", runs, low=1)
+    name = _learner_name(learner, space)
+    per_run = {k: [c[k] for c in cells for _ in range(runs)] for k in ("vowel", "protocol", "lapse", "noise")}
+    rng = np.random.default_rng([check_int("seed", seed, low=0), 9, 11])
+    total = len(per_run["vowel"])
+    listener = Listener(template_points(per_run["vowel"]), labels=per_run["vowel"],
+                        protocol=per_run["protocol"], lapse=np.array(per_run["lapse"]),
+                        noise=np.array(per_run["noise"]), rng=rng, **listener_options)
+    lrn = make_learner(name, 10, total, rng, _start(space),
+                       default_config(name, "session") if config is None else config)
+    res = converge(lrn, listener, np.zeros(total), cap,
+                   reached=lambda learner_, teacher, step: teacher.taught(learner_.point))
+    out = []
+    for i in range(len(cells)):
+        out.extend([res.steps[i * runs:(i + 1) * runs], res.capped[i * runs:(i + 1) * runs]])
+    return out
+
+
+def listening(learners: Iterable[str] | None = None, runs: int = 20, cap: int = LISTENING_CAP, seed: int = 0,
+              vowels: Sequence[str] = VOWELS, protocols: Sequence[str] = PROTOCOLS,
+              lapses: Sequence[float] = LAPSES, noises: Sequence[float] = NOISES, space: str = "audible",
+              **listener_options: Any) -> list[dict[str, Any]]:
+    """Rewards until each vowel is taught by ear, per learner and listener (Chapter 9).
+
+    Returns
+    -------
+    list of dict
+        One row per learner and cell, keys :data:`LISTENING_COLUMNS`: the median and 90th percentile
+        of the rewards (capped runs at the cap) and the capped runs.
+    """
+    names = list(LISTENING_LEARNERS) if learners is None else list(learners)
+    cells = [dict(vowel=v, protocol=p, lapse=float(l), noise=float(n))
+             for v, p, l, n in itertools.product(vowels, protocols, lapses, noises)]
+    rows = []
+    for name in names:
+        res = taught_rewards(name, cells, runs, cap, seed, space, **listener_options)
+        for cell, steps, capped in zip(cells, res[0::2], res[1::2]):
+            rows.append({"learner": name, **cell, "runs": runs, "median_rewards": float(np.median(steps)),
+                         "p90_rewards": float(np.percentile(steps, 90)), "capped": int(capped.sum())})
+    return rows
+
+
+# -- robustness: Good given early, the margin rule ------------------------------------------------
+ROBUSTNESS_COLUMNS = ("learner", "rule", "runs", "median_rewards", "p90_rewards", "capped", "median_ratio",
+                      "worst_cell_ratio")
+#: The listener's rules compared (name → :class:`~amd.teaching.listener.Listener` keywords).
+RULES: dict[str, dict[str, Any]] = {"adopted": {}, "Good early (3x tolerance)": {"early": 3.0},
+                                    "margin (closer by 10 %)": {"comparison": "margin", "margin": 0.1}}
+
+
+def robustness(learners: Iterable[str] | None = None, runs: int = 20, cap: int = LISTENING_CAP, seed: int = 0,
+               vowels: Sequence[str] = VOWELS, protocols: Sequence[str] = PROTOCOLS, lapse: float = 0.1,
+               noise: float = 1.0, space: str = "audible") -> list[dict[str, Any]]:
+    """Rewards until taught under each rule of :data:`RULES` (Chapter 9).
+
+    Every learner meets the cells vowel × protocol (at ``lapse`` and ``noise``) with each rule.
+
+    Returns
+    -------
+    list of dict
+        Rows :data:`ROBUSTNESS_COLUMNS`: over all the rule's runs the median and 90th percentile of
+        the rewards and the capped runs; ``median_ratio`` is the median over the adopted rule's median,
+        ``worst_cell_ratio`` the largest ratio of a cell's median to its median under the adopted rule.
+    """
+    names = list(LISTENING_LEARNERS) if learners is None else list(learners)
+    cells = [dict(vowel=v, protocol=p, lapse=float(lapse), noise=float(noise))
+             for v, p in itertools.product(vowels, protocols)]
+    rows = []
+    for name in names:
+        base_cells: list[float] = []
+        base_median = 1.0
+        for rule, options in RULES.items():
+            res = taught_rewards(name, cells, runs, cap, seed, space, **options)
+            steps = np.concatenate(res[0::2])
+            medians = [float(np.median(c)) for c in res[0::2]]
+            if rule == "adopted":
+                base_cells, base_median = medians, float(np.median(steps))
+            rows.append({"learner": name, "rule": rule, "runs": len(steps),
+                         "median_rewards": float(np.median(steps)),
+                         "p90_rewards": float(np.percentile(steps, 90)),
+                         "capped": int(np.concatenate(res[1::2]).sum()),
+                         "median_ratio": float(np.median(steps)) / base_median,
+                         "worst_cell_ratio": max(m / b for m, b in zip(medians, base_cells))})
+    return rows
+
+
+# -- Fig. 9 by ear -----------------------------------------------------------------------------------
+FIG9_EAR_COLUMNS = ("teacher", "learner", "vowel", "iteration", "perceptual_distance", "hl_distance",
+                    "recognised", "runs")
+#: The brains of Fig. 9 by ear: teacher name → (judge of :class:`~amd.teaching.vowel_teacher.VowelTeacher`,
+#: the learner of every state). The paper's synthetic teacher teaches the paper's DUDC in all ten HL
+#: parameters (as in Chapter 6); the listener teaches the session's learner (its brain configuration).
+FIG9_TEACHERS: dict[str, tuple[str, str]] = {"synthetic": ("hl", "dudc"), "acoustic": ("acoustic", "dudc"),
+                                             "listener": ("listener", SESSION_LEARNER)}
+
+
+def fig9_by_ear(iterations: int = 600, runs: int = 4, seed: int = 0, vowels: Sequence[str] = VOWELS,
+                every: int = 10, teachers: Sequence[str] = ("synthetic", "listener"),
+                protocol: str = "shaping", listener: str = "untrained") -> list[dict[str, Any]]:
+    """Fig. 9 [JW03, Sec. 5.5] with the listener as the brain's teacher, beside the paper's teacher.
+
+    Each brain (:func:`amd.results.vowels.fig9_points`, ear context) is taught one vowel for
+    ``iterations`` ticks. Every ``every`` ticks its answer is heard by a noise-free listener of the
+    same kind (``listener``'s limens): its distance in limens, whether the recogniser recognises it
+    (posterior ≥ 0.8), and its distance in the HL cube.
+
+    Returns
+    -------
+    list of dict
+        Rows :data:`FIG9_EAR_COLUMNS`: means over ``runs`` brains (``recognised``: the fraction).
+    """
+    iterations = check_int("iterations", iterations, low=1)
+    every = check_int("every", every, low=1)
+    checkpoints = sorted(set(range(0, iterations + 1, every)) | {iterations})
+    rows = []
+    for name in teachers:
+        judge, learner = FIG9_TEACHERS[check_choice("teacher", name, tuple(FIG9_TEACHERS))]
+        options = dict(protocol=protocol, listener=listener) if judge == "listener" else None
+        pts = fig9_points(iterations, runs, seed, vowels=tuple(vowels), learner=learner, judge=judge,
+                          listener=options)
+        for vowel in vowels:
+            answers = pts[vowel][:, checkpoints]
+            ear = Listener(template_points([vowel]), listener=listener, noise=0.0)
+            heard = ear.heard(answers.reshape(-1, answers.shape[-1]))
+            distance = ear.distance_of(heard).reshape(answers.shape[:2])
+            known = ear.recogniser.posterior(heard.formants)[:, ear.recogniser.index(vowel)] >= RECOGNISED
+            hl = np.linalg.norm(answers - pts[f"{vowel}/target"], axis=-1)
+            rows.extend({"teacher": name, "learner": learner, "vowel": vowel, "iteration": n,
+                         "perceptual_distance": float(distance[:, k].mean()), "hl_distance": float(hl[:, k].mean()),
+                         "recognised": float(known.reshape(answers.shape[:2])[:, k].mean()), "runs": int(runs)}
+                        for k, n in enumerate(checkpoints))
+    return rows
+
+
+FIG9_EAR_SUMMARY_COLUMNS = ("teacher", "vowel", "start", "end", "end_over_start", "recognised", "done")
+
+
+def fig9_by_ear_summary(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per teacher and vowel of :func:`fig9_by_ear` rows: the perceptual distance at the start and the
+    end, their ratio, the fraction recognised at the end, and ``done`` (≤ 10 % and all recognised)."""
+    out = []
+    for teacher, vowel in dict.fromkeys((r["teacher"], r["vowel"]) for r in rows):
+        sel = [r for r in rows if r["teacher"] == teacher and r["vowel"] == vowel]
+        first, last = sel[0], sel[-1]
+        ratio = last["perceptual_distance"] / first["perceptual_distance"]
+        out.append({"teacher": teacher, "vowel": vowel, "start": first["perceptual_distance"],
+                    "end": last["perceptual_distance"], "end_over_start": ratio,
+                    "recognised": last["recognised"], "done": bool(ratio <= 0.1 and last["recognised"] == 1.0)})
+    return out
+
+
+# -- Table 1 with noisy comparisons ----------------------------------------------------------------------
+NOISY_CUBE_COLUMNS = ("learner", "dim", "error_rate", "target", "noise", "runs", "mean_steps", "median_steps",
+                      "capped", "paper_mean_steps", "paper_over_mean")
+#: Thurstonian noise of the noisy cube: 15 % of the distance (log-normal).
+CUBE_NOISE = 0.15
+
+
+def noisy_cube(learners: Iterable[str] | None = None, runs: int = 100, seed: int = 0,
+               dims: Sequence[int] = (2, 5, 10), error_rates: Sequence[float] = (0.0, 0.25),
+               targets: Sequence[str] = TARGETS, noise: float = CUBE_NOISE,
+               cap: int = 10_000) -> list[dict[str, Any]]:
+    """Table 1 [JW03, Sec. 5.5] when the synthetic teacher's comparisons are noisy (Chapter 9).
+
+    The cells, targets, starts and convergence rule of :func:`amd.results.table1.table1`; the
+    teacher hears each distance with log-normal noise of ``noise`` (a fraction of the distance) and
+    lapses at the cell's error rate. Every learner of :data:`~amd.algorithms.registry.LISTENING_LEARNERS`
+    in all D dimensions, beside the paper's mean steps (which had exact comparisons).
+    """
+    names = list(LISTENING_LEARNERS) if learners is None else list(learners)
+    paper = paper_table1()
+    rows = []
+    for name in names:
+        for dim in dims:
+            tasks = [Task(dim=dim, target=t, error_rate=float(p), cap=cap) for p in error_rates for t in targets]
+            for task, res in zip(tasks, run_cells(name, tasks, runs, seed, noise=noise)):
+                mean = float(res.steps.mean())
+                ref = paper.get((dim, task.error_rate, task.target), float("nan"))
+                rows.append({"learner": name, "dim": dim, "error_rate": task.error_rate, "target": task.target,
+                             "noise": noise, "runs": runs, "mean_steps": mean,
+                             "median_steps": float(np.median(res.steps)), "capped": int(res.capped.sum()),
+                             "paper_mean_steps": ref, "paper_over_mean": ref / mean})
+    return rows
+
+
+def noisy_cube_checks(rows: Iterable[dict[str, Any]], learner: str = "bisect-robust") -> list[dict[str, Any]]:
+    """The goal of Chapter 9 for ``learner`` in the noisy cube: at most half the paper's steps in the
+    centre and random cells at D = 5 and 10, with and without lapses (``met`` per cell)."""
+    return [{**r, "goal": "<= paper / 2", "met": bool(r["mean_steps"] <= r["paper_mean_steps"] / 2)}
+            for r in rows if r["learner"] == learner and r["dim"] in (5, 10) and r["target"] != "boundary"]
+
+
+# -- Fig. 8 ---------------------------------------------------------------------------------------------
+FIG8_COLUMNS = ("kind", "label", "pc1", "pc2")
+#: The four vowels of Fig. 8 (the paper does not say which; those the context task imitates).
+FIG8_VOWELS = ("a", "e", "i", "u")
+#: The two ends of the search space: the corners 0 and 1 of the cube.
+_ENDS = {"end of the search space (0)": np.zeros(10), "end of the search space (1)": np.ones(10)}
+
+
+def fig8(tokens: int = 40, seed: int = 0, vowels: Sequence[str] = FIG8_VOWELS,
+         sd_scale: float = 1.0) -> list[dict[str, Any]]:
+    """Fig. 8 [JW03, Sec. 5.3] as the paper draws it: the vowels' contexts in two principal components.
+
+    ``tokens`` tokens per vowel with ``sd_scale`` × the Hillenbrand SDs, heard as the brain hears them
+    (:func:`amd.results.vowels.vowel_contexts`, the mouth at rest), and the two ends of the search space —
+    the robot hearing itself say the cube's corners 0 and 1 (its somatic sense there) — projected
+    on the principal axes of the tokens. Rows :data:`FIG8_COLUMNS`; ``kind`` is ``"token"`` or ``"end"``.
+    """
+    tok = vowel_contexts(tuple(vowels), tokens, sd_scale, seed)
+    pca = principal_axes(tok["contexts"], 2)
+    ear = Ear(LISTENING_EAR)
+    ctx = Context(load_context_stats(ear.config))
+    mouth = Mouth(fs=ear.config.fs)
+    ends = np.stack([ctx.vector(ear.features(mouth.speak_normalized(p, duration=0.3))[-ctx.frames:], p)
+                     for p in _ENDS.values()])
+    rows = [{"kind": "token", "label": str(v), "pc1": float(a), "pc2": float(b)}
+            for v, (a, b) in zip(tok["labels"], pca.project(tok["contexts"]))]
+    rows += [{"kind": "end", "label": name, "pc1": float(a), "pc2": float(b)}
+             for name, (a, b) in zip(_ENDS, pca.project(ends))]
+    return rows
+
+
+OVERLAP_COLUMNS = ("vowel", "other", "in_plane", "in_context")
+
+
+def fig8_overlap(tokens: int = 40, seed: int = 0, vowels: Sequence[str] = FIG8_VOWELS,
+                 sd_scale: float = 1.0) -> list[dict[str, Any]]:
+    """How much the vowels of Fig. 8 overlap: per pair, the fraction of ``vowel``'s tokens nearer the
+    mean of ``other`` than their own, on the two principal components (``in_plane``) and in the full
+    context (``in_context``)."""
+    tok = vowel_contexts(tuple(vowels), tokens, sd_scale, seed)
+    labels = np.asarray(tok["labels"])
+    plane = principal_axes(tok["contexts"], 2).project(tok["contexts"])
+    rows = []
+    for v, w in itertools.permutations(vowels, 2):
+        frac = []
+        for x in (plane, tok["contexts"]):
+            mine, theirs = x[labels == v], (x[labels == v].mean(axis=0), x[labels == w].mean(axis=0))
+            frac.append(float(np.mean(np.linalg.norm(mine - theirs[1], axis=1)
+                                      < np.linalg.norm(mine - theirs[0], axis=1))))
+        rows.append({"vowel": v, "other": w, "in_plane": frac[0], "in_context": frac[1]})
+    return rows
+
+
+_CHAPTER = "09_teaching_by_ear"
+_CAP = Option("cap", help="reward (step) cap")
+RESULTS: tuple[Result, ...] = (
+    Result("listening", _CHAPTER, listening, LISTENING_COLUMNS,
+           "Rewards until each vowel is taught by ear: every learner, protocol, lapse rate and noise",
+           (Option("runs", default=20, help="runs per cell"), SEED, Option("cap", default=LISTENING_CAP,
+                                                                            help="reward cap"))),
+    Result("listening-robustness", _CHAPTER, robustness, ROBUSTNESS_COLUMNS,
+           "Rewards until taught when Good comes early (3x tolerance) or only 'closer by 10 %' counts",
+           (RUNS, SEED, _CAP)),
+    Result("fig9-by-ear", _CHAPTER, fig9_by_ear, FIG9_EAR_COLUMNS,
+           "Fig. 9 with the listener as the brain's teacher, beside the synthetic teacher (Sec. 5.5)",
+           (Option("iterations", default=600, help="ticks per brain (paper: 600)"), RUNS, SEED)),
+    Result("noisy-cube", _CHAPTER, noisy_cube, NOISY_CUBE_COLUMNS,
+           "Table 1 with noisy comparisons (15 % of the distance), every learner, beside the paper",
+           (RUNS, SEED, _CAP)),
+    Result("fig8", _CHAPTER, fig8, FIG8_COLUMNS,
+           "Fig. 8: four vowels' contexts on two principal components with the ends of the search space",
+           (Option("tokens", help="tokens per vowel"), SEED)),
+    Result("fig8-overlap", _CHAPTER, fig8_overlap, OVERLAP_COLUMNS,
+           "Fig. 8: how often a vowel's token lies nearer another vowel's mean", (Option("tokens"), SEED)),
+)
