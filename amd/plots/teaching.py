@@ -1,10 +1,11 @@
 """Figures of the teaching chapter (``notebooks/07_teach_it_yourself.ipynb``) and the panel's live
 progress view (:mod:`amd.app.widgets`). Each helper takes ``ax=None`` and returns what it drew.
 
-The progress view shows the attempts and the learner's reference point in the F1–F2 plane — for a
-vowel the HL parameters ``f1, f2`` *are* the first two formant frequencies [JW03, Sec. 5.1] — and
-their distance to the chosen vowel in the normalised unit cube :math:`\\lVert x - x^* \\rVert_2`,
-which is what the synthetic teacher judges [JW03, Sec. 3.4].
+The progress view shows what a person can check (Chapter 9): the attempts and the learner's
+reference point in the F1–F2 plane *as heard* (formants measured from the sound,
+:func:`amd.teaching.progress.heard_progress`), the target's region, and their distance to the chosen
+vowel in difference limens, with the listener's tolerance. ``formants_hz`` reads the HL parameters
+``f1, f2`` of points instead (the robot's internals [JW03, Sec. 5.1]), for the vowels' labels.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from amd.speech.mouth import HL_NAMES, from_normalized
+from amd.teaching.progress import heard_progress
 
 __all__ = ["formants_hz", "session_progress", "plot_formant_path", "plot_distance", "plot_rewards",
            "ProgressView", "REWARD_COLORS"]
@@ -38,34 +40,16 @@ def formants_hz(points: Any) -> np.ndarray:
     return hl[:, [HL_NAMES.index("f1"), HL_NAMES.index("f2")]]
 
 
-def session_progress(session: Any) -> dict[str, np.ndarray]:
-    """What the progress view draws, from a :class:`amd.teaching.session.Session`.
-
-    Returns ``attempts_f12`` ``(n, 2)`` (F1, F2 of the rewarded attempts), ``points_f12``
-    ``(n + 1, 2)`` (the learner's reference point before each attempt, and now), ``current_f12``
-    ``(2,)`` (the attempt awaiting a reward), ``target_f12`` ``(2,)`` (NaN without a target),
-    ``rewards``, ``step_lengths``, ``attempt_distances`` and ``point_distances`` ``(n + 1,)`` (to
-    the target in the unit cube; NaN without a target).
-    """
-    log = session.history_arrays()
-    points = np.vstack([log["points"], session.point[None, :]])
-    target = session.target_point
-    f12 = formants_hz(np.vstack([log["attempts"], points, session.attempt[None, :]]))
-    n = len(log["rewards"])
-    return {
-        "attempts_f12": f12[:n], "points_f12": f12[n:2 * n + 1], "current_f12": f12[-1],
-        "target_f12": np.full(2, np.nan) if target is None else formants_hz(target)[0],
-        "rewards": log["rewards"], "step_lengths": log["step_lengths"],
-        "attempt_distances": log["distances"],
-        "point_distances": (np.full(n + 1, np.nan) if target is None
-                            else np.linalg.norm(points - target, axis=1)),
-    }
+def session_progress(session: Any) -> dict[str, Any]:
+    """What the progress view draws, from a :class:`amd.teaching.session.Session`: its progress as
+    heard (:func:`amd.teaching.progress.heard_progress`; F1–F2 in Hz, distances in limens)."""
+    return heard_progress(session)
 
 
 def plot_formant_path(attempts_f12: np.ndarray, rewards: np.ndarray | None = None,
                       points_f12: np.ndarray | None = None, target: np.ndarray | None = None,
                       current: np.ndarray | None = None, vowels: Mapping[str, np.ndarray] | None = None,
-                      ax: Axes | None = None) -> dict[str, Any]:
+                      ax: Axes | None = None, ellipse: np.ndarray | None = None) -> dict[str, Any]:
     """Attempts and the learner's path in the F1–F2 plane (F2 to the left, F1 down, as in a vowel chart).
 
     Parameters
@@ -82,12 +66,14 @@ def plot_formant_path(attempts_f12: np.ndarray, rewards: np.ndarray | None = Non
         The attempt awaiting a reward (a ring).
     vowels : mapping of str to (F1, F2), optional
         Reference vowels written as labels.
+    ellipse : numpy.ndarray, shape (m, 2), optional
+        ``(F1, F2)`` of the outline of the target's region (a line).
 
     Returns
     -------
     dict
-        ``attempts``, ``path``, ``target``, ``current`` (always present, possibly empty) and
-        ``vowels`` (the labels).
+        ``attempts``, ``path``, ``target``, ``current``, ``ellipse`` (always present, possibly empty)
+        and ``vowels`` (the labels).
     """
     ax = _ax(ax)
     attempts_f12 = np.asarray(attempts_f12, dtype=float).reshape(-1, 2)
@@ -106,18 +92,23 @@ def plot_formant_path(attempts_f12: np.ndarray, rewards: np.ndarray | None = Non
                                  label="target")
     drawn["current"] = ax.scatter([c[1]], [c[0]], s=70, facecolors="none", edgecolors="k",
                                   linewidths=1.5, zorder=5, label="attempt to judge")
+    e = np.zeros((0, 2)) if ellipse is None else np.asarray(ellipse, dtype=float).reshape(-1, 2)
+    drawn["ellipse"] = ax.plot(e[:, 1], e[:, 0], color="tab:purple", lw=1, ls="--", zorder=1,
+                               label="the target's region")[0]
     ax.set_xlim(2700, 500)
     ax.set_ylim(950, 150)
-    ax.set_xlabel("F2 (Hz)")
-    ax.set_ylabel("F1 (Hz)")
+    ax.set_xlabel("F2 as heard (Hz)")
+    ax.set_ylabel("F1 as heard (Hz)")
     return drawn
 
 
 def plot_distance(point_distances: np.ndarray, attempt_distances: np.ndarray | None = None,
                   rewards: np.ndarray | None = None, step_lengths: np.ndarray | None = None,
-                  ax: Axes | None = None, legend: bool = True) -> dict[str, Any]:
-    """Distance to the target in the unit cube: the learner's point (line), each attempt (dots
-    coloured by its reward) and the step length ``d`` (dashed), against the attempt number."""
+                  ax: Axes | None = None, legend: bool = True, tolerance: float | None = None,
+                  ylabel: str = "distance to the target (limens)") -> dict[str, Any]:
+    """Distance to the target (as heard, in limens, by default): the learner's point (line), each
+    attempt (dots coloured by its reward), the step length ``d`` (dashed; in the cube, drawn only if
+    given) and the listener's ``tolerance`` (dotted), against the attempt number."""
     ax = _ax(ax)
     point_distances = np.asarray(point_distances, dtype=float)
     attempts = np.zeros(0) if attempt_distances is None else np.asarray(attempt_distances, dtype=float)
@@ -129,9 +120,11 @@ def plot_distance(point_distances: np.ndarray, attempt_distances: np.ndarray | N
                          label="learner's point")[0],
         "step": ax.plot(np.arange(len(steps)), steps, color="tab:blue", lw=1, ls="--",
                         label="step length d")[0],
+        "tolerance": ax.axhline(np.nan if tolerance is None else tolerance, color="tab:purple", ls=":", lw=1,
+                                label="sounds like the target"),
     }
     ax.set_xlabel("attempt")
-    ax.set_ylabel("distance to target in [0, 1]¹⁰")
+    ax.set_ylabel(ylabel)
     ax.set_ylim(bottom=0)
     if legend:
         ax.legend(handles=[drawn["point"], drawn["step"]], loc="upper right", fontsize=8)
@@ -189,8 +182,8 @@ class ProgressView:
         self._counts = plot_rewards(np.zeros(0), ax=self.ax_progress, legend=False)
         self.ax_formants.set_title("attempts in the F1–F2 plane", fontsize=10)
         self.ax_progress.set_title("progress", fontsize=10)
-        self._data = [self._formants[k] for k in ("attempts", "path", "target", "current")]
-        self._data += [self._distance[k] for k in ("attempts", "point", "step")] + list(self._counts.values())
+        self._data = [self._formants[k] for k in ("attempts", "path", "target", "current", "ellipse")]
+        self._data += [self._distance[k] for k in ("attempts", "point", "tolerance")] + list(self._counts.values())
         for artist in self._data:
             artist.set_animated(True)  # drawn only by update(), never into the background
         self._layout: tuple[bool, float, float] | None = None
@@ -206,19 +199,21 @@ class ProgressView:
         fm["path"].set_data(p["points_f12"][:, 1], p["points_f12"][:, 0])
         fm["current"].set_offsets(p["current_f12"][None, ::-1])
         fm["target"].set_offsets(p["target_f12"][None, ::-1])
+        fm["ellipse"].set_data(p["target_ellipse"][:, 1], p["target_ellipse"][:, 0])
         n = len(p["rewards"])
         has_target = session.target_point is not None
         dist, counts = self._distance, self._counts
         for line in (dist["point"], dist["step"], *counts.values()):
             line.set_data([], [])
+        dist["tolerance"].set_ydata([np.nan, np.nan])
         dist["attempts"].set_offsets(np.zeros((0, 2)))
         if has_target:
             dist["point"].set_data(np.arange(n + 1), p["point_distances"])
-            dist["step"].set_data(np.arange(n), p["step_lengths"])
+            dist["tolerance"].set_ydata([p["tolerance"], p["tolerance"]])
             dist["attempts"].set_offsets(np.column_stack([np.arange(n), p["attempt_distances"]]))
             dist["attempts"].set_facecolors(colors)
-            values = np.concatenate([p["point_distances"], p["attempt_distances"], p["step_lengths"]])
-            top = float(np.nanmax(values)) if np.any(np.isfinite(values)) else 1.0
+            # the scale follows the point (an unheard attempt lies 100 limens away)
+            top = max(1.5 * float(np.nanmax(p["point_distances"])), 2.0 * p["tolerance"])
         else:
             for value, line in counts.items():
                 line.set_data(np.arange(1, n + 1), np.cumsum(p["rewards"] == value))
@@ -235,10 +230,10 @@ class ProgressView:
         ax.set_xlim(0, x_max)
         ax.set_ylim(0, y_max)
         if self._layout is None or self._layout[0] != has_target:
-            shown = [dist["point"], dist["step"]] if has_target else list(counts.values())
+            shown = [dist["point"], dist["tolerance"]] if has_target else list(counts.values())
             ax.legend(handles=shown, loc="upper right", fontsize=8)
             ax.set_xlabel("attempt" if has_target else "rewards given")
-            ax.set_ylabel("distance to target in [0, 1]¹⁰" if has_target else "count")
+            ax.set_ylabel("distance to the target (limens)" if has_target else "count")
         self.canvas.draw()
         self._background = self.canvas.copy_from_bbox(self.figure.bbox)
         self._layout = (has_target, x_max, y_max)
