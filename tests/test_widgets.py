@@ -44,7 +44,7 @@ def test_exact_button_labels(panel: TeachingPanel) -> None:
 def test_click_changes_the_learner_exactly_as_the_reward_says(panel: TeachingPanel, label: str) -> None:
     for warmup in ("No reward", "Bad"):
         panel.buttons[warmup].click()
-    expected = DUDC.from_state(panel.session.learner.state())
+    expected = type(panel.session.learner).from_state(panel.session.learner.state())
     shown = panel.session.attempt
     panel.buttons[label].click()
     expected.learn(np.array([int(LABELS[label])]))
@@ -64,7 +64,7 @@ def test_click_changes_the_learner_exactly_as_the_reward_says(panel: TeachingPan
 @pytest.mark.parametrize("label", list(LABELS))
 def test_double_click_applies_one_reward(panel: TeachingPanel, label: str) -> None:
     button = panel.buttons[label]
-    expected = DUDC.from_state(panel.session.learner.state())
+    expected = type(panel.session.learner).from_state(panel.session.learner.state())
     button.click()
     button.click()  # the second click of a double click reaches the same (old) button
     expected.learn(np.array([int(LABELS[label])]))
@@ -125,9 +125,16 @@ def test_status_line(panel: TeachingPanel) -> None:
     s = panel.session
     text = status_text(s)
     assert text == panel.status.value
-    assert f"step size {s.step_length:.3g}" in text
     assert "1 Good, 0 No reward, 1 Bad" in text and "Iteration 2" in text
-    assert f"distance to /a/: {s.distance():.3f}" in text
+    heard = s.listener().distance(s.point[None])[0]
+    assert f"{heard:.1f} limens from /a/" in text and "recognised as /a/" in text
+    assert "step size" not in text  # nothing a person cannot hear
+
+
+def test_the_buttons_say_what_a_person_can_judge(panel: TeachingPanel) -> None:
+    tips = {label: panel.buttons[label].tooltip for label in LABELS}
+    assert "sounds right" in tips["Good"] and "closer or the same" in tips["No reward"] and "worse" in tips["Bad"]
+    assert all(label in panel.caption.value for label in LABELS)
 
 
 def test_hint(panel: TeachingPanel) -> None:
@@ -217,10 +224,12 @@ def test_session_progress_data() -> None:
         s.reward(r)
     p = session_progress(s)
     log = s.history_arrays()
-    np.testing.assert_array_equal(p["attempts_f12"], formants_hz(log["attempts"]))
-    np.testing.assert_array_equal(p["points_f12"][-1], formants_hz(s.point)[0])
-    np.testing.assert_allclose(p["point_distances"][:-1], np.linalg.norm(log["points"] - s.target_point, axis=1))
-    assert p["point_distances"][-1] == pytest.approx(s.distance(s.point))
+    listener = s.listener()  # heard, never read off the HL parameters
+    np.testing.assert_array_equal(p["attempts_f12"], listener.heard(log["attempts"]).formants[:, :2])
+    np.testing.assert_array_equal(p["points_f12"][-1], listener.heard(s.point[None]).formants[0, :2])
+    np.testing.assert_allclose(p["point_distances"][:-1], listener.distance(log["points"]))
+    assert p["target_ellipse"].shape[1] == 2 and p["tolerance"] == listener.tolerance
+    assert formants_hz(s.point).shape == (1, 2)
 
 
 def test_audio_html_keeps_quiet_sounds_quiet() -> None:

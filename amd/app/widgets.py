@@ -2,11 +2,14 @@
 
 A person listens to the mouth's attempt and answers **Good**, **No reward** or **Bad**; the reward is
 applied to exactly the attempt that was heard, the next attempt is synthesised and played at once
-(``<audio autoplay>``). **Play** repeats the attempt, **Play target** the teacher's example vowel; a
-status line shows the iteration, the step size and the rewards given; the progress view shows the
-attempts in the F1–F2 plane and the distance to the chosen vowel (:mod:`amd.plots.teaching`);
-**Save** / **Load** write and read session files; an optional hint shows what the synthetic teacher
-(:class:`amd.core.teacher.SyntheticTeacher`) would answer.
+(``<audio autoplay>``). The buttons say what a person can judge (Chapter 9): **Good** — sounds right,
+or better than my bar; **No reward** — closer, or the same; **Bad** — worse. **Play** repeats the
+attempt, **Play target** the teacher's example vowel; a status line shows the attempts, the rewards
+given and the learner's point as heard — recognised as the target or not, its distance in limens and
+an estimate of the rewards still needed (:mod:`amd.teaching.progress`); the progress view shows the
+attempts as heard in the F1–F2 plane with the target's region (:mod:`amd.plots.teaching`);
+**Save** / **Load** write and read session files; an optional hint shows what an attentive listener
+would answer (:meth:`amd.teaching.session.Session.hint`).
 
 *One reward per attempt.* A button click carries no data, so the id of the attempt a button was
 shown for is bound into the button itself: every new attempt gets a fresh row of reward buttons. A
@@ -33,14 +36,16 @@ import ipywidgets as widgets
 import numpy as np
 from IPython.display import Audio
 
-from amd.algorithms.registry import learner_names
+from amd.algorithms.registry import SESSION_LEARNER, learner_names
 from amd.core.rewards import REWARD_LABELS, Reward, parse_reward
 from amd.plots.teaching import ProgressView, formants_hz
 from amd.speech.vowels import VOWELS, vowel_point
+from amd.teaching.progress import heard_progress
 from amd.teaching.session import Session, SessionFileError, StaleAttemptError
 
 __all__ = ["TeachingPanel", "give_reward", "play_attempt", "play_target", "save_session",
            "load_session", "show_hint", "new_session", "audio_html", "status_text", "REWARD_BUTTON_STYLES",
+           "REWARD_MEANINGS",
            "DEFAULT_SESSION_FILE"]
 
 #: Button styles of the three rewards.
@@ -48,6 +53,9 @@ REWARD_BUTTON_STYLES = {Reward.GOOD: "success", Reward.NONE: "", Reward.BAD: "da
 #: Where Save/Load look by default (relative to the working directory).
 DEFAULT_SESSION_FILE = "amd-session.npz"
 _REWARD_ORDER = (Reward.GOOD, Reward.NONE, Reward.BAD)
+#: What each button means to the person who clicks it (what a listener can judge, Chapter 9).
+REWARD_MEANINGS = {Reward.GOOD: "sounds right / better than my bar", Reward.NONE: "closer or the same",
+                   Reward.BAD: "worse"}
 
 
 def audio_html(samples: np.ndarray, rate: int, *, autoplay: bool, label: str, nonce: int = 0) -> str:
@@ -67,14 +75,21 @@ def audio_html(samples: np.ndarray, rate: int, *, autoplay: bool, label: str, no
 
 
 def status_text(session: Session) -> str:
-    """The status line: attempt, iteration, step size, rewards given, distance to the target."""
+    """The status line: attempts, rewards given and the learner's point as heard — recognised or not,
+    limens from the target, the rewards still needed (:func:`amd.teaching.progress.heard_progress`)."""
     counts = session.rewards_given
     given = ", ".join(f"{n} {r.label}" for r, n in counts.items())
-    step = "none" if session.step_length is None else f"{session.step_length:.3g}"
-    parts = [f"Iteration {session.iteration}", f"step size {step}", f"rewards given: {given}"]
+    parts = [f"Iteration {session.iteration}", f"rewards given: {given}"]
     if session.target_point is not None:
+        p = heard_progress(session)
         name = session.target if session.target != "custom" else "target"
-        parts.append(f"distance to /{name}/: {session.distance():.3f}")
+        if session.target in VOWELS:
+            parts.append(f"its vowel {'is' if p['recognised'] else 'is not yet'} recognised as /{name}/")
+        parts.append(f"{p['point_distances'][-1]:.1f} limens from /{name}/ (sounds like it within "
+                     f"{p['tolerance']:g})")
+        needed = p["still_needed"]
+        parts.append("taught" if p["taught"] else
+                     "rewards still needed: unknown yet" if needed is None else f"about {needed} more rewards")
     return " · ".join(parts)
 
 
@@ -88,7 +103,7 @@ class TeachingPanel:
     target, learner, seed :
         Passed to :class:`~amd.teaching.session.Session` when ``session`` is not given.
     hint : bool
-        Show the synthetic teacher's hint from the start.
+        Show the listener's hint from the start.
     path : str or os.PathLike
         Initial content of the file field used by Save / Load.
     progress : bool
@@ -103,7 +118,7 @@ class TeachingPanel:
         attempt), ``"Play"``, ``"Play target"``, ``"Save"``, ``"Load"``, ``"New session"``.
     """
 
-    def __init__(self, session: Session | None = None, *, target: Any = "a", learner: str = "dudc",
+    def __init__(self, session: Session | None = None, *, target: Any = "a", learner: str = SESSION_LEARNER,
                  seed: int = 0, hint: bool = False, path: str | os.PathLike[str] = DEFAULT_SESSION_FILE,
                  progress: bool = True) -> None:
         if session is not None and not isinstance(session, Session):
@@ -122,7 +137,7 @@ class TeachingPanel:
         self.target_button = widgets.Button(description="Play target",
                                             tooltip="hear the teacher's example vowel")
         self.status = widgets.HTML()
-        self.hint_box = widgets.Checkbox(value=bool(hint), description="Show the synthetic teacher's hint",
+        self.hint_box = widgets.Checkbox(value=bool(hint), description="Show the listener's hint",
                                          indent=False)
         self.hint = widgets.HTML()
         self.progress = widgets.Image(format="png", layout=widgets.Layout(max_width="640px"))
@@ -143,8 +158,10 @@ class TeachingPanel:
         self.save_button.on_click(partial(save_session, self))
         self.load_button.on_click(partial(load_session, self))
         self.hint_box.observe(partial(show_hint, self), names="value")
+        self.caption = widgets.HTML(" · ".join(f"<b>{html.escape(REWARD_LABELS[r])}</b>: "
+                                               f"{html.escape(REWARD_MEANINGS[r])}" for r in _REWARD_ORDER))
         self.widget = widgets.VBox([
-            self.title, self.audio, self.reward_row,
+            self.title, self.audio, self.reward_row, self.caption,
             widgets.HBox([self.play_button, self.target_button]),
             self.status, widgets.HBox([self.hint_box, self.hint]), self.progress,
             widgets.HBox([self.path, self.save_button, self.load_button]),
@@ -184,7 +201,8 @@ class TeachingPanel:
         row = []
         for reward in _REWARD_ORDER:
             button = widgets.Button(description=REWARD_LABELS[reward], button_style=REWARD_BUTTON_STYLES[reward],
-                                    tooltip=f"{REWARD_LABELS[reward]} for attempt {attempt_id}")
+                                    tooltip=f"{REWARD_LABELS[reward]}: {REWARD_MEANINGS[reward]} "
+                                            f"(attempt {attempt_id})")
             button.on_click(partial(give_reward, self, reward, attempt_id, session=self.session))
             row.append(button)
         # Keep the previous row alive (a click on it in flight is refused by the session, visibly);
@@ -209,7 +227,7 @@ class TeachingPanel:
 
     def _update_hint(self) -> None:
         hint = self.session.hint() if self.hint_box.value else None
-        self.hint.value = "" if hint is None else f"synthetic teacher says: <b>{hint.label}</b>"
+        self.hint.value = "" if hint is None else f"the listener says: <b>{hint.label}</b>"
 
     def close(self) -> None:
         """Close every widget of the panel (the kept previous reward buttons included)."""
@@ -294,7 +312,7 @@ def load_session(panel: TeachingPanel, button: Any = None) -> bool:
 
 
 def show_hint(panel: TeachingPanel, change: Any = None) -> None:
-    """Show or hide the synthetic teacher's hint (observer of the hint checkbox)."""
+    """Show or hide the listener's hint (observer of the hint checkbox)."""
     panel._update_hint()
 
 
