@@ -123,3 +123,13 @@ def test_bad_options_name_the_parameter(kw, match):
         Listener(template_points(["a", "e"]), **kw)
     with pytest.raises(ValueError, match="templates"):
         Listener(np.zeros(9))
+
+
+def test_judging_the_sounds_themselves_gives_the_same_answers_as_judging_the_points():
+    points, attempts = _vowel_like(3, 9), _vowel_like(3, 10)
+    mouth = Mouth()
+    speak = lambda p: np.stack([mouth.speak_normalized(x, duration=0.5) for x in p])
+    by_point = Listener(template_points(["a"] * 3), rng=4).judge(points, attempts, None)
+    by_sound = Listener(template_points(["a"] * 3), rng=4).judge_sounds(speak(points), speak(attempts))
+    np.testing.assert_allclose(by_sound.attempt_distance, by_point.attempt_distance, rtol=1e-9)
+    np.testing.assert_array_equal(by_sound.reward, by_point.reward)

@@ -274,6 +274,11 @@ class NoisyTeacher(DistanceTeacher):
               point_distance: np.ndarray | None = None) -> Judgement:
         d_attempt = self._distance(attempt)
         d_point = self._distance(point) if point_distance is None else point_distance
+        return self.judge_distances(d_attempt, d_point, step_length)
+
+    def judge_distances(self, d_attempt: np.ndarray, d_point: np.ndarray,
+                        step_length: np.ndarray | None = None) -> Judgement:
+        """:meth:`judge` on the noise-free distances of the attempts and the references."""
         heard_attempt = self.perceive(d_attempt)
         heard_point = self.perceive(d_point)
         meant = self.rule(heard_attempt, heard_point, self.good_radius(step_length, heard_point))

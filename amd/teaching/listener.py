@@ -220,9 +220,18 @@ class Listener(NoisyTeacher):
     def radius(self, step_length: np.ndarray | None) -> np.ndarray:
         return self.early * np.where(np.isnan(self.bar), np.inf, self.bar)
 
-    def judge(self, point: np.ndarray, attempt: np.ndarray, step_length: np.ndarray | None,
-              point_distance: np.ndarray | None = None) -> Any:
-        j = super().judge(point, attempt, step_length, point_distance)
+    def hear(self, sounds: Any) -> np.ndarray:
+        """Limens from each run's template of sounds the listener is given (rows, from their start;
+        e.g. 0.5 s attempts as the app plays them), noise-free."""
+        return self.distance_of(heard_formants(sounds, self.fs))
+
+    def judge_sounds(self, point_sounds: Any, attempt_sounds: Any) -> Any:
+        """The answers to attempts heard as sounds, each against the sound of its reference."""
+        return self.judge_distances(self.hear(attempt_sounds), self.hear(point_sounds))
+
+    def judge_distances(self, d_attempt: np.ndarray, d_point: np.ndarray,
+                        step_length: np.ndarray | None = None) -> Any:
+        j = super().judge_distances(d_attempt, d_point, step_length)
         tighten = self.shaping & (j.true_reward == 1)
         if tighten.any():
             self.bar = np.where(tighten, np.maximum(self.shaping_floor, self.shaping_rate * self.bar),
