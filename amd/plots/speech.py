@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from amd.speech.mouth import HL_BOUNDS, HL_NAMES
-from amd.speech.mouth import format_vowel_axes
+from amd.plots.mouth import format_vowel_axes
 from amd.core.validation import check_array
 from amd.core.vectors import principal_axes
 

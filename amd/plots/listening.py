@@ -1,0 +1,155 @@
+"""Figures of the chapter "Teaching by ear" (``notebooks/09_teaching_by_ear.ipynb``).
+
+Each helper takes ``ax=None`` and returns what it drew; the rows are those of
+:mod:`amd.results.listening`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping, Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+
+from amd.plots.beyond import LEARNER_STYLES
+from amd.plots.speech import VOWEL_COLORS
+
+__all__ = ["LISTENING_STYLES", "plot_rewards_by_lapse", "plot_fig9_by_ear", "plot_robustness",
+           "plot_noisy_cube", "plot_fig8"]
+
+#: Colours of the learners (those of Chapter 8, and ours).
+LISTENING_STYLES: dict[str, dict[str, Any]] = {
+    **LEARNER_STYLES,
+    "bisect-robust": {"color": "tab:brown", "marker": "P", "ls": "-"},
+    "pbo": {"color": "tab:gray", "marker": "X", "ls": "-"},
+}
+
+
+def _ax(ax: Axes | None) -> Axes:
+    return plt.gca() if ax is None else ax
+
+
+def _style(learner: str) -> dict[str, Any]:
+    return LISTENING_STYLES.get(learner, {"color": "0.3", "marker": ".", "ls": "-"})
+
+
+def plot_rewards_by_lapse(rows: Iterable[Mapping[str, Any]], learners: Sequence[str] | None = None,
+                          protocol: str = "fixed", noise: float = 1.0, ax: Axes | None = None,
+                          cap: float | None = None) -> dict[str, Any]:
+    """Rewards until taught against the lapse rate, one line per learner (rows of ``listening``).
+
+    Each point is the median over the five vowels of the cells' medians, the bar reaches the largest
+    cell's 90th percentile; only ``protocol`` and ``noise``. ``cap`` draws the reward cap.
+    """
+    ax = _ax(ax)
+    rows = [r for r in rows if r["protocol"] == protocol and float(r["noise"]) == noise]
+    names = list(dict.fromkeys(r["learner"] for r in rows)) if learners is None else list(learners)
+    drawn: dict[str, Any] = {}
+    for name in names:
+        sel = [r for r in rows if r["learner"] == name]
+        lapses = sorted({float(r["lapse"]) for r in sel})
+        med = [np.median([r["median_rewards"] for r in sel if float(r["lapse"]) == p]) for p in lapses]
+        top = [max(r["p90_rewards"] for r in sel if float(r["lapse"]) == p) for p in lapses]
+        st = _style(name)
+        x = 100 * np.array(lapses)
+        drawn[name] = ax.errorbar(x, med, yerr=[np.zeros(len(med)), np.array(top) - np.array(med)],
+                                  color=st["color"], marker=st["marker"], ls=st["ls"], capsize=3, label=name)
+    if cap is not None:
+        drawn["cap"] = ax.axhline(cap, color="k", ls=":", lw=0.8)
+    ax.set_yscale("log")
+    ax.set_xlabel("lapses (% of the answers)")
+    ax.set_ylabel("rewards until taught")
+    ax.set_title(f"{protocol}, noise {noise:g} x the limens", fontsize=10)
+    ax.legend(fontsize="small")
+    return drawn
+
+
+def plot_fig9_by_ear(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None, goal: float | None = 0.1,
+                     key: str = "perceptual_distance") -> dict[str, Any]:
+    """Distance against iteration per vowel (rows of ``fig9_by_ear``): the listener's brains solid,
+    the other teachers' dashed; ``goal`` draws each listener curve's 10 % of its start (dotted)."""
+    ax = _ax(ax)
+    rows = list(rows)
+    drawn: dict[str, Any] = {"lines": {}, "goals": {}}
+    styles = {"listener": "-", "synthetic": "--", "acoustic": ":"}
+    for teacher, vowel in dict.fromkeys((r["teacher"], r["vowel"]) for r in rows):
+        sel = [r for r in rows if r["teacher"] == teacher and r["vowel"] == vowel]
+        d = np.array([r[key] for r in sel])
+        (drawn["lines"][(teacher, vowel)],) = ax.plot([r["iteration"] for r in sel], d, ls=styles.get(teacher, "-"),
+                                                      color=VOWEL_COLORS.get(vowel, "0.3"), lw=1.4,
+                                                      label=f"/{vowel}/, {teacher}")
+        if goal is not None and teacher == "listener":
+            drawn["goals"][vowel] = ax.axhline(goal * d[0], color=VOWEL_COLORS.get(vowel, "0.3"), ls=":", lw=0.7)
+    ax.set_xlabel("iteration (tick)")
+    ax.set_ylabel("distance of the answer (limens)" if key == "perceptual_distance"
+                  else "distance of the answer (normalised HL space)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize="x-small", ncol=2)
+    return drawn
+
+
+def plot_robustness(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
+    """Median rewards until taught per learner (groups) and rule (bars), log scale, with the
+    90th percentile as a tick (rows of ``listening-robustness``)."""
+    ax = _ax(ax)
+    rows = list(rows)
+    learners = list(dict.fromkeys(r["learner"] for r in rows))
+    rules = list(dict.fromkeys(r["rule"] for r in rows))
+    width = 0.8 / len(rules)
+    drawn: dict[str, Any] = {}
+    for k, rule in enumerate(rules):
+        med = [next(r["median_rewards"] for r in rows if r["learner"] == n and r["rule"] == rule) for n in learners]
+        p90 = [next(r["p90_rewards"] for r in rows if r["learner"] == n and r["rule"] == rule) for n in learners]
+        x = np.arange(len(learners)) + (k - (len(rules) - 1) / 2) * width
+        drawn[rule] = ax.bar(x, med, width, label=rule)
+        ax.plot(x, p90, "k_", ms=8)
+    ax.set_xticks(np.arange(len(learners)), learners, rotation=30, ha="right")
+    ax.set_yscale("log")
+    ax.set_ylabel("rewards until taught (median; - : 90th percentile)")
+    ax.legend(fontsize="small")
+    return drawn
+
+
+def plot_noisy_cube(rows: Iterable[Mapping[str, Any]], target: str, error_rate: float,
+                    ax: Axes | None = None) -> dict[str, Any]:
+    """Mean steps against D per learner in one cell type of the noisy cube, the paper's (exact
+    comparisons) in black (rows of ``noisy-cube``)."""
+    ax = _ax(ax)
+    rows = [r for r in rows if r["target"] == target and float(r["error_rate"]) == error_rate]
+    drawn: dict[str, Any] = {}
+    for name in dict.fromkeys(r["learner"] for r in rows):
+        sel = sorted((r for r in rows if r["learner"] == name), key=lambda r: r["dim"])
+        st = _style(name)
+        (drawn[name],) = ax.plot([r["dim"] for r in sel], [r["mean_steps"] for r in sel], color=st["color"],
+                                 marker=st["marker"], ls=st["ls"], label=name)
+    first = sorted({r["dim"]: r for r in rows}.values(), key=lambda r: r["dim"])
+    st = LEARNER_STYLES["paper"]
+    (drawn["paper"],) = ax.plot([r["dim"] for r in first], [r["paper_mean_steps"] for r in first],
+                                color=st["color"], marker=st["marker"], ls=st["ls"], label="paper (exact)")
+    ax.set_yscale("log")
+    ax.set_xlabel("D")
+    ax.set_ylabel("mean steps to converge")
+    ax.set_title(f"{target}, {100 * error_rate:.0f} % lapses", fontsize=10)
+    ax.legend(fontsize="x-small")
+    return drawn
+
+
+def plot_fig8(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None) -> dict[str, Any]:
+    """Fig. 8: the tokens' contexts on two principal components, coloured by vowel, and the two ends
+    of the search space as black stars (rows of ``fig8``)."""
+    ax = _ax(ax)
+    rows = list(rows)
+    drawn: dict[str, Any] = {"tokens": {}, "ends": {}}
+    tokens = [r for r in rows if r["kind"] == "token"]
+    for v in dict.fromkeys(r["label"] for r in tokens):
+        sel = [r for r in tokens if r["label"] == v]
+        drawn["tokens"][v] = ax.scatter([r["pc1"] for r in sel], [r["pc2"] for r in sel], s=12, alpha=0.6,
+                                        color=VOWEL_COLORS.get(v, "0.3"), label=f"/{v}/")
+    for r in (r for r in rows if r["kind"] == "end"):
+        drawn["ends"][r["label"]] = ax.scatter([r["pc1"]], [r["pc2"]], marker="*", s=180, color="k", zorder=4)
+        ax.annotate(r["label"], (r["pc1"], r["pc2"]), textcoords="offset points", xytext=(6, 6), fontsize=8)
+    ax.set_xlabel("PC 1")
+    ax.set_ylabel("PC 2")
+    ax.legend(fontsize="small")
+    return drawn

@@ -1,0 +1,80 @@
+"""Chapter 9's results and figures (amd.results.listening, amd.plots.listening) at tiny sizes."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from amd.plots import listening as plots  # noqa: E402
+from amd.results import listening  # noqa: E402
+
+
+def test_the_sweep_counts_rewards_until_the_point_is_taught():
+    cells = [dict(vowel="a", protocol="fixed", lapse=0.0, noise=1.0),
+             dict(vowel="u", protocol="shaping", lapse=0.25, noise=2.0)]
+    res = listening.taught_rewards("dudc", cells, 3, cap=40, seed=2)
+    steps, capped = res[0::2], res[1::2]
+    assert [s.shape for s in steps] == [(3,), (3,)]
+    for s, c in zip(steps, capped):
+        assert np.all((s >= 1) & (s <= 40)) and np.all(s[c] == 40)
+    again = listening.taught_rewards("dudc", cells, 3, cap=40, seed=2)
+    assert all(np.array_equal(a, b) for a, b in zip(res, again))
+    rows = listening.listening(["dudc"], runs=3, cap=40, seed=2, vowels=("a",), protocols=("fixed",),
+                               lapses=(0.0,), noises=(1.0,))
+    assert rows[0]["median_rewards"] == float(np.median(steps[0]))
+    with pytest.raises(ValueError, match="space"):
+        listening.taught_rewards("dudc", cells, 1, space="ten")
+
+
+def test_robustness_ratios_are_against_the_adopted_rule():
+    rows = listening.robustness(["bisect-robust"], runs=2, cap=40, vowels=("a", "i"), protocols=("fixed",))
+    assert [r["rule"] for r in rows] == list(listening.RULES)
+    base = rows[0]
+    assert base["median_ratio"] == 1.0 and base["worst_cell_ratio"] == 1.0
+    for r in rows[1:]:
+        assert r["median_ratio"] == pytest.approx(r["median_rewards"] / base["median_rewards"])
+
+
+def test_fig9_summary_and_cube_checks_follow_their_definitions():
+    rows = [{"teacher": "listener", "vowel": "a", "iteration": n, "perceptual_distance": d, "recognised": rec}
+            for n, d, rec in ((0, 10.0, 0.0), (10, 2.0, 0.5), (20, 0.9, 1.0))]
+    summary = listening.fig9_by_ear_summary(rows)[0]
+    assert summary["end_over_start"] == pytest.approx(0.09) and summary["done"]
+    cube = [{"learner": "bisect-robust", "dim": d, "target": t, "mean_steps": m, "paper_mean_steps": p}
+            for d, t, m, p in ((5, "center", 100.0, 257.37), (10, "random", 600.0, 1089.82),
+                               (5, "boundary", 1.0, 55.66), (2, "center", 1.0, 29.91))]
+    checks = listening.noisy_cube_checks(cube)
+    assert [c["met"] for c in checks] == [True, False]
+
+
+def test_fig8_projects_the_ends_of_the_search_space_and_overlap_is_a_fraction():
+    rows = listening.fig8(tokens=4, seed=1)
+    assert sum(r["kind"] == "end" for r in rows) == 2
+    assert sum(r["kind"] == "token" for r in rows) == 4 * len(listening.FIG8_VOWELS)
+    tokens = np.array([[r["pc1"], r["pc2"]] for r in rows if r["kind"] == "token"])
+    np.testing.assert_allclose(tokens.mean(axis=0), 0.0, atol=1e-9)  # the tokens' own principal axes
+    overlap = listening.fig8_overlap(tokens=4, seed=1)
+    assert all(0.0 <= r["in_plane"] <= 1.0 and 0.0 <= r["in_context"] <= 1.0 for r in overlap)
+
+
+def test_the_figures_draw_and_return_their_artists():
+    sweep = [{"learner": n, "vowel": v, "protocol": "fixed", "lapse": p, "noise": 1.0, "median_rewards": 10.0 + p,
+              "p90_rewards": 30.0} for n in ("dudc", "bisect-robust") for v in "ai" for p in (0.0, 0.25)]
+    assert set(plots.plot_rewards_by_lapse(sweep, cap=1500, ax=plt.figure().gca())) == {"dudc", "bisect-robust", "cap"}
+    fig9 = [{"teacher": t, "vowel": "a", "iteration": n, "perceptual_distance": 5.0 - n, "hl_distance": 1.0}
+            for t in ("synthetic", "listener") for n in range(3)]
+    drawn = plots.plot_fig9_by_ear(fig9, ax=plt.figure().gca())
+    assert len(drawn["lines"]) == 2 and set(drawn["goals"]) == {"a"}
+    rob = [{"learner": "dudc", "rule": r, "median_rewards": 5.0, "p90_rewards": 9.0} for r in listening.RULES]
+    assert set(plots.plot_robustness(rob, ax=plt.figure().gca())) == set(listening.RULES)
+    cube = [{"learner": "dudc", "dim": d, "target": "center", "error_rate": 0.0, "mean_steps": 10.0 * d,
+             "paper_mean_steps": 20.0 * d} for d in (2, 5)]
+    assert set(plots.plot_noisy_cube(cube, "center", 0.0, ax=plt.figure().gca())) == {"dudc", "paper"}
+    ends = [{"kind": "token", "label": "a", "pc1": 0.0, "pc2": 1.0}, {"kind": "end", "label": "e0", "pc1": 1, "pc2": 0}]
+    assert set(plots.plot_fig8(ends, ax=plt.figure().gca())["ends"]) == {"e0"}
+    plt.close("all")
