@@ -26,7 +26,9 @@ def test_the_sweep_counts_rewards_until_the_point_is_taught():
     assert all(np.array_equal(a, b) for a, b in zip(res, again))
     rows = listening.listening(["dudc"], runs=3, cap=40, seed=2, vowels=("a",), protocols=("fixed",),
                                lapses=(0.0,), noises=(1.0,))
-    assert rows[0]["median_rewards"] == float(np.median(steps[0]))
+    alone = listening.taught_rewards("dudc", cells[:1], 3, cap=40, seed=2)[0]
+    assert rows[0]["median_rewards"] == float(np.median(alone))
+    assert rows[0]["p90_rewards"] == float(np.percentile(alone, 90))
     with pytest.raises(ValueError, match="space"):
         listening.taught_rewards("dudc", cells, 1, space="ten")
 
