@@ -21,6 +21,7 @@ parts:
   - caption: "Beyond the paper"
     chapters:
       - file: notebooks/08_beyond_table1
+      - file: notebooks/09_teaching_by_ear
   - caption: Appendix
     chapters:
       - file: book/architecture
