@@ -133,3 +133,10 @@ def test_judging_the_sounds_themselves_gives_the_same_answers_as_judging_the_poi
     by_sound = Listener(template_points(["a"] * 3), rng=4).judge_sounds(speak(points), speak(attempts))
     np.testing.assert_allclose(by_sound.attempt_distance, by_point.attempt_distance, rtol=1e-9)
     np.testing.assert_array_equal(by_sound.reward, by_point.reward)
+
+
+def test_a_one_run_listener_judges_many_points_against_its_vowel():
+    listener = Listener(template_points(["a"]), labels=["a"])
+    points = np.concatenate([template_points(["i", "a"]), _vowel_like(3, 11, 0.01)])
+    want = [bool(listener.taught(p[None])[0]) for p in points]
+    assert list(listener.taught(points)) == want and want[:2] == [False, True]

@@ -202,11 +202,14 @@ class Listener(NoisyTeacher):
 
     def taught(self, points: Any) -> np.ndarray:
         """Whether each run's point is taught: recognised as its vowel (posterior ≥ :data:`RECOGNISED`)
-        and, heard without noise, within ``tolerance`` limens of the template (Chapter 9)."""
+        and, heard without noise, within ``tolerance`` limens of the template (Chapter 9). A listener
+        of one run judges any number of points against its one vowel."""
         if np.any(self.labels < 0):
             raise ValueError("taught needs the listener's labels (the vowel of each template)")
         heard = self.heard(points)
-        posterior = self.recogniser.posterior(heard.formants)[np.arange(self.runs), self.labels]
+        n = len(heard.formants)
+        labels = np.broadcast_to(self.labels, (n,)) if self.runs == 1 else self.labels
+        posterior = self.recogniser.posterior(heard.formants)[np.arange(n), labels]
         return (self.distance_of(heard) <= self.tolerance) & (posterior >= RECOGNISED)
 
     # -- the listener's own Good -----------------------------------------------------------------
