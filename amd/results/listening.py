@@ -249,7 +249,7 @@ NOISY_CUBE_COLUMNS = ("learner", "dim", "error_rate", "target", "noise", "runs",
 CUBE_NOISE = 0.15
 
 
-def noisy_cube(learners: Iterable[str] | None = None, runs: int = 100, seed: int = 0,
+def noisy_cube(learners: Iterable[str] | None = None, runs: int = 50, seed: int = 0,
                dims: Sequence[int] = (2, 5, 10), error_rates: Sequence[float] = (0.0, 0.25),
                targets: Sequence[str] = TARGETS, noise: float = CUBE_NOISE,
                cap: int = 10_000) -> list[dict[str, Any]]:
@@ -258,7 +258,9 @@ def noisy_cube(learners: Iterable[str] | None = None, runs: int = 100, seed: int
     The cells, targets, starts and convergence rule of :func:`amd.results.table1.table1`; the
     teacher hears each distance with log-normal noise of ``noise`` (a fraction of the distance) and
     lapses at the cell's error rate. Every learner of :data:`~amd.algorithms.registry.LISTENING_LEARNERS`
-    in all D dimensions, beside the paper's mean steps (which had exact comparisons).
+    in all D dimensions, beside the paper's mean steps (which had exact comparisons). 50 runs per
+    cell by default (the learners that diverge run to the cap of 10 000 steps: 100 runs take twice
+    the ten minutes).
     """
     names = list(LISTENING_LEARNERS) if learners is None else list(learners)
     paper = paper_table1()
