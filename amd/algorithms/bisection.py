@@ -82,8 +82,18 @@ Three safeguards
   contracts again within a few answers.
 
 Nothing here depends on where the benchmark's targets lie: the prior is centred on the start and
-the candidates on the belief. Registered as ``"bisect"`` by :mod:`amd.algorithms.peers`, so that the peers come
-first in ``--learner all``. Notebook: ``notebooks/08_beyond_table1.ipynb``.
+the candidates on the belief. Registered as ``"bisect"`` in :mod:`amd.algorithms.registry` (after
+the peers in ``--learner all``). Notebook: ``notebooks/08_beyond_table1.ipynb``.
+
+Noisy comparisons (Chapter 9)
+-----------------------------
+A person's comparisons are blurred and have an indifference band; :class:`RobustBisection`
+(``"bisect-robust"``) replaces the step likelihood by a probit one with lapses
+(:func:`probit_moments`), estimates the noise, the band and the lapse rate online from the answers'
+consistency, and ignores Goods. ``reference="mean"`` (a configuration choice of either learner)
+compares each attempt with the belief's mean instead of the previous attempt. The defaults of
+:class:`GaussianBisectionConfig` are those of Table 1, unchanged. Notebook:
+``notebooks/09_teaching_by_ear.ipynb``.
 """
 
 from __future__ import annotations
