@@ -112,3 +112,25 @@ def test_boundary_on_a_far_face():
     assert np.array_equal(target_points("boundary", 6, 3, np.random.default_rng(0)), np.ones((3, 6)))
     with pytest.raises(ValueError, match="boundary_placement"):
         Task(dim=2, boundary_placement="edge")
+
+
+def test_converge_stops_each_run_when_its_own_test_says_so():
+    """``reached`` replaces "the attempt is within the goal": here, the learner's point is within it."""
+    from amd.core.loop import converge, trace
+
+    target = np.full((6, 3), 0.5)
+    goal = np.full(6, 0.1)
+    seen: list[int] = []
+
+    def point_within(learner, teacher, step):
+        seen.append(learner.runs)
+        return np.linalg.norm(learner.point - teacher.target, axis=1) <= 0.1
+
+    rng = np.random.default_rng(1)
+    res = converge(DUDC(3, 6, rng=rng), SyntheticTeacher(target, rng=rng), goal, 2000, reached=point_within)
+    assert not res.capped.any() and seen[0] == 6 and seen[-1] < 6   # finished runs are dropped
+    rng = np.random.default_rng(1)
+    log = trace(DUDC(3, 6, rng=rng), SyntheticTeacher(target, rng=rng), int(res.steps.max()))
+    first = np.argmax(np.array(log.column("distance")) <= 0.1, axis=0) + 1
+    # until the first run finishes both loops draw the same numbers: it finishes at the same step
+    assert res.steps.min() == first.min() and np.argmin(res.steps) == np.argmin(first)
