@@ -22,6 +22,7 @@ parts:
     chapters:
       - file: notebooks/08_beyond_table1
       - file: notebooks/09_what_the_paper_ran
+      - file: notebooks/10_teaching_by_ear
   - caption: Appendix
     chapters:
       - file: book/architecture

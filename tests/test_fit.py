@@ -102,7 +102,7 @@ def test_teacher_fixed_good_radius_ignores_the_step():
     # distances 0.3, 0.6, 0.3 against radii 0.5, 0.5, 0.1; all closer than the point
     assert t.true_reward(point, attempt, np.full(3, 100.0)).tolist() == [1, 0, 0]
     t.keep(np.array([True, False, True]))
-    assert t.good_radius.tolist() == [0.5, 0.1]
+    assert t.fixed_good_radius.tolist() == [0.5, 0.1]
 
 
 def test_convergence_readings():

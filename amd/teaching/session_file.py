@@ -59,7 +59,7 @@ LIMITS = {
 TEMP_SUFFIX = ".amd-session.tmp"
 #: The dtypes a session writes; a member of any other dtype is refused.
 _DTYPES = (np.dtype("<f8"), np.dtype("<i8"), np.dtype("|i1"), np.dtype("|b1"))
-_ARRAY_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
+_ARRAY_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.]{0,127}")  # dots: a wrapped learner's arrays
 #: Scalars of a learner's state and their types (the learner's arrays are members of their own).
 _LEARNER_SCALARS = {"learner": str, "dim": int, "runs": int, "config": str, "rng": str}
 
@@ -95,13 +95,22 @@ def _check_config_sizes(config: str) -> None:
         raise SessionFileError(f"learner field 'config' is not JSON ({exc})") from exc
     _require(isinstance(values, dict), "learner field 'config' must be a JSON object")
     limit = LIMITS["config_int"]
-    nested = [(f"{k}.{k2}", v2) for k, v in values.items() if type(v) is dict for k2, v2 in v.items()]
-    for key, value in [*((k, v) for k, v in values.items() if type(v) is not dict), *nested]:
+
+    def check(key: str, value: Any, depth: int) -> None:
         if type(value) is int:
             _require(abs(value) <= limit, f"config field {key!r} = {value} is outside [-{limit}, {limit}]")
-        else:  # one level of nesting (HCGS's amnesic schedule, format version 2), no deeper
+        elif type(value) in (list, dict) and depth < 2:  # HCGS's schedule, a learner's bounds
+            _require(len(value) <= 64, f"config field {key!r} holds more than 64 values")
+            items = value.items() if type(value) is dict else enumerate(value)
+            for k, v in items:
+                check(f"{key}.{k}", v, depth + 1)
+        else:
             _require(value is None or type(value) in (str, float, bool),
-                     f"config field {key!r} must be a number, a string, a bool or null")
+                     f"config field {key!r} must be a number, a string, a bool, null, or a short list "
+                     "or object of them")
+
+    for key, value in values.items():
+        check(key, value, 0)
 
 
 def _refuse_constant(name: str) -> Any:
