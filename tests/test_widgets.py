@@ -239,7 +239,7 @@ def test_loading_a_nan_file_is_reported_not_silent(panel: TeachingPanel, tmp_pat
     session = panel.session
     panel.path.value = "nan"
     assert load_session(panel) is False and panel.session is session
-    assert "Could not load" in panel.message.value and "position" in panel.message.value
+    assert "Could not load" in panel.message.value and "must be finite" in panel.message.value
 
 
 def test_continue_without_sessions(tmp_path: Path) -> None:
