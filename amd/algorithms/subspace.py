@@ -38,7 +38,6 @@ it offers (``"<name>-audible"``). Chapter 10.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -223,16 +222,12 @@ class Subspace(BatchedLearner):
 
     @classmethod
     def config_from_state(cls, state: dict[str, Any]) -> Any:
-        name = str(np.asarray(state["learner"]))
-        if name != cls.name:
-            raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
-        fields = json.loads(str(np.asarray(state["config"])))
-        if not isinstance(fields, dict) or not {"dims", "held", "inner", "ranges", "gap", "log"} >= set(fields):
+        fields = cls.config_fields(state)
+        if not {"dims", "held", "inner", "ranges", "gap", "log"} >= set(fields):
             raise ValueError("state field 'config' must be a JSON object with dims, held and inner")
         inner = fields.get("inner")
         if inner is not None:
-            make = getattr(cls.inner_class.config_class, "from_dict", None)
-            inner = make(inner) if make is not None else cls.inner_class.config_class(**inner)
+            inner = cls.inner_class.config_from_fields(inner)
         ranges = fields.get("ranges")
         return SubspaceConfig(tuple(fields["dims"]), tuple(fields["held"]), inner,
                               None if ranges is None else tuple(None if r is None else tuple(r) for r in ranges),

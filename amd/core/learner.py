@@ -242,12 +242,22 @@ class BatchedLearner:
     @classmethod
     def config_from_state(cls, state: dict[str, Any]) -> Any:
         """Check that ``state`` belongs to this learner and rebuild its config."""
+        return cls.config_from_fields(cls.config_fields(state))
+
+    @classmethod
+    def config_fields(cls, state: dict[str, Any]) -> dict[str, Any]:
+        """The config of ``state`` as a JSON object, after checking the state is this learner's."""
         name = str(np.asarray(state["learner"]))
         if name != cls.name:
             raise ValueError(f"state is for learner {name!r}, not {cls.name!r}")
         fields = json.loads(str(np.asarray(state["config"])))
         if not isinstance(fields, dict):
             raise ValueError("state field 'config' must be a JSON object")
+        return fields
+
+    @classmethod
+    def config_from_fields(cls, fields: dict[str, Any]) -> Any:
+        """This learner's config from its ``dataclasses.asdict`` fields (``from_dict`` where it has one)."""
         from_dict = getattr(cls.config_class, "from_dict", None)
         return from_dict(fields) if from_dict is not None else cls.config_class(**fields)
 
