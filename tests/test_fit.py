@@ -410,3 +410,37 @@ def test_fit_cli_rejects_a_small_budget(capsys):
     with pytest.raises(SystemExit):
         main(["fit", "table1", "--budget", "3"])
     assert "--budget: expected an integer in [20, " in capsys.readouterr().err
+
+
+def _fresh(spec: dict, loss: float, within2: int, seed_losses: list[float]) -> dict:
+    return {"spec": spec, "scores": {"loss": loss, "within2": within2}, "seed_losses": seed_losses}
+
+
+def test_contradictions_name_only_choices_the_paper_states() -> None:
+    from amd.results.family import ADOPTED, contradictions, make_spec
+
+    assert contradictions(ADOPTED) == []
+    found = contradictions(make_spec(renormalize=False))
+    assert [c for c, _ in found] == ["renormalize = False"]
+    assert "unit vector" in found[0][1]
+
+
+def test_default_decision_applies_the_rule() -> None:
+    from amd.results.family import ADOPTED, make_spec
+    from amd.results.fit import default_decision
+
+    adopted = _fresh(dict(ADOPTED), 0.54, 11, [0.55, 0.55, 0.52])
+    plausible = make_spec(d0=2.0)
+    # clearly better (0.40 + 2 * 0.01 < 0.54) and nothing contradicts the paper: replace
+    d = default_decision({"fresh": {"adopted": adopted, "rank1": _fresh(plausible, 0.40, 12, [0.39, 0.40, 0.41])}})
+    assert d.clearly_better and d.replace and "d0 = 2 (adopted 4)" in d.changes
+    # as good, but with renormalize = False: a better fit, not a plausible reading
+    d = default_decision({"fresh": {"adopted": adopted,
+                                    "rank1": _fresh(make_spec(renormalize=False), 0.40, 12, [0.39, 0.40, 0.41])}})
+    assert d.clearly_better and not d.replace and "contradicts the paper" in d.text
+    # within the seed noise (0.50 + 2 * 0.05 > 0.54): not clearly better
+    d = default_decision({"fresh": {"adopted": adopted, "rank1": _fresh(plausible, 0.50, 12, [0.45, 0.50, 0.55])}})
+    assert not d.clearly_better and not d.replace
+    # lower loss but fewer cells within x2: not clearly better
+    d = default_decision({"fresh": {"adopted": adopted, "rank1": _fresh(plausible, 0.40, 10, [0.39, 0.40, 0.41])}})
+    assert not d.replace

@@ -58,7 +58,7 @@ from amd.results.table1 import table1
 __all__ = ["Continuous", "Discrete", "CONTINUOUS", "DISCRETE", "PARAMETERS", "Spec", "ADOPTED",
            "LITERAL_OVERRIDES", "active_continuous", "make_spec", "spec_run", "spec_key",
            "NAMED_SPECS", "named_spec", "discrete_grid", "code_version", "CODE_FILES", "task_payload",
-           "evaluate_spec"]
+           "evaluate_spec", "CONTRADICTS_PAPER", "contradictions", "changed_choices"]
 
 
 @dataclass(frozen=True)
@@ -156,6 +156,34 @@ Spec = dict
 #: The adopted specification of Chapter 2 (DUDCConfig() and Task() defaults).
 ADOPTED: dict[str, Any] = {**{d.name: d.adopted for d in DISCRETE},
                            **{c.name: c.adopted for c in CONTINUOUS}}
+#: Values of a choice that contradict what the paper *states* (not merely leaves open), with the
+#: statement. A fitted specification that needs one of them is not a plausible reading of the paper.
+CONTRADICTS_PAPER: dict[tuple[str, Any], str] = {
+    ("renormalize", False): "the paper's C is a set of direction cosines that 'form a unit vector', and "
+                            "'the magnitude of the distance traveled is given by the step size d' "
+                            "[JW03, Sec. 3]; without renormalisation Eq. 1 changes the length of C, so a "
+                            "step travels |C|·d",
+}
+
+
+def contradictions(spec: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The ``(choice = value, statement)`` pairs of ``spec`` that contradict the paper's text
+    (:data:`CONTRADICTS_PAPER`), in :data:`DISCRETE` order."""
+    return [(f"{d.name} = {spec[d.name]}", CONTRADICTS_PAPER[(d.name, spec[d.name])])
+            for d in DISCRETE if (d.name, spec.get(d.name)) in CONTRADICTS_PAPER]
+
+
+def changed_choices(spec: Mapping[str, Any], rel: float = 0.02) -> list[str]:
+    """What ``spec`` changes from :data:`ADOPTED`, as ``name = value`` strings: every discrete choice
+    that differs, then every active continuous parameter more than ``rel`` (relative) away."""
+    out = [f"{d.name} = {spec[d.name]}" for d in DISCRETE if spec[d.name] != d.adopted]
+    for c in active_continuous(spec):
+        v = float(spec[c.name])
+        if abs(v - c.adopted) > rel * abs(c.adopted):
+            out.append(f"{c.name} = {v:.3g} (adopted {c.adopted:.3g})")
+    return out
+
+
 #: What the literal reading changes (:meth:`DUDCConfig.literal`).
 LITERAL_OVERRIDES: dict[str, Any] = {"return_after_bad": False, "renormalize": False}
 

@@ -53,13 +53,14 @@ from amd.core.atomic import atomic_write
 from amd.core.validation import check_int
 from amd.core.tables import DATA_DIR, paper_table1
 from amd.results.engine import Engine
-from amd.results.family import (CONTINUOUS, DISCRETE, PARAMETERS, active_continuous, code_version,
+from amd.results.family import (CONTINUOUS, DISCRETE, PARAMETERS, active_continuous, changed_choices,
+                                code_version, contradictions,
                                 make_spec, named_spec, spec_key, task_payload)
 from amd.core.task import TARGETS
 
 __all__ = ["Cell", "CELLS", "FOLDS", "FitSettings", "Objective", "loss", "scores", "search",
            "validate", "fit_table1", "FIT_COLUMNS", "fit_rows", "ranking_rows", "write_fit", "read_fit",
-           "FIT_CAP_FACTOR", "ABORT_LOSS", "POPSIZE"]
+           "FIT_CAP_FACTOR", "ABORT_LOSS", "POPSIZE", "DefaultDecision", "default_decision"]
 
 Cell = tuple[int, float, str]
 #: The 18 cells of Table 1 in the paper's order.
@@ -563,3 +564,52 @@ def read_fit(folder: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"no fit result at {path}: run `python -m amd fit table1 --data data`")
     return json.loads(path.read_text(encoding="utf-8"))
+
+
+@dataclass(frozen=True)
+class DefaultDecision:
+    """Whether the fitted specification should replace the adopted one as the book's default.
+
+    The rule (issue: "the adopted spec stays the default unless the fit is clearly better and
+    plausible"): *clearly better* — on the fresh seeds its loss is below the adopted one's by more
+    than twice the seed-to-seed standard deviation of its loss, with no fewer cells within ×2;
+    *plausible* — none of its choices contradicts what the paper states
+    (:func:`amd.results.family.contradictions`).
+    """
+
+    clearly_better: bool
+    contradictions: tuple[tuple[str, str], ...]
+    changes: tuple[str, ...]
+    text: str
+
+    @property
+    def replace(self) -> bool:
+        """True when the fitted specification is both clearly better and plausible."""
+        return self.clearly_better and not self.contradictions
+
+
+def default_decision(fit: Mapping[str, Any], fitted: str = "rank1") -> DefaultDecision:
+    """Apply the rule of :class:`DefaultDecision` to a fit (:func:`read_fit`) and say why, in a sentence
+    for the chapters (Chapters 2 and 9 glue it)."""
+    fresh = fit["fresh"]
+    fa, fd = fresh[fitted]["scores"], fresh["adopted"]["scores"]
+    sd = float(np.std(fresh[fitted]["seed_losses"], ddof=1))
+    better = fa["loss"] + 2 * sd < fd["loss"] and fa["within2"] >= fd["within2"]
+    bad = tuple(contradictions(fresh[fitted]["spec"]))
+    changes = tuple(changed_choices(fresh[fitted]["spec"]))
+    text = (f"On fresh seeds the fitted specification's loss is {fa['loss']:.3f} against the adopted one's "
+            f"{fd['loss']:.3f} (the loss varies by {sd:.3f} between seeds), with {fa['within2']} cells within "
+            f"×2 against {fd['within2']}. ")
+    if not better:
+        text += ("That is not clearly better: the difference is within the seed-to-seed noise or it puts "
+                 "fewer cells within a factor of two. The adopted specification stays the default.")
+    elif bad:
+        text += ("That is clearly better in loss, but it gets there with "
+                 + "; ".join(f"`{c}`, which contradicts the paper: {why}" for c, why in bad)
+                 + ". It is a better fit, not a plausible reading, so the adopted specification stays the "
+                   "default.")
+    else:
+        text += ("That is clearly better, and none of its choices contradicts what the paper states: by "
+                 "this rule it should replace the adopted specification as the default.")
+    return DefaultDecision(better, bad, changes, text)
+
