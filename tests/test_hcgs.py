@@ -62,6 +62,43 @@ def test_boltzmann_probability_by_hand():
         boltzmann_exploration(np.array(1.5), np.array(0.0))
 
 
+def _full_and_old(config: HCGSConfig, runs: int, t: float) -> HCGS:
+    """A learner whose lists are full, aged to ``t`` iterations: the soak's freeze condition."""
+    lrn = HCGS(10, runs=runs, config=config, rng=3, start=np.full(10, 0.5))
+    while not lrn.active.all():
+        lrn.propose()
+        lrn.learn(np.zeros(runs, dtype=int))
+    lrn.t[:] = t
+    return lrn
+
+
+def test_exploration_stops_falling_at_the_maturation_cap():
+    """Issue #12: unbounded maturity drove P_rand of a full list to ~1e-4 (a frozen learner)."""
+    cfg = HCGSConfig()
+    floor = 1 / (1 + np.exp(np.log1p(cfg.maturation_cap / cfg.tau) - 1))
+    assert floor == pytest.approx(0.0107, abs=1e-4)
+    lrn = _full_and_old(cfg, 2, 1e6)
+    np.testing.assert_allclose(lrn.exploration_probability(), floor)
+    # Below the cap it is the paper's probability exactly (so no reproduced number changes).
+    lrn.t[:] = cfg.maturation_cap - 1
+    np.testing.assert_array_equal(lrn.exploration_probability(),
+                                  boltzmann_exploration(np.ones(2), lrn.t, cfg.temperature, cfg.tau))
+    with pytest.raises(ValueError, match="maturation_cap"):
+        HCGSConfig(maturation_cap=0.5)
+
+
+def test_a_learner_driven_to_the_freeze_condition_still_moves():
+    """Full lists, 10^6 iterations old, and an exploit action that is the current point itself
+    (no CG, No reward keeps the point): only the random action can move it, and it still does."""
+    lrn = _full_and_old(HCGSConfig(cg_iterations=0), 20, 1e6)
+    attempts = np.empty((1000, 20, 10))
+    for i in range(1000):
+        attempts[i] = lrn.propose()
+        lrn.learn(np.zeros(20, dtype=int))
+    moved = np.any(attempts != attempts[:1], axis=(0, 2))
+    assert moved.all(), f"{(~moved).sum()} of 20 runs froze"
+
+
 def test_puq_backup_by_hand():
     q = np.zeros((2, 3))
     queue = np.array([[1, 2, -1], [1, 1, 0]])

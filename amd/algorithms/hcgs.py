@@ -18,6 +18,12 @@ Q is learnt over the Prototype Updating Queue, the clusters of the last actions,
     Q(a_0) \\leftarrow (1-\\alpha)Q(a_0) + \\alpha\\,(r + \\gamma \\max_i Q(i)), \\qquad
     Q(a_j) \\leftarrow (1-\\alpha)Q(a_j) + \\alpha\\,\\gamma\\, Q(a_{j-1}),\\; j \\ge 1 .
 
+Our one bound: the maturity stops growing after ``maturation_cap`` iterations (10 000, the longest
+HCGS run of the book). Unbounded, ``κ(t)`` makes ``P_rand ≈ e·τ/t`` vanish once the list is full
+(one random action per ~800 attempts after 85 000), while the CG action from a point on top of the
+DSKI surface is that point again: a long teaching session froze on one attempt. With the cap a full
+list still explores about once per 94 attempts at ``T = 1``; no run of the book reaches it.
+
 The optional reorganisation (Sec. 4.5, Eq. 12–13, the paper's future work) pulls the centres towards
 their visit-weighted mean and shrinks the search box. Every choice the paper leaves open is a field
 of :class:`HCGSConfig`; the adopted values, and the Fig. 10 task of :mod:`amd.results.hcgs`, are
@@ -76,6 +82,11 @@ class HCGSConfig:
         Boltzmann temperature ``T`` (> 0).
     tau : float
         Maturation constant τ of ``κ(t) = ln(1 + t/τ)`` (> 0; the paper's 40).
+    maturation_cap : float
+        Iterations after which ``κ(t)`` stops growing (≥ 1; ours, not the paper's): ``P_rand`` of a
+        full list stays ≥ ``1/(1 + exp((ln(1 + cap/τ) − 1)/T))``, 0.0107 at ``T = 1``, so the learner
+        never freezes. 10 000 is the longest HCGS run of the book (Chapter 4), which it leaves as the
+        paper's algorithm.
     reorganize : bool
         Reorganise the list every ``reorganize_every`` iterations.
     reorganize_every : int
@@ -105,6 +116,7 @@ class HCGSConfig:
     queue_length: int = 5
     temperature: float = 1.0
     tau: float = TAU
+    maturation_cap: float = 10_000.0
     reorganize: bool = False
     reorganize_every: int = 200
     reorganize_mode: str = "pull"
@@ -126,6 +138,7 @@ class HCGSConfig:
         check_int("queue_length", self.queue_length, low=1)
         check_real("temperature", self.temperature, low=0.0, low_open=True)
         check_real("tau", self.tau, low=0.0, low_open=True)
+        check_real("maturation_cap", self.maturation_cap, low=1.0)
         if not isinstance(self.reorganize, bool):
             raise TypeError("reorganize must be a bool")
         check_int("reorganize_every", self.reorganize_every, low=1)
@@ -283,10 +296,14 @@ class HCGS(BatchedLearner):
         check_state_field("queue", self.queue, low=-1, high=cfg.n_clusters - 1)
 
     def exploration_probability(self) -> np.ndarray:
-        """``P_rand`` of each run for the next action (Sec. 4.4); 1 for an empty list."""
+        """``P_rand`` of each run for the next action (Sec. 4.4); 1 for an empty list.
+
+        The maturation is ``min(t, maturation_cap)`` (:class:`HCGSConfig`): below the cap this is
+        the paper's probability exactly, above it the probability stops falling.
+        """
         cfg = self.config
         fill = self.active.sum(axis=1) / cfg.n_clusters
-        p = boltzmann_exploration(fill, self.t, cfg.temperature, cfg.tau)
+        p = boltzmann_exploration(fill, np.minimum(self.t, cfg.maturation_cap), cfg.temperature, cfg.tau)
         return np.where(self.active.any(axis=1), p, 1.0)
 
     def _propose(self) -> np.ndarray:
