@@ -4,7 +4,8 @@ Clicks Good, No reward and Bad and checks that the status line updates and that 
 element for each new attempt appears (and decodes), double-clicks Good and checks that one reward is
 applied, saves the session under a name (a path is refused) and compares it with a script giving the
 same rewards, with no request leaving 127.0.0.1; then teaches 20 rewards, opens a second tab (a file
-of its own), reloads the first and continues it from iteration 20. Screenshots go to
+of its own), reloads the first and continues it from iteration 20; a second tab asked to continue a session that
+the first holds is refused and continues a copy. Screenshots go to
 ``artifacts/teach_app*.png``. Without
 ``/usr/bin/chromium`` the test is skipped locally and fails under CI (``CI`` set).
 """
@@ -171,6 +172,56 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
             browser.close()
     assert Session.load(folder / names["first"]).iteration == 21
     assert Session.load(folder / names["second"]).iteration == 1
+
+
+def test_two_tabs_cannot_both_continue_one_file(app: tuple[str, Path, Path]) -> None:
+    """Issue #12: Continue of one session in two tabs let both autosave to one file (last writer
+    won). The second tab is told the file is open in the first and continues a copy instead."""
+    from playwright.sync_api import expect, sync_playwright
+
+    url, folder, log = app
+    names: dict[str, str] = {}
+    with sync_playwright() as pw:
+        browser = _browser(pw)
+        context = browser.new_context(viewport={"width": 1100, "height": 1100})
+        tab1, tab2 = context.new_page(), context.new_page()
+
+        def body() -> None:
+            _open(tab1, url)
+            panel1 = tab1.locator(".amd-teaching-panel")
+            for n, label in enumerate(("Good", "Bad"), start=1):
+                panel1.get_by_role("button", name=label, exact=True).click()
+                expect(_status(tab1)).to_have_text(re.compile(rf"^Iteration {n} "), timeout=STEP_MS)
+            first = names["first"] = _file_of(tab1)
+            _open(tab2, url)
+            panel2 = tab2.locator(".amd-teaching-panel")
+            own = _file_of(tab2)
+            recent = panel2.locator(".amd-recent select")
+            option = next(o for o in recent.locator("option").all_text_contents() if o.startswith(first))
+            assert option.replace("\xa0", " ").endswith("(open in another tab)")  # the menu says so
+            recent.select_option(label=option)
+            panel2.get_by_role("button", name="Continue", exact=True).click()
+            expect(panel2.get_by_text(re.compile(rf"^Could not continue: {re.escape(first)} is open in "
+                                                 "another tab"))).to_have_count(1, timeout=STEP_MS)
+            expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 0 "))  # nothing changed
+            assert _file_of(tab2) == own
+            panel2.get_by_role("button", name="Continue as a copy", exact=True).click()
+            expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 2 "), timeout=STEP_MS)
+            copy = names["copy"] = _file_of(tab2)
+            assert copy not in (first, own)
+            panel2.get_by_role("button", name="Good", exact=True).click()
+            expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 3 "), timeout=STEP_MS)
+            panel1.get_by_role("button", name="No reward", exact=True).click()
+            expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 3 "), timeout=STEP_MS)
+            tab2.screenshot(path=str(ARTIFACTS / "teach_app_copy.png"), full_page=True)
+
+        try:
+            _run(tab2, log, "teach_app_two_tabs", body)
+        finally:
+            browser.close()
+    # Each tab wrote only its own file: nothing was lost, nothing overwritten by the other tab.
+    assert [int(h.reward) for h in Session.load(folder / names["first"]).history] == [1, -1, 0]
+    assert [int(h.reward) for h in Session.load(folder / names["copy"]).history] == [1, -1, 1]
 
 
 def _teach_in_browser(page: "Page", url: str) -> None:

@@ -14,8 +14,9 @@ import pytest
 from amd.core.dudc import DUDC
 from amd.core.rewards import Reward
 from amd.teaching.session import Session
-from amd.app.widgets import (TeachingPanel, audio_html, give_reward, load_session, play_attempt,
-                         save_session, status_text)
+from amd.app.widgets import (TeachingPanel, audio_html, continue_session, give_reward, load_session,
+                             play_attempt, save_session, status_text)
+from amd.teaching.lock import SessionLock, lock_path
 
 LABELS = {"Good": Reward.GOOD, "No reward": Reward.NONE, "Bad": Reward.BAD}
 
@@ -193,7 +194,7 @@ def test_save_never_overwrites_another_session(panel: TeachingPanel, tmp_path: P
     panel.buttons["Good"].click()
     other.buttons["Bad"].click()
     other.buttons["Bad"].click()
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([panel.file, other.file])
+    assert sorted(p.name for p in tmp_path.glob("*.npz")) == sorted([panel.file, other.file])
     before = (tmp_path / panel.file).read_bytes()
     other.path.value = panel.file
     assert save_session(other) is None and "exists already" in other.message.value
@@ -208,6 +209,7 @@ def test_every_reward_is_autosaved_and_a_reload_continues(panel: TeachingPanel, 
         panel.buttons[label].click()
         assert Session.load(tmp_path / panel.file).iteration == panel.session.iteration
     expected = panel.session.attempt
+    panel.close()  # a reload shuts the old page's kernel down, which releases its file
     reloaded = TeachingPanel(target="a", seed=0, progress=False, folder=tmp_path)  # a new page
     assert reloaded.session.iteration == 0 and reloaded.recent.value == panel.file
     assert not reloaded.continue_button.disabled
@@ -218,6 +220,56 @@ def test_every_reward_is_autosaved_and_a_reload_continues(panel: TeachingPanel, 
     reloaded.buttons["Good"].click()
     assert Session.load(tmp_path / panel.file).iteration == 5
     reloaded.close()
+
+
+def test_two_tabs_cannot_both_continue_one_file(panel: TeachingPanel, tmp_path: Path) -> None:
+    """Issue #12: Continue of one session in two tabs let both autosave to one file."""
+    for label in ("Good", "Bad"):
+        panel.buttons[label].click()
+    other = TeachingPanel(target="a", seed=0, progress=False, folder=tmp_path, lock_wait=0.0)
+    assert any(label.endswith("(open in another tab)") for label, name in other.recent.options
+               if name == panel.file)
+    other.recent.value = panel.file
+    own, session = other.file, other.session
+    assert "Continue as a copy" not in other.buttons
+    assert continue_session(other) is False
+    assert "is open in another tab" in other.message.value and "Nothing was changed" in other.message.value
+    assert other.session is session and other.file == own and other.session.iteration == 0
+    other.path.value = panel.file
+    assert load_session(other) is False and other.session is session  # Load is refused the same way
+    before = (tmp_path / panel.file).read_bytes()
+    other.buttons["Continue as a copy"].click()
+    assert other.session.iteration == 2 and other.file not in (own, panel.file)
+    assert "Continuing a copy of " + panel.file in other.message.value
+    assert "Continue as a copy" not in other.buttons
+    np.testing.assert_array_equal(other.session.attempt, panel.session.attempt)
+    other.buttons["Good"].click()
+    assert (tmp_path / panel.file).read_bytes() == before  # the other tab never writes it
+    assert Session.load(tmp_path / other.file).iteration == 3
+    panel.buttons["No reward"].click()
+    assert [int(h.reward) for h in Session.load(tmp_path / panel.file).history] == [1, -1, 0]
+    assert [int(h.reward) for h in Session.load(tmp_path / other.file).history] == [1, -1, 1]
+    other.close()
+    assert not lock_path(tmp_path / other.file).exists()  # closing the panel releases its file
+
+
+def test_a_panel_whose_lock_was_taken_over_saves_elsewhere(panel: TeachingPanel, tmp_path: Path) -> None:
+    """A tab suspended past the heartbeat loses its file to a new holder; it must not write it."""
+    import os
+    import time
+
+    panel.buttons["Good"].click()
+    mine = panel.file
+    past = time.time() - 3600
+    os.utime(lock_path(tmp_path / mine), (past, past))
+    taker = SessionLock(tmp_path / mine, heartbeat=None)
+    taker.acquire()
+    before = (tmp_path / mine).read_bytes()
+    panel.buttons["Good"].click()
+    assert panel.file != mine and f"{mine} is now open in another tab" in panel.message.value
+    assert (tmp_path / mine).read_bytes() == before
+    assert Session.load(tmp_path / panel.file).iteration == 2
+    taker.release()
 
 
 def test_loading_a_nan_file_is_reported_not_silent(panel: TeachingPanel, tmp_path: Path) -> None:

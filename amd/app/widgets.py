@@ -17,6 +17,12 @@ share a file, and **autosaves after every reward**. After a reload, **Continue**
 session chosen under *Recent* (the newest one first): nothing taught is lost. **Save** under another
 name refuses to overwrite a session the panel did not load; **Load** reads a session by name.
 
+*One tab per file.* A panel holds a :class:`~amd.teaching.lock.SessionLock` on the file it writes
+(its owner's pid and kernel, a heartbeat; released when the kernel shuts down). **Continue** or
+**Load** of a session that another live tab holds changes nothing and says so, and offers
+**Continue as a copy**: the session goes on under a new name, the other tab keeps its file. A panel
+whose lock was taken over (its kernel was suspended past the heartbeat) autosaves to a new name.
+
 *One reward per attempt.* A button click carries no data, so the id of the attempt a button was
 shown for is bound into the button itself: every new attempt gets a fresh row of reward buttons. A
 second (double) click reaches the old button, whose attempt has already been rewarded, and
@@ -46,11 +52,13 @@ from amd.plots.audio import audio_element_html
 from amd.plots.teaching import ProgressView, formants_hz
 from amd.speech.vowels import VOWELS, vowel_point
 from amd.teaching.progress import heard_progress
+from amd.teaching.lock import SessionLock, SessionLockedError, is_stale, lock_path, read_lock
 from amd.teaching.session import Session, SessionFileError, StaleAttemptError
 from amd.teaching.store import check_name, new_name, recent_sessions, sessions_dir
 
 __all__ = ["TeachingPanel", "give_reward", "play_attempt", "play_target", "save_session",
-           "load_session", "continue_session", "show_hint", "new_session", "audio_html", "status_text",
+           "load_session", "continue_session", "continue_as_copy", "show_hint", "new_session", "audio_html",
+           "status_text", "CONTINUE_WAIT",
            "REWARD_BUTTON_STYLES", "REWARD_MEANINGS"]
 
 #: Button styles of the three rewards.
@@ -59,6 +67,8 @@ _REWARD_ORDER = (Reward.GOOD, Reward.NONE, Reward.BAD)
 #: What each button means to the person who clicks it (what a listener can judge, Chapter 10).
 REWARD_MEANINGS = {Reward.GOOD: "sounds right / better than my bar", Reward.NONE: "closer or the same",
                    Reward.BAD: "worse"}
+#: Seconds Continue waits for a lock whose holder is shutting down (a reloaded tab's old kernel).
+CONTINUE_WAIT = 6.0
 
 
 def audio_html(samples: np.ndarray, rate: int, *, autoplay: bool, label: str, nonce: int = 0) -> str:
@@ -107,6 +117,8 @@ class TeachingPanel:
         Draw the live progress view (off: faster clicks, no matplotlib).
     autosave : bool
         Save the session to its file after every reward.
+    lock_wait : float
+        Seconds **Continue** and **Load** wait for a session held by a tab that is closing.
 
     Attributes
     ----------
@@ -115,19 +127,29 @@ class TeachingPanel:
     buttons : dict of str to ipywidgets.Button
         The current buttons by label: ``"Good"``, ``"No reward"``, ``"Bad"`` (bound to the current
         attempt), ``"Play"``, ``"Play target"``, ``"Save"``, ``"Load"``, ``"New session"``,
-        ``"Continue"``.
+        ``"Continue"`` (and ``"Continue as a copy"`` while it is offered).
     path : ipywidgets.Text
         The *File* field: a session name in :attr:`folder`.
     """
 
     def __init__(self, session: Session | None = None, *, target: Any = "a", learner: str = SESSION_LEARNER,
                  seed: int = 0, hint: bool = False, folder: str | os.PathLike[str] | None = None,
-                 name: str | None = None, progress: bool = True, autosave: bool = True) -> None:
+                 name: str | None = None, progress: bool = True, autosave: bool = True,
+                 lock_wait: float = CONTINUE_WAIT) -> None:
         if session is not None and not isinstance(session, Session):
             raise TypeError(f"session must be an amd.teaching.session.Session, got {type(session).__name__}")
         self.folder = sessions_dir() if folder is None else Path(folder).expanduser().absolute()
         self.file = check_name(new_name() if name is None else name)
         self.autosave = bool(autosave)
+        self.lock_wait = float(lock_wait)
+        self._lock: SessionLock | None = None
+        self._offered: str | None = None  # the session a "Continue as a copy" would copy
+        try:
+            if not _hold(self, self.file, wait=0.0):  # a name given that another tab holds
+                self.file = check_name(new_name())
+                _hold(self, self.file, wait=0.0)
+        except OSError:  # no such folder (yet): the first save locks the file, or reports why not
+            pass
         self.session = Session(target, learner, seed) if session is None else session
         self.draw_progress = bool(progress)
         self.plays = 0
@@ -157,6 +179,9 @@ class TeachingPanel:
         self.continue_button = widgets.Button(description="Continue",
                                               tooltip="continue the session chosen under Recent "
                                                       "(the last one by default)")
+        self.copy_button = widgets.Button(description="Continue as a copy", layout=widgets.Layout(display="none"),
+                                          tooltip="continue as a new session from the one another tab holds")
+        self.copy_button.on_click(partial(continue_as_copy, self))
         self.message = widgets.HTML()
         self.target_choice = widgets.Dropdown(options=[(f"/{v}/", v) for v in VOWELS] + [("none", None)],
                                               value=self.session.target if self.session.target in VOWELS else None,
@@ -179,7 +204,7 @@ class TeachingPanel:
             widgets.HBox([self.play_button, self.target_button]),
             self.status, widgets.HBox([self.hint_box, self.hint]), self.progress,
             widgets.HBox([self.path, self.save_button, self.load_button]),
-            widgets.HBox([self.recent, self.continue_button]), self.folder_label,
+            widgets.HBox([self.recent, self.continue_button, self.copy_button]), self.folder_label,
             widgets.HBox([self.target_choice, self.learner_choice, self.new_button]), self.message,
         ])
         self.widget.add_class("amd-teaching-panel")
@@ -187,14 +212,28 @@ class TeachingPanel:
         self.refresh(autoplay=False)
 
     def update_recent(self) -> None:
-        """List the newest sessions of the folder under *Recent* (the newest selected)."""
+        """List the newest sessions of the folder under *Recent* (the newest selected); a session
+        another live tab holds is marked ``(open in another tab)``."""
         entries = recent_sessions(self.folder)
-        self.recent.options = [(e.label, e.name) for e in entries] or [("no saved sessions yet", None)]
+        self.recent.options = [(e.label + (" (open in another tab)" if e.name != self.file
+                                           and _held_elsewhere(self.folder / e.name) else ""), e.name)
+                               for e in entries] or [("no saved sessions yet", None)]
         self.recent.value = entries[0].name if entries else None
         self.continue_button.disabled = not entries
 
     def save_to_file(self) -> Path:
-        """Save the session to its own file (:attr:`file` in :attr:`folder`)."""
+        """Save the session to its own file (:attr:`file` in :attr:`folder`).
+
+        If the panel no longer holds that file's lock (another tab took it over as stale), it saves
+        to a new name instead and says so: it never writes over another tab's file.
+        """
+        if self._lock is None or not self._lock.held():
+            lost = self.file
+            if not _hold(self, lost, wait=0.0):
+                self.file = self.path.value = check_name(new_name())
+                _hold(self, self.file, wait=0.0)
+                self.message.value += (f" {html.escape(lost)} is now open in another tab; this session "
+                                       f"saves to {html.escape(self.file)} instead.")
         return self.session.save(self.folder / self.file)
 
     @property
@@ -204,6 +243,8 @@ class TeachingPanel:
         for b in (self.play_button, self.target_button, self.save_button, self.load_button, self.new_button,
                   self.continue_button):
             out[b.description] = b
+        if self._offered is not None:
+            out[self.copy_button.description] = self.copy_button
         return out
 
     def refresh(self, autoplay: bool = True, new_buttons: bool = False) -> None:
@@ -258,10 +299,18 @@ class TeachingPanel:
         self.hint.value = "" if hint is None else f"the listener says: <b>{hint.label}</b>"
 
     def close(self) -> None:
-        """Close every widget of the panel (the kept previous reward buttons included)."""
+        """Close every widget of the panel (the kept previous reward buttons included) and release
+        its session file's lock."""
         for old in self._old_reward_buttons:
             old.close()
         _close_tree(self.widget)
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def _offer_copy(self, name: str | None) -> None:
+        self._offered = name
+        self.copy_button.layout.display = None if name is not None else "none"
 
     def _repr_mimebundle_(self, **kwargs: Any) -> Any:
         return self.widget._repr_mimebundle_(**kwargs)
@@ -275,6 +324,28 @@ def _close_tree(widget: widgets.Widget) -> None:
 
 def _learner_names() -> list[str]:
     return list(learner_names())
+
+
+def _held_elsewhere(path: Path) -> bool:
+    info = read_lock(lock_path(path))
+    return info is not None and not is_stale(info)
+
+
+def _hold(panel: TeachingPanel, name: str, wait: float) -> bool:
+    """Make the panel the holder of ``name``'s lock (releasing the one it held); ``False`` (and
+    nothing changed) if another live tab holds it after ``wait`` seconds. ``OSError`` if the lock
+    cannot be created (no such folder)."""
+    if panel._lock is not None and panel._lock.session == panel.folder / name and panel._lock.held():
+        return True
+    lock = SessionLock(panel.folder / name)
+    try:
+        lock.acquire(wait=wait)
+    except SessionLockedError:
+        return False
+    if panel._lock is not None:
+        panel._lock.release()
+    panel._lock = lock
+    return True
 
 
 # -- callbacks: plain functions of their arguments ---------------------------------------------
@@ -297,15 +368,17 @@ def give_reward(panel: TeachingPanel, reward: Any, attempt_id: int, button: Any 
                                "it already has its reward.")
         return False
     panel.message.value = f"{reward.label} for attempt {attempt_id}."
+    note = ""
+    if panel.autosave:  # before the page shows the new iteration: what it shows is on disk
+        try:
+            panel.save_to_file()
+        except (OSError, ValueError) as exc:
+            note = f" Autosave failed: {html.escape(str(exc))}"
     try:
         panel.refresh(autoplay=True)
     except (ValueError, RuntimeError) as exc:  # never fail silently in the app
         panel.message.value = f"{reward.label} given, but the next attempt cannot be shown: {html.escape(str(exc))}"
-    if panel.autosave:
-        try:
-            panel.save_to_file()
-        except (OSError, ValueError) as exc:
-            panel.message.value += f" Autosave failed: {html.escape(str(exc))}"
+    panel.message.value += note
     return True
 
 
@@ -347,6 +420,9 @@ def save_session(panel: TeachingPanel, button: Any = None) -> Path | None:
                                "it, or choose another name.")
         return None
     try:
+        if name != panel.file and not _hold(panel, name, wait=0.0):
+            panel.message.value = f"Could not save: {html.escape(name)} is open in another tab; choose another name."
+            return None
         path = panel.session.save(target)
     except (OSError, ValueError, TypeError) as exc:
         panel.message.value = f"Could not save: {html.escape(str(exc))}"
@@ -357,15 +433,42 @@ def save_session(panel: TeachingPanel, button: Any = None) -> Path | None:
     return path
 
 
-def _adopt(panel: TeachingPanel, name: str, verb: str) -> bool:
+def _read(panel: TeachingPanel, name: str, verb: str) -> Session | None:
     try:
-        session = Session.load(panel.folder / name)
+        return Session.load(panel.folder / name)
     except FileNotFoundError:
         panel.message.value = f"Could not {verb}: there is no session named {html.escape(name)}."
-        return False
     except (OSError, SessionFileError) as exc:
         panel.message.value = f"Could not {verb}: {html.escape(str(exc))}"
+    return None
+
+
+def _adopt(panel: TeachingPanel, name: str, verb: str) -> bool:
+    """Take over session file ``name``: its lock first (or offer a copy), then its contents."""
+    previous = panel._lock
+    if name != panel.file:
+        lock = SessionLock(panel.folder / name)
+        try:
+            lock.acquire(wait=panel.lock_wait)
+        except OSError as exc:
+            panel.message.value = f"Could not {verb}: {html.escape(str(exc))}"
+            return False
+        except SessionLockedError as exc:
+            panel._offer_copy(name)
+            panel.message.value = (f"Could not {verb}: {html.escape(str(exc))}. Nothing was changed; "
+                                   "<b>Continue as a copy</b> goes on from it as a new session.")
+            return False
+    else:
+        lock = previous
+    session = _read(panel, name, verb)
+    if session is None:
+        if lock is not previous:
+            lock.release()
         return False
+    if lock is not previous and previous is not None:
+        previous.release()
+    panel._lock = lock
+    panel._offer_copy(None)
     panel.session = session
     panel.file = panel.path.value = name
     panel.refresh(autoplay=True, new_buttons=True)
@@ -393,6 +496,40 @@ def continue_session(panel: TeachingPanel, button: Any = None) -> bool:
     return True
 
 
+def continue_as_copy(panel: TeachingPanel, button: Any = None) -> bool:
+    """Continue, as a new session with a fresh name, the session another tab holds (offered by a
+    refused **Continue** or **Load**); that tab keeps its file."""
+    source = panel._offered
+    if source is None:
+        panel.message.value = "There is no session to copy."
+        return False
+    session = _read(panel, source, "copy")
+    if session is None:
+        return False
+    name = check_name(new_name())
+    try:
+        taken = not _hold(panel, name, wait=0.0)
+    except OSError as exc:
+        panel.message.value = f"Could not copy: {html.escape(str(exc))}"
+        return False
+    if taken:  # pragma: no cover - a fresh random name
+        panel.message.value = f"Could not copy: {html.escape(name)} is taken; try again."
+        return False
+    panel.session = session
+    panel.file = panel.path.value = name
+    panel._offer_copy(None)
+    panel.refresh(autoplay=True, new_buttons=True)
+    try:
+        panel.save_to_file()
+    except (OSError, ValueError) as exc:
+        panel.message.value = f"Could not save the copy: {html.escape(str(exc))}"
+        return False
+    panel.update_recent()
+    panel.message.value = (f"Continuing a copy of {html.escape(source)} as {html.escape(name)} at iteration "
+                           f"{session.iteration}; the other tab keeps {html.escape(source)}.")
+    return True
+
+
 def show_hint(panel: TeachingPanel, change: Any = None) -> None:
     """Show or hide the listener's hint (observer of the hint checkbox)."""
     panel._update_hint()
@@ -403,7 +540,13 @@ def new_session(panel: TeachingPanel, button: Any = None) -> None:
     old = panel.session
     panel.session = Session(panel.target_choice.value, panel.learner_choice.value, old.seed, voice=old.voice,
                             duration=old.duration)
-    panel.file = panel.path.value = new_name()
+    name = check_name(new_name())
+    try:
+        _hold(panel, name, wait=0.0)
+    except OSError:  # no sessions folder: the autosave reports it
+        pass
+    panel.file = panel.path.value = name
+    panel._offer_copy(None)
     panel.update_recent()
     target = "none" if panel.session.target is None else f"/{panel.session.target}/"
     panel.message.value = f"New session: target {target}, learner {panel.session.learner_name}."
