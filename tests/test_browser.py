@@ -3,7 +3,7 @@
 Clicks Good, No reward and Bad and checks that the status line updates and that an ``<audio>``
 element for each new attempt appears (and decodes), double-clicks Good and checks that one reward is
 applied, saves the session under a name (a path is refused) and compares it with a script giving the
-same rewards, with no request leaving 127.0.0.1; then teaches 20 rewards, opens a second tab (a file
+same rewards, with no request leaving 127.0.0.1 and no warning or error in the browser console; then teaches 20 rewards, opens a second tab (a file
 of its own), reloads the first and continues it from iteration 20; a second tab asked to continue a session that
 the first holds is refused and continues a copy. Screenshots go to
 ``artifacts/teach_app*.png``. Without
@@ -99,11 +99,17 @@ def test_click_good_no_reward_bad_in_chromium(app: tuple[str, Path, Path]) -> No
         external: list[str] = []
         page.on("request", lambda r: external.append(r.url) if not r.url.startswith(
             ("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:")) else None)
+        console: list[str] = []
+        page.on("console", lambda m: console.append(f"{m.type}: {m.text}") if m.type in ("warning", "error")
+                else None)
         try:
             _run(page, log, "teach_app", lambda: _teach_in_browser(page, url))
         finally:
             browser.close()
     assert external == []  # every asset is served locally (Font Awesome came from a CDN)
+    # Issue #12: 13 "Unsatisfied version ... of shared singleton module" warnings per load, from lab
+    # extensions built against a newer JupyterLab than Voilà's page (see requirements.txt).
+    assert console == [], "the app's browser console has warnings or errors:\n" + "\n".join(console)
     # What the browser taught is what a script giving the same rewards gets (autosaved file).
     saved = Session.load(folder / "browser-test.npz")
     script = Session(target="a", seed=0)

@@ -16,7 +16,7 @@ read) and is compared in constant time.
 websocket, its REST resource and the shutdown beacon answer that client only (403 otherwise).
 
 *Frames.* The kernel websocket requires the ``v1.kernel.websocket.jupyter.org`` subprotocol
-(the handshake without it is refused with 400): Voilà 0.5.13 reads every outgoing binary frame as
+(the handshake without it is refused with 400): Voilà 0.5 reads every outgoing binary frame as
 v1, and a legacy frame's header, read that way, claims about 10^17 offsets (``range(10^17)``: 100 %
 CPU, 9.6 GB, SIGTERM ignored). Incoming frames must be binary v1 frames with at most
 :data:`MAX_FRAME_PARTS` parts, consistent offsets, a known channel and a JSON header; anything else
@@ -87,8 +87,9 @@ MAX_KERNELS = 8
 #: Answers 200 without starting a kernel (readiness probe of :func:`amd.app.server.serve`).
 HEALTH_PATH = "/amd/health"
 _CHANNELS = frozenset({"shell", "iopub", "stdin", "control"})
-#: JupyterLab extensions the page does not need. (@jupyter-widgets/jupyterlab-manager is needed; its
-#: build asks for JupyterLab ^4.6 where Voilà 0.5.13 ships 4.2.5, hence 13 harmless console warnings.)
+#: JupyterLab extensions the page does not need. (@jupyter-widgets/jupyterlab-manager is needed: without
+#: it no widget is drawn. Its build must ask for no newer JupyterLab than the page's 4.2.5, see
+#: requirements.txt: jupyterlab_widgets 3.0.17's asked for ^4.6.2, 13 console warnings per load.)
 _UNUSED_EXTENSIONS = ["jupyterlab_pygments", "@voila-dashboards/jupyterlab-preview"]
 _EXTERNAL_ASSET = re.compile(r"""<(?:link|script)\b[^>]*\b(?:href|src)=["']?https?://[^>]*>(?:\s*</script>)?""",
                              re.IGNORECASE)
