@@ -272,6 +272,24 @@ def test_a_panel_whose_lock_was_taken_over_saves_elsewhere(panel: TeachingPanel,
     taker.release()
 
 
+def test_a_failed_save_as_keeps_the_panel_on_its_own_file(panel: TeachingPanel, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    panel.buttons["Good"].click()
+    mine = panel.file
+
+    def broken(self: Session, path: object) -> None:
+        raise OSError("disk full")
+
+    with monkeypatch.context() as m:
+        m.setattr(Session, "save", broken)
+        panel.path.value = "elsewhere"
+        assert save_session(panel) is None and "disk full" in panel.message.value
+    assert panel.file == mine and not lock_path(tmp_path / "elsewhere.npz").exists()
+    assert lock_path(tmp_path / mine).exists()
+    panel.buttons["Bad"].click()  # the autosave still goes to the panel's own file, under its lock
+    assert Session.load(tmp_path / mine).iteration == 2 and panel.file == mine
+
+
 def test_loading_a_nan_file_is_reported_not_silent(panel: TeachingPanel, tmp_path: Path) -> None:
     """Issue #12 (8): a file with NaN in the learner loaded, then the next attempt failed silently."""
     import zipfile

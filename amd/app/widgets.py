@@ -227,7 +227,7 @@ class TeachingPanel:
         If the panel no longer holds that file's lock (another tab took it over as stale), it saves
         to a new name instead and says so: it never writes over another tab's file.
         """
-        if self._lock is None or not self._lock.held():
+        if not _holds(self, self.file):
             lost = self.file
             if not _hold(self, lost, wait=0.0):
                 self.file = self.path.value = check_name(new_name())
@@ -331,11 +331,16 @@ def _held_elsewhere(path: Path) -> bool:
     return info is not None and not is_stale(info)
 
 
+def _holds(panel: TeachingPanel, name: str) -> bool:
+    """Whether the panel holds the lock of session file ``name`` (in its folder) now."""
+    return panel._lock is not None and panel._lock.session == panel.folder / name and panel._lock.held()
+
+
 def _hold(panel: TeachingPanel, name: str, wait: float) -> bool:
     """Make the panel the holder of ``name``'s lock (releasing the one it held); ``False`` (and
     nothing changed) if another live tab holds it after ``wait`` seconds. ``OSError`` if the lock
     cannot be created (no such folder)."""
-    if panel._lock is not None and panel._lock.session == panel.folder / name and panel._lock.held():
+    if _holds(panel, name):
         return True
     lock = SessionLock(panel.folder / name)
     try:
@@ -426,6 +431,10 @@ def save_session(panel: TeachingPanel, button: Any = None) -> Path | None:
         path = panel.session.save(target)
     except (OSError, ValueError, TypeError) as exc:
         panel.message.value = f"Could not save: {html.escape(str(exc))}"
+        try:
+            _hold(panel, panel.file, wait=0.0)  # keep (or take back) the panel's own file
+        except OSError:
+            pass
         return None
     panel.file = panel.path.value = name
     panel.message.value = f"Saved {panel.session.iteration} rewards to {html.escape(name)}."
