@@ -31,6 +31,7 @@ import os
 import secrets
 import socket
 import stat
+import sys
 import threading
 import time
 import weakref
@@ -149,13 +150,16 @@ def is_stale(info: LockInfo, now: float | None = None, stale_after: float = STAL
 
 
 def _kernel_id() -> str | None:
-    """The id of the Jupyter kernel this process is, if it is one."""
-    try:
-        from ipykernel.connect import get_connection_file  # only inside a running kernel
-        name = Path(get_connection_file()).stem
-    except Exception:  # noqa: BLE001 - not a kernel (a script, a test): no id
+    """The id of the Jupyter kernel this process is, if it is one (read from its connection file's
+    name; nothing is imported or created outside a running kernel)."""
+    kernelapp = sys.modules.get("ipykernel.kernelapp")
+    if kernelapp is None or not kernelapp.IPKernelApp.initialized():
         return None
-    return name[len("kernel-"):] if name.startswith("kernel-") else name
+    try:
+        name = Path(kernelapp.IPKernelApp.instance().connection_file).stem
+    except Exception:  # noqa: BLE001 - an unusual kernel: no id
+        return None
+    return name[len("kernel-"):] if name.startswith("kernel-") else name or None
 
 
 class _Held:
