@@ -281,3 +281,37 @@ def test_robust_state_round_trip_and_config_checks():
         RobustBisectionConfig(noise_absolute=1.0)
     with pytest.raises(ValueError, match="band"):
         RobustBisectionConfig(band=0.0)
+
+
+def test_the_metric_cut_is_the_closer_halfspace_in_that_metric():
+    rng = np.random.default_rng(5)
+    x, a, t = rng.random((3, 400, 4))
+    root = rng.standard_normal((400, 4, 4))
+    g = np.einsum("rki,rkj->rij", root, root) + 0.1 * np.eye(4)
+    n, c = bisector(x, a, g)
+    dist = lambda p: np.einsum("ri,rij,rj->r", p - t, g, p - t)  # noqa: E731
+    assert np.array_equal(np.einsum("ri,ri->r", n, t) > c, dist(a) < dist(x))
+    # with the identity it is the Euclidean cut, also for candidates (runs, m, D)
+    eye = np.broadcast_to(np.eye(4), (400, 4, 4))
+    for got, want in zip(bisector(x[:, None], a[:, None], eye), bisector(x[:, None], a[:, None])):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_a_good_says_not_worse_when_the_learner_is_told_so():
+    def after(good, reward):
+        lrn = RobustBisection(3, 1, RobustBisectionConfig(good=good), rng=3, start=np.full(3, 0.5))
+        for r in (0, -1, 0):
+            lrn.propose()
+            lrn.learn([r])
+        lrn.propose()
+        lrn.learn([reward])
+        return lrn
+
+    told, none, ignored = after("not-worse", 1), after("not-worse", 0), after("ignore", 1)
+    for name in ("mean", "cov", "compared", "flips", "log_noise", "log_band"):
+        np.testing.assert_array_equal(getattr(told, name), getattr(none, name))
+    assert told.compared[0] == ignored.compared[0] + 1
+    assert not np.allclose(told.mean, ignored.mean)
+    assert told.goods[0] == 1 and none.goods[0] == 0
+    with pytest.raises(ValueError, match="good"):
+        RobustBisectionConfig(good="closer")

@@ -6,7 +6,8 @@ answer to the attempt ``a`` against the reference ``x`` (the previous attempt) [
 .. math:: \\lVert a - t \\rVert < \\lVert x - t \\rVert \\iff n^\\top t > c, \\quad n = a - x, \\quad
           c = \\tfrac12 (\\lVert a \\rVert^2 - \\lVert x \\rVert^2).
 
-No reward says "closer", Bad "not closer" (a Good before convergence is an error). With likelihood 1
+No reward says "closer", Bad "not closer" (a Good before convergence is an error; with ``good="not-worse"``
+it says what No reward says). With likelihood 1
 on the answer's side and ``ε = (p/2)/(1 − p)`` on the other, ``v = nᵀΣn``, ``α = (nᵀμ − c)/√v`` and
 ``y = (nᵀt − nᵀμ)/√v`` (``α, y → −α, −y`` for "not closer"), assumed-density filtering matches
 
@@ -24,6 +25,12 @@ multiplied by ``1 + mean_bonus``), the one with the largest expected reduction o
 ``p̂ = 2 (Goods + w p₀/2)/(answers + w)`` is kept in ``[error_floor, ½]``, the mean within
 ``mean_margin`` standard deviations of the cube, and a belief narrower than ``resolution`` is widened
 by ``widen``.
+
+**Metric.** The cut assumes the teacher compares Euclidean distances in the learner's coordinates. A
+wrapper that knows how a listener hears them (:class:`amd.algorithms.subspace.Subspace` with
+``metric``: log-frequency, Chapter 10) sets :attr:`GaussianBisection.metric`, a symmetric positive
+definite ``G`` per run, before each proposal and update; the cut of "closer in ``‖·‖_G``" is then
+``n = G (a − x)``, ``c = ½ (aᵀGa − xᵀGx)`` (:func:`bisector`), and every other formula is unchanged.
 """
 
 from __future__ import annotations
@@ -38,7 +45,8 @@ from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "RobustBisectionConfig", "RobustBisection",
            "bisector", "side_moments", "probit_moments", "answer_probabilities",
-           "expected_variance_reduction", "expected_probit_reduction", "ERROR_CEILING", "FLIP_CEILING", "REFERENCES"]
+           "expected_variance_reduction", "expected_probit_reduction", "ERROR_CEILING", "FLIP_CEILING", "REFERENCES",
+           "GOODS"]
 
 #: The largest error rate the learner assumes (beyond ½ a wrong answer would be as likely as a
 #: right one on the answered side).
@@ -46,6 +54,10 @@ ERROR_CEILING = 0.5
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 #: What an attempt is compared with: the previous attempt, or the belief's mean.
 REFERENCES = ("attempt", "mean")
+#: What a Good tells the learner: nothing (a Good before convergence is an error, Table 1), or that
+#: the attempt is not worse than its reference — the answer No reward gives (a teacher with a Good bar
+#: of its own, such as the listener, gives its best answer to an attempt within it; Chapter 10).
+GOODS = ("ignore", "not-worse")
 #: Smallest ``nᵀΣn`` for which a cut is used (an attempt equal to its reference carries nothing).
 _MIN_CUT_VARIANCE = 1e-24
 #: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite).
@@ -86,6 +98,10 @@ class GaussianBisectionConfig:
         What the next attempt is compared with (the learner's ``point``): the previous attempt
         (adopted for Table 1) or the belief's mean clipped to the cube (the learner's best guess,
         what it would answer if asked; Chapter 10).
+    good : {"ignore", "not-worse"}
+        What a Good tells the learner (:data:`GOODS`): nothing (default), or "not worse than the
+        reference", the cut of a No reward. A listener near its vowel gives mostly Goods (its bar is
+        one limen), so a learner that ignores them stops learning once it is taught (Chapter 10).
     """
 
     prior_scale: float = 1.5
@@ -99,6 +115,7 @@ class GaussianBisectionConfig:
     resolution: float = 0.01
     widen: float = 10.0
     reference: str = "attempt"
+    good: str = "ignore"
 
     def __post_init__(self) -> None:
         check_real("prior_scale", self.prior_scale, low=0.0, low_open=True)
@@ -112,26 +129,38 @@ class GaussianBisectionConfig:
         check_real("resolution", self.resolution, low=0.0)
         check_real("widen", self.widen, low=1.0, low_open=True)
         check_choice("reference", self.reference, REFERENCES)
+        check_choice("good", self.good, GOODS)
 
 
-def bisector(reference: np.ndarray, attempt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def bisector(reference: np.ndarray, attempt: np.ndarray,
+             metric: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The cut of an answer: ``attempt`` is closer to ``t`` than ``reference`` iff ``n·t > c``.
 
     Parameters
     ----------
     reference, attempt : numpy.ndarray, shape (..., D)
         The compared points (broadcast against each other).
+    metric : numpy.ndarray, shape (runs, D, D), optional
+        "Closer" in ``‖y‖_G = √(yᵀGy)`` with one ``G`` per run (the leading axis of both points);
+        default Euclidean.
 
     Returns
     -------
     n : numpy.ndarray, shape (..., D)
-        ``attempt − reference``.
+        ``attempt − reference`` (``G (attempt − reference)`` with a metric).
     c : numpy.ndarray, shape (...)
-        ``(‖attempt‖² − ‖reference‖²) / 2``.
+        ``(‖attempt‖² − ‖reference‖²) / 2`` (in ``‖·‖_G`` with a metric).
     """
-    n = attempt - reference
-    c = 0.5 * (np.sum(attempt**2, axis=-1) - np.sum(reference**2, axis=-1))
-    return n, c
+    if metric is None:
+        n = attempt - reference
+        c = 0.5 * (np.sum(attempt**2, axis=-1) - np.sum(reference**2, axis=-1))
+        return n, c
+    attempt, reference = np.broadcast_arrays(attempt, reference)
+    g = metric.reshape(metric.shape[:1] + (1,) * (attempt.ndim - 2) + metric.shape[1:])
+    g_attempt = np.einsum("...ij,...j->...i", g, attempt)
+    g_reference = np.einsum("...ij,...j->...i", g, reference)
+    c = 0.5 * (np.sum(attempt * g_attempt, axis=-1) - np.sum(reference * g_reference, axis=-1))
+    return g_attempt - g_reference, c
 
 
 def side_moments(alpha: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -260,7 +289,8 @@ class GaussianBisection(BatchedLearner):
     -----
     ``point`` is the previous attempt (initially the start; with ``reference="mean"`` the belief's
     mean), ``step_length`` is ``None``. See the module docstring for the update, the choice of
-    attempts and the safeguards.
+    attempts and the safeguards. :attr:`metric` (``None``: Euclidean) is not part of the state: a
+    wrapper that uses it sets it before every :meth:`propose` and :meth:`learn`.
     """
 
     name: ClassVar[str] = "bisect"
@@ -277,10 +307,20 @@ class GaussianBisection(BatchedLearner):
         self.cov = np.broadcast_to(prior, (self.runs, self.dim, self.dim)).copy()
         self.goods = np.zeros(self.runs)
         self.answers = np.zeros(self.runs)
+        #: The metric ``G`` of the teacher's comparisons, ``(runs, D, D)``, or ``None`` (Euclidean;
+        #: module docstring).
+        self.metric: np.ndarray | None = None
 
     @property
     def point(self) -> np.ndarray:
         return self.reference.copy()
+
+    def keep(self, mask: np.ndarray) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        if self.metric is not None:
+            self.metric = self.metric[mask]
+        super().keep(mask)
+
 
     def _check_state(self) -> None:
         check_state_field("reference", self.reference, low=0.0, high=1.0)
@@ -321,7 +361,7 @@ class GaussianBisection(BatchedLearner):
         z = self.rng.standard_normal((self.runs, cfg.candidates, self.dim))
         drawn = self.mean[:, None, :] + cfg.candidate_spread * np.einsum("rij,rmj->rmi", root, z)
         cand = np.clip(np.concatenate([self.mean[:, None, :], drawn], axis=1), 0.0, 1.0)
-        n, c = bisector(self.reference[:, None, :], cand)
+        n, c = bisector(self.reference[:, None, :], cand, self.metric)
         sigma_n = np.einsum("rij,rmj->rmi", self.cov, n)
         v = np.einsum("rmi,rmi->rm", n, sigma_n)
         usable = v > _MIN_CUT_VARIANCE
@@ -336,12 +376,13 @@ class GaussianBisection(BatchedLearner):
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
         p = self.error_rate_estimate
-        n, c = bisector(self.reference, attempts)
+        n, c = bisector(self.reference, attempts, self.metric)
         side = np.where(rewards == -1, -1.0, 1.0)  # orient the cut towards the answered side
         n, c = n * side[:, None], c * side
         sigma_n = np.einsum("rij,rj->ri", self.cov, n)
         v = np.einsum("ri,ri->r", n, sigma_n)
-        informative = (rewards != 1) & (v > _MIN_CUT_VARIANCE)
+        cut = rewards != 1 if cfg.good == "ignore" else np.ones(len(rewards), dtype=bool)
+        informative = cut & (v > _MIN_CUT_VARIANCE)
         v_safe = np.where(informative, v, 1.0)
         alpha = (np.einsum("ri,ri->r", n, self.mean) - c) / np.sqrt(v_safe)
         shift, var = self._answer_moments(alpha, v_safe, attempts, informative, p, side)
@@ -474,11 +515,17 @@ class RobustBisection(GaussianBisection):
         return np.exp(self.log_noise)
 
     def _spread(self, points: np.ndarray) -> np.ndarray:
-        """Expected distance ``√(‖y − μ‖² + tr Σ)`` to the target of points ``(runs, ..., D)``."""
+        """Expected distance ``√(‖y − μ‖² + tr Σ)`` to the target of points ``(runs, ..., D)``
+        (``√(‖y − μ‖²_G + tr GΣ)`` with a metric)."""
         extra = (points.ndim - 2) * (None,)
-        total = np.einsum("rii->r", self.cov)[(slice(None), *extra)]
         centred = points - self.mean[(slice(None), *extra, slice(None))]
-        return np.sqrt(np.sum(centred**2, axis=-1) + np.maximum(total, 0.0))
+        if self.metric is None:
+            total = np.einsum("rii->r", self.cov)[(slice(None), *extra)]
+            return np.sqrt(np.sum(centred**2, axis=-1) + np.maximum(total, 0.0))
+        total = np.einsum("rij,rji->r", self.metric, self.cov)[(slice(None), *extra)]
+        g = self.metric.reshape(self.metric.shape[:1] + (1,) * (points.ndim - 2) + self.metric.shape[1:])
+        quad = np.einsum("...i,...ij,...j->...", centred, g, centred)
+        return np.sqrt(np.maximum(quad, 0.0) + np.maximum(total, 0.0))
 
     def _kappa(self, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Probit scale κ of comparing each candidate with the reference, and its parts."""
