@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amd.algorithms.registry import (BRAIN_DUDC_D0, LEARNERS, LISTENING_LEARNERS, SESSION_DUDC_D0,
-                                     TABLE1_LEARNERS, USES, default_config, learner_class, make_learner)
+from amd.algorithms.registry import (AUDIBLE_LIMEN, BRAIN_DUDC_D0, BRAIN_LISTENER_BISECTION, HEARD_SUBSPACE,
+                                     LEARNERS, LISTENER_BISECTION, LISTENING_LEARNERS, SESSION_DUDC_D0,
+                                     SESSION_LEARNER, TABLE1_LEARNERS, USES, default_config, learner_class,
+                                     make_learner)
 from amd.core.dudc import DUDCConfig
 from amd.teaching.session import Session
 
@@ -48,6 +50,21 @@ def test_default_configs_per_use() -> None:
         default_config("dudc", "party")
     with pytest.raises(ValueError, match="learner"):
         learner_class("sgd")
+
+
+def test_the_brains_listener_learner_expects_a_persons_limens_in_the_heard_metric() -> None:
+    from amd.speech.perception import relative_limens
+    from amd.teaching.listener import THURSTONE_SD
+
+    assert np.allclose(relative_limens("untrained"), np.exp(AUDIBLE_LIMEN) - 1)
+    cfg = BRAIN_LISTENER_BISECTION
+    assert cfg.band == AUDIBLE_LIMEN
+    assert cfg.noise_absolute == pytest.approx(np.sqrt(2) * THURSTONE_SD * AUDIBLE_LIMEN)
+    assert cfg.good == "not-worse" and cfg.reference == "mean"
+    assert default_config(SESSION_LEARNER, "brain") == HEARD_SUBSPACE and HEARD_SUBSPACE.metric is not None
+    # a teaching session's learner is the one it was
+    assert default_config(SESSION_LEARNER, "session").inner == LISTENER_BISECTION
+    assert default_config(SESSION_LEARNER, "session").metric is None and LISTENER_BISECTION.good == "ignore"
 
 
 def test_make_learner_uses_the_default_of_its_use() -> None:

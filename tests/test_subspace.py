@@ -5,9 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from amd.algorithms.registry import LEARNERS, make_learner
-from amd.algorithms.subspace import (AUDIBLE_DIMS, FORMANT_GAP, FORMANT_RANGES, NEUTRAL_VOWEL,
-                                     SubspaceConfig, in_subspace)
+import json
+
+from amd.algorithms.bisection import RobustBisection
+from amd.algorithms.registry import HEARD_SUBSPACE, LEARNERS, default_config, make_learner
+from amd.algorithms.subspace import (AUDIBLE_DIMS, AUDIBLE_FREQUENCIES, FORMANT_GAP, FORMANT_RANGES,
+                                     NEUTRAL_VOWEL, SubspaceConfig, in_subspace)
 from amd.core.dudc import DUDC, DUDCConfig
 from amd.speech.mouth import HL_BOUNDS, HL_NAMES, MIN_FORMANT_GAP, from_normalized, to_normalized
 from amd.speech.vowels import VOWEL_POSTURE
@@ -19,6 +22,7 @@ def test_the_held_posture_and_ranges_are_the_mouths():
     assert [HL_NAMES[d] for d in AUDIBLE_DIMS] == ["f0", "f1", "f2", "f3"]
     assert FORMANT_RANGES == (None, *(HL_BOUNDS[n] for n in ("f1", "f2", "f3")))
     assert FORMANT_GAP == MIN_FORMANT_GAP
+    assert AUDIBLE_FREQUENCIES == tuple(HL_BOUNDS[n] for n in ("f0", "f1", "f2", "f3"))
 
 
 def test_plain_embedding_holds_the_other_coordinates_and_is_an_isometry():
@@ -64,9 +68,74 @@ def test_every_audible_learner_moves_only_f0_to_f3_and_keeps_its_state():
 @pytest.mark.parametrize("kw, match", [(dict(dims=()), "dims"), (dict(dims=(3, 1)), "increasing"),
                                        (dict(held=(0.5, 2.0)), r"held\[1\]"), (dict(dims=(12,)), "length"),
                                        (dict(ranges=((0, 1),)), "ranges"),
-                                       (dict(ranges=(None, (1, 1000), (1, 900), None)), "gap")])
+                                       (dict(ranges=(None, (1, 1000), (1, 900), None)), "gap"),
+                                       (dict(metric=((80, 200),)), "metric"),
+                                       (dict(metric=((80, 200), (200, 900), (600, 2600), (1500, 3000))),
+                                        r"metric\[3\] must equal ranges\[3\]"),
+                                       (dict(metric=((0, 200), None, None, None)), r"metric\[0\]\[0\]")])
 def test_bad_configs_name_the_field(kw, match):
     with pytest.raises(ValueError, match=match):
         SubspaceConfig(**kw)
     with pytest.raises(ValueError, match="dim"):
         in_subspace(DUDC)(9, 1)
+
+
+def _hz(lrn, u):
+    return from_normalized(lrn.embed(u))[:, list(AUDIBLE_DIMS)]
+
+
+def test_the_heard_metric_is_the_log_frequency_metric_of_the_mouths_hz():
+    lrn = make_learner("bisect-robust-audible", 10, 3, np.random.default_rng(0), np.array(NEUTRAL_VOWEL),
+                       use="brain")
+    u = np.random.default_rng(1).uniform(0.1, 0.9, (3, 4))
+    g = lrn.heard_metric(u)
+    jac = np.empty((3, 4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = 1e-5
+        jac[:, :, j] = (np.log(_hz(lrn, u + e)) - np.log(_hz(lrn, u - e))) / 2e-5
+    np.testing.assert_allclose(g, np.einsum("rki,rkj->rij", jac, jac), rtol=1e-4, atol=1e-8)
+    # an /e/-like posture: u3 moves ln F3 by ln(3500 / (F2 + 50)) per unit, u2 moves ln F2 by ln(2600 / 600)
+    hz = np.array([[120.0, 500.0, 2077.0, 2690.0, 3750, 4, 100, 100, 0, 0]])
+    e = lrn.to_inner(to_normalized(hz)[:, list(AUDIBLE_DIMS)])
+    g = lrn.heard_metric(e)[0]
+    assert np.sqrt(g[3, 3]) == pytest.approx(np.log(3500 / 2127), rel=1e-4)
+    assert np.sqrt(g[2, 2]) == pytest.approx(np.hypot(np.log(2600 / 600), (1 - e[0, 3]) * 2077 / 2127
+                                                      * np.log(2600 / 600)), rel=1e-4)
+    assert g[3, 3] < 0.2 * g[2, 2]   # F3 far less audible per unit of u3 than F2 per unit of u2
+
+
+def test_the_brain_learner_is_told_the_metric_at_its_point_and_needs_a_metric_learner():
+    lrn = make_learner("bisect-robust-audible", 10, 2, np.random.default_rng(0), np.array(NEUTRAL_VOWEL),
+                       use="brain")
+    assert lrn.config == HEARD_SUBSPACE and lrn.inner.metric is None
+    lrn.propose()
+    np.testing.assert_array_equal(lrn.inner.metric, lrn.heard_metric(lrn.inner.point))
+    lrn.learn([0, -1])
+    copy = type(lrn).from_state(lrn.state())
+    for _ in range(3):
+        np.testing.assert_array_equal(copy.propose(), lrn.propose())
+        copy.learn([1, -1])
+        lrn.learn([1, -1])
+    lrn.keep(np.array([False, True]))
+    assert lrn.inner.metric.shape == (1, 4, 4)
+    with pytest.raises(ValueError, match="metric"):
+        in_subspace(DUDC)(10, 1, SubspaceConfig(inner=DUDCConfig(), metric=AUDIBLE_FREQUENCIES))
+
+
+def test_a_state_saved_before_the_metric_and_goods_existed_loads_without_them():
+    lrn = make_learner("bisect-robust-audible", 10, 1, np.random.default_rng(0), np.array(NEUTRAL_VOWEL),
+                       use="session")
+    lrn.propose()
+    lrn.learn([0])
+    state = lrn.state()
+    fields = json.loads(state["config"])
+    assert fields.pop("metric") is None and fields["inner"].pop("good") == "ignore"
+    state["config"] = json.dumps(fields)
+    inner = json.loads(state["inner.config"])
+    inner.pop("good")
+    state["inner.config"] = json.dumps(inner)
+    old = type(lrn).from_state(state)
+    assert old.config == default_config("bisect-robust-audible", "session")
+    assert isinstance(old.inner, RobustBisection) and old.inner.config.good == "ignore"
+    np.testing.assert_array_equal(old.propose(), lrn.propose())

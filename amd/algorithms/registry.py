@@ -20,7 +20,7 @@ from amd.algorithms.bisection import GaussianBisection, GaussianBisectionConfig,
 from amd.algorithms.hcgs import HCGS
 from amd.algorithms.pbo import PreferenceBO
 from amd.algorithms.peers import ConfirmedES, OnePlusOneES, RankedCMA
-from amd.algorithms.subspace import SubspaceConfig, in_subspace
+from amd.algorithms.subspace import AUDIBLE_FREQUENCIES, SubspaceConfig, in_subspace
 from amd.core.dudc import DUDC, DUDCConfig
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_choice
@@ -28,7 +28,7 @@ from amd.core.validation import check_choice
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
            "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
-           "BRAIN_LISTENER_BISECTION", "learner_class", "default_config",
+           "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE", "learner_class", "default_config",
            "make_learner", "learner_names"]
 
 #: Where a learner runs.
@@ -48,11 +48,24 @@ AUDIBLE_PRIOR_SCALE = 0.3
 #: and expects an indifference band of 0.03 before it has estimated one.
 LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=0.03, widen=5.0,
                                            band=0.03)
+#: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
+#: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
+AUDIBLE_LIMEN = float(np.log(1.04))
 #: In the brain, which keeps learning long after a vowel is taught (Fig. 9 by ear, Chapter 10), the same
 #: learner compares each attempt with its best guess (its belief's mean), scores 48 candidates and
-#: refines its belief down to 0.005 of the cube, finer than one limen.
+#: refines its belief down to 0.005 of the cube, finer than one limen. It compares in the heard metric
+#: (log-frequency, :data:`HEARD_SUBSPACE`), so its prior expectations of the comparisons are a person's
+#: in those units: an indifference band of one limen (:data:`AUDIBLE_LIMEN`) and, as noise of a
+#: difference of two hearings, the Thurstonian √2 × 1/(√2 Φ⁻¹(0.75)) = 1.48 limens (a difference of one
+#: limen heard the right way round 75 % of the time); and it reads a Good as "not worse" (near its vowel
+#: the listener's answers are mostly Goods, and a learner that ignores them stops learning once taught).
 BRAIN_LISTENER_BISECTION = dataclasses.replace(LISTENER_BISECTION, reference="mean", resolution=0.005,
-                                               candidates=48)
+                                               candidates=48, band=AUDIBLE_LIMEN,
+                                               noise_absolute=AUDIBLE_LIMEN / 0.6744897501960817,
+                                               noise_relative=0.01, good="not-worse")
+#: The brain's audible subspace for :data:`BRAIN_LISTENER_BISECTION`: f0–f3 told as frequencies, so the
+#: learner compares in log-frequency (:mod:`amd.algorithms.subspace`, "heard metric").
+HEARD_SUBSPACE = SubspaceConfig(inner=BRAIN_LISTENER_BISECTION, metric=AUDIBLE_FREQUENCIES)
 
 
 @dataclass(frozen=True)
@@ -100,7 +113,7 @@ LEARNERS: dict[str, LearnerSpec] = {
 
 
 def _audible(inner: Any, brain: Any = None) -> dict[str, SubspaceConfig]:
-    return {"brain": SubspaceConfig(inner=inner if brain is None else brain),
+    return {"brain": SubspaceConfig(inner=inner) if brain is None else brain,
             "session": SubspaceConfig(inner=inner)}
 
 
@@ -111,7 +124,7 @@ LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls),
                      ("dudc", _audible(DUDCConfig(d0=AUDIBLE_DUDC_D0))),
                      ("es", {}), ("es-confirm", {}), ("cma", {}),
                      ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
-                     ("bisect-robust", _audible(LISTENER_BISECTION, BRAIN_LISTENER_BISECTION)),
+                     ("bisect-robust", _audible(LISTENER_BISECTION, HEARD_SUBSPACE)),
                      ("pbo", {}))})
 #: The learners compared on Table 1, in the book's order.
 TABLE1_LEARNERS: tuple[str, ...] = tuple(n for n, s in LEARNERS.items() if s.in_table1)

@@ -27,6 +27,18 @@ interpolated on a logarithmic scale, :math:`\\ln q_k = \\ln L_k + u_k (\\ln h_k 
 difference limen is a fixed fraction of a formant's frequency (Chapter 10), so equal steps of ``u``
 sound about equally large for every formant (a choice: the learner is told its parameters are
 frequencies).
+**Heard metric.** Even so a unit of ``u`` is not equally audible along every coordinate: ``f3``'s
+range starts above ``f2``, so for /e/ or /i/ a step of ``u₃`` moves F3 by a third of the log-frequency
+the same step moves F1 or F2, and a learner that compares Euclidean distances in ``u`` reads answers
+about F3 as if they were as sharp as those about F2 (Chapter 10 measures it: its belief narrows
+along ``u₃`` far below what the listener can tell). With ``metric`` (the physical bounds of each
+searched coordinate that is a frequency, :data:`AUDIBLE_FREQUENCIES`) the inner learner, if it can use
+one (the Gaussian bisections), is told before every proposal and update the local metric of
+log-frequency at its reference point, :math:`G = J^\\top J`, :math:`J = \\partial \\ln q / \\partial u`
+(a coordinate that is not a frequency counts in cube units): a difference limen is a fixed fraction of
+a frequency, so ``‖·‖_G`` is about proportional to the distance a listener hears (a choice too: the
+learner is told its parameters are frequencies and that hearing is logarithmic, not the listener's
+limens or template).
 It is a *choice*, stated as one: the learner is told which of its parameters a listener hears, and
 starts from a neutral vowel posture (:data:`AUDIBLE_DIMS`, :data:`NEUTRAL_VOWEL`: f0 and f4 at the
 middle of their ranges, modal glottis, lips and blade open, velum closed, no volume change), which
@@ -46,8 +58,8 @@ import numpy as np
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_int, check_real
 
-__all__ = ["AUDIBLE_DIMS", "NEUTRAL_VOWEL", "FORMANT_RANGES", "FORMANT_GAP", "SubspaceConfig", "Subspace",
-           "in_subspace"]
+__all__ = ["AUDIBLE_DIMS", "NEUTRAL_VOWEL", "FORMANT_RANGES", "FORMANT_GAP", "AUDIBLE_FREQUENCIES",
+           "SubspaceConfig", "Subspace", "in_subspace"]
 
 #: f0, f1, f2, f3 of the HL vector (f0, f1, f2, f3, f4, ag, al, ab, an, ue; ``amd.speech.mouth.HL_NAMES``).
 #: f0 is searched with the formants because the LPC formants of a voiced vowel depend a little on
@@ -62,6 +74,11 @@ NEUTRAL_VOWEL = (0.5, 0.5, 0.5, 0.5, 0.5, 0.2, 1.0, 1.0, 0.0, 0.5)
 #: (``amd.speech.mouth``'s ``HL_BOUNDS`` and ``MIN_FORMANT_GAP``; tests check them).
 FORMANT_RANGES = (None, (200.0, 900.0), (600.0, 2600.0), (1500.0, 3500.0))
 FORMANT_GAP = 50.0
+#: The physical bounds (Hz) of f0–f3 (``amd.speech.mouth``'s ``HL_BOUNDS``; tests check them): the
+#: searched coordinates as frequencies, for the heard metric (module docstring).
+AUDIBLE_FREQUENCIES = ((80.0, 200.0), *FORMANT_RANGES[1:])
+#: Step of the central differences of the heard metric's Jacobian (inner units).
+_METRIC_STEP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -86,6 +103,11 @@ class SubspaceConfig:
         default :data:`FORMANT_GAP`).
     log : bool
         Interpolate the ordered quantities on a logarithmic scale (their lows must be > 0; default).
+    metric : tuple of (float, float) or None, optional
+        Physical ``(low, high)`` (> 0) of each searched coordinate that is a frequency, ``None`` for one
+        that is not: tell the inner learner the log-frequency metric at its reference point (module
+        docstring; the coordinates map linearly onto these bounds, so an ordered coordinate's must be its
+        ``ranges`` entry). Default ``None``: no metric (the inner learner compares in ``u``).
     """
 
     dims: tuple[int, ...] = AUDIBLE_DIMS
@@ -94,6 +116,7 @@ class SubspaceConfig:
     ranges: tuple[tuple[float, float] | None, ...] | None = FORMANT_RANGES
     gap: float = FORMANT_GAP
     log: bool = True
+    metric: tuple[tuple[float, float] | None, ...] | None = None
 
     def __post_init__(self) -> None:
         dims = tuple(self.dims)
@@ -122,6 +145,19 @@ class SubspaceConfig:
                     raise ValueError(f"ranges[{k}]: the high end must leave room for the gap above the "
                                      "previous ordered coordinate's high end")
                 previous = hi
+        if self.metric is not None:
+            if len(self.metric) != len(dims):
+                raise ValueError(f"metric must give one (low, high) or None per searched coordinate ({len(dims)})")
+            for k, b in enumerate(self.metric):
+                if b is None:
+                    continue
+                lo, hi = b
+                check_real(f"metric[{k}][1]", hi, low=check_real(f"metric[{k}][0]", lo, low=0.0, low_open=True),
+                           low_open=True)
+                ordered = None if self.ranges is None else self.ranges[k]
+                if ordered is not None and tuple(ordered) != (lo, hi):
+                    raise ValueError(f"metric[{k}] must equal ranges[{k}] {tuple(ordered)} (the coordinate's "
+                                     f"physical bounds), got {(lo, hi)}")
 
 
 class Subspace(BatchedLearner):
@@ -146,6 +182,12 @@ class Subspace(BatchedLearner):
         inner_config = self.inner_class.config_class() if cfg.inner is None else cfg.inner
         self.inner = self.inner_class(len(self.dims), self.runs, inner_config, rng=self.rng,
                                       start=self.to_inner(self.start_points(start)[:, self.dims]))
+        self._check_metric()
+
+    def _check_metric(self) -> None:
+        if self.config.metric is not None and not hasattr(self.inner, "metric"):
+            raise ValueError(f"metric needs an inner learner that compares in a metric (the Gaussian "
+                             f"bisections), not {self.inner_class.__name__}")
 
     def from_inner(self, u: np.ndarray) -> np.ndarray:
         """The searched coordinates ``y`` (cube units) of inner points ``u`` (module docstring)."""
@@ -185,6 +227,34 @@ class Subspace(BatchedLearner):
             previous = q
         return np.clip(u, 0.0, 1.0)
 
+    def heard_metric(self, u: np.ndarray) -> np.ndarray:
+        """The log-frequency metric ``G = JᵀJ`` at inner points ``u``, shape ``(runs, k, k)`` (module
+        docstring; ``J`` by central differences of :meth:`from_inner`, one-sided at the cube's faces)."""
+        bounds = self.config.metric
+        if bounds is None:
+            raise ValueError("heard_metric needs the config's metric (the searched frequencies' bounds)")
+        lo = np.array([1.0 if b is None else b[0] for b in bounds])
+        span = np.array([1.0 if b is None else b[1] - b[0] for b in bounds])
+        freq = np.array([b is not None for b in bounds])
+
+        def heard(points: np.ndarray) -> np.ndarray:
+            y = self.from_inner(points)
+            return np.where(freq, np.log(lo + y * span), y)
+
+        k = u.shape[1]
+        jac = np.empty((len(u), k, k))
+        for j in range(k):
+            up, down = u.copy(), u.copy()
+            up[:, j] = np.minimum(u[:, j] + _METRIC_STEP, 1.0)
+            down[:, j] = np.maximum(u[:, j] - _METRIC_STEP, 0.0)
+            width = np.maximum(up[:, j] - down[:, j], 1e-300)
+            jac[:, :, j] = (heard(up) - heard(down)) / width[:, None]
+        return np.einsum("rki,rkj->rij", jac, jac)
+
+    def _tell_metric(self) -> None:
+        if self.config.metric is not None:
+            self.inner.metric = self.heard_metric(self.inner.point)
+
     def embed(self, u: np.ndarray) -> np.ndarray:
         """Points of the full cube from inner points, shape ``(runs, dim)``."""
         x = np.tile(self.held, (len(u), 1))
@@ -200,9 +270,11 @@ class Subspace(BatchedLearner):
         return self.inner.step_length
 
     def _propose(self) -> np.ndarray:
+        self._tell_metric()
         return self.embed(self.inner.propose(copy=False))
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
+        self._tell_metric()
         self.inner.apply(rewards)
         self.moved_to_attempt = self.inner.moved_to_attempt
 
@@ -219,19 +291,23 @@ class Subspace(BatchedLearner):
         self.inner = self.inner_class.from_state(inner)
         self.rng = self.inner.rng
         self.moved_to_attempt = None
+        self._check_metric()
 
     @classmethod
     def config_from_state(cls, state: dict[str, Any]) -> Any:
         fields = cls.config_fields(state)
-        if not {"dims", "held", "inner", "ranges", "gap", "log"} >= set(fields):
+        if not {"dims", "held", "inner", "ranges", "gap", "log", "metric"} >= set(fields):
             raise ValueError("state field 'config' must be a JSON object with dims, held and inner")
         inner = fields.get("inner")
         if inner is not None:
             inner = cls.inner_class.config_from_fields(inner)
-        ranges = fields.get("ranges")
-        return SubspaceConfig(tuple(fields["dims"]), tuple(fields["held"]), inner,
-                              None if ranges is None else tuple(None if r is None else tuple(r) for r in ranges),
-                              float(fields.get("gap", 0.0)), bool(fields.get("log", False)))
+        def bounds(value: Any) -> Any:
+            return None if value is None else tuple(None if r is None else tuple(r) for r in value)
+
+        # a state saved before a field existed gets that field's behaviour of then (no metric, ...)
+        return SubspaceConfig(tuple(fields["dims"]), tuple(fields["held"]), inner, bounds(fields.get("ranges")),
+                              float(fields.get("gap", 0.0)), bool(fields.get("log", False)),
+                              bounds(fields.get("metric")))
 
 
 def in_subspace(inner: type, suffix: str = "audible") -> type:
