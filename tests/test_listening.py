@@ -72,6 +72,12 @@ def test_the_figures_draw_and_return_their_artists():
             for t in ("synthetic", "listener") for n in range(3)]
     drawn = plots.plot_fig9_by_ear(fig9, ax=plt.figure().gca())
     assert len(drawn["lines"]) == 2 and set(drawn["goals"]) == {"a"}
+    assert drawn["lines"][("listener", "a")].get_label() == "/a/, listener"
+    ax = plt.figure().gca()
+    drawn = plots.plot_fig9_by_ear([r for r in fig9 if r["teacher"] == "listener"], ax=ax, relative=True)
+    np.testing.assert_allclose(drawn["lines"][("listener", "a")].get_ydata(), [1.0, 0.8, 0.6])
+    assert drawn["goals"]["all"].get_ydata()[0] == 0.1 and ax.get_yscale() == "log"
+    assert drawn["lines"][("listener", "a")].get_label() == "/a/"
     rob = [{"learner": "dudc", "rule": r, "median_rewards": 5.0, "p90_rewards": 9.0} for r in listening.RULES]
     assert set(plots.plot_robustness(rob, ax=plt.figure().gca())) == set(listening.RULES)
     cube = [{"learner": "dudc", "dim": d, "target": "center", "error_rate": 0.0, "mean_steps": 10.0 * d,
@@ -80,3 +86,14 @@ def test_the_figures_draw_and_return_their_artists():
     ends = [{"kind": "token", "label": "a", "pc1": 0.0, "pc2": 1.0}, {"kind": "end", "label": "e0", "pc1": 1, "pc2": 0}]
     assert set(plots.plot_fig8(ends, ax=plt.figure().gca())["ends"]) == {"e0"}
     plt.close("all")
+
+
+def test_a_brain_taught_by_ear_gets_closer_to_every_vowel():
+    """Small Fig. 9 by ear: the listener's brain (the app's learner in the heard metric) hears every
+    vowel closer after 60 ticks than at rest, by the noise-free listener's measure."""
+    rows = listening.fig9_by_ear(60, 1, 0, teachers=("listener",), every=30)
+    assert [r["iteration"] for r in rows if r["vowel"] == "a"] == [0, 30, 60]
+    summary = listening.fig9_by_ear_summary(rows)
+    assert [s["vowel"] for s in summary] == list(listening.VOWELS)
+    for s in summary:
+        assert 0.0 < s["end"] < s["start"], s

@@ -66,25 +66,39 @@ def plot_rewards_by_lapse(rows: Iterable[Mapping[str, Any]], learners: Sequence[
 
 
 def plot_fig9_by_ear(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None, goal: float | None = 0.1,
-                     key: str = "perceptual_distance") -> dict[str, Any]:
+                     key: str = "perceptual_distance", relative: bool = False) -> dict[str, Any]:
     """Distance against iteration per vowel (rows of ``fig9_by_ear``): the listener's brains solid,
-    the other teachers' dashed; ``goal`` draws each listener curve's 10 % of its start (dotted)."""
+    the other teachers' dashed; ``goal`` draws each listener curve's 10 % of its start (dotted).
+
+    With ``relative`` each curve is its distance over its start, on a logarithmic axis, so that five
+    vowels that start 7 to 18 limens away and end below one stay apart; ``goal`` is then one line
+    (``drawn["goals"]["all"]``). A legend names the teacher only when the rows hold several.
+    """
     ax = _ax(ax)
     rows = list(rows)
     drawn: dict[str, Any] = {"lines": {}, "goals": {}}
     styles = {"listener": "-", "synthetic": "--", "acoustic": ":"}
-    for teacher, vowel in dict.fromkeys((r["teacher"], r["vowel"]) for r in rows):
+    pairs = list(dict.fromkeys((r["teacher"], r["vowel"]) for r in rows))
+    several = len({t for t, _ in pairs}) > 1
+    for teacher, vowel in pairs:
         sel = [r for r in rows if r["teacher"] == teacher and r["vowel"] == vowel]
         d = np.array([r[key] for r in sel])
-        (drawn["lines"][(teacher, vowel)],) = ax.plot([r["iteration"] for r in sel], d, ls=styles.get(teacher, "-"),
+        y = d / d[0] if relative else d
+        (drawn["lines"][(teacher, vowel)],) = ax.plot([r["iteration"] for r in sel], y, ls=styles.get(teacher, "-"),
                                                       color=VOWEL_COLORS.get(vowel, "0.3"), lw=1.4,
-                                                      label=f"/{vowel}/, {teacher}")
-        if goal is not None and teacher == "listener":
+                                                      label=f"/{vowel}/, {teacher}" if several else f"/{vowel}/")
+        if goal is not None and teacher == "listener" and not relative:
             drawn["goals"][vowel] = ax.axhline(goal * d[0], color=VOWEL_COLORS.get(vowel, "0.3"), ls=":", lw=0.7)
+    if goal is not None and relative and any(t == "listener" for t, _ in pairs):
+        drawn["goals"]["all"] = ax.axhline(goal, color="0.2", ls=":", lw=1.0, label=f"{goal:.0%} of the start")
     ax.set_xlabel("iteration (tick)")
-    ax.set_ylabel("distance of the answer (limens)" if key == "perceptual_distance"
-                  else "distance of the answer (normalised HL space)")
-    ax.set_ylim(bottom=0)
+    if relative:
+        ax.set_yscale("log")
+        ax.set_ylabel("distance / its start" + (" (heard)" if key == "perceptual_distance" else " (HL)"))
+    else:
+        ax.set_ylabel("distance of the answer (limens)" if key == "perceptual_distance"
+                      else "distance of the answer (normalised HL space)")
+        ax.set_ylim(bottom=0)
     ax.legend(fontsize="x-small", ncol=2)
     return drawn
 
