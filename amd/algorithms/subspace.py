@@ -27,11 +27,12 @@ interpolated on a logarithmic scale, :math:`\\ln q_k = \\ln L_k + u_k (\\ln h_k 
 difference limen is a fixed fraction of a formant's frequency (Chapter 10), so equal steps of ``u``
 sound about equally large for every formant (a choice: the learner is told its parameters are
 frequencies).
+
 **Heard metric.** Even so a unit of ``u`` is not equally audible along every coordinate: ``f3``'s
-range starts above ``f2``, so for /e/ or /i/ a step of ``u₃`` moves F3 by a third of the log-frequency
+range starts above ``f2``, so for /e/ or /i/ a step of ``u₃`` moves F3 by about a third of the log-frequency
 the same step moves F1 or F2, and a learner that compares Euclidean distances in ``u`` reads answers
-about F3 as if they were as sharp as those about F2 (Chapter 10 measures it: its belief narrows
-along ``u₃`` far below what the listener can tell). With ``metric`` (the physical bounds of each
+about F3 as if they were as sharp as those about F2: its belief narrows along ``u₃`` below what the
+listener can tell, and it may settle with F3 audibly off (Fig. 9 by ear, Chapter 10). With ``metric`` (the physical bounds of each
 searched coordinate that is a frequency, :data:`AUDIBLE_FREQUENCIES`) the inner learner, if it can use
 one (the Gaussian bisections), is told before every proposal and update the local metric of
 log-frequency at its reference point, :math:`G = J^\\top J`, :math:`J = \\partial \\ln q / \\partial u`
@@ -39,6 +40,7 @@ log-frequency at its reference point, :math:`G = J^\\top J`, :math:`J = \\partia
 a frequency, so ``‖·‖_G`` is about proportional to the distance a listener hears (a choice too: the
 learner is told its parameters are frequencies and that hearing is logarithmic, not the listener's
 limens or template).
+
 It is a *choice*, stated as one: the learner is told which of its parameters a listener hears, and
 starts from a neutral vowel posture (:data:`AUDIBLE_DIMS`, :data:`NEUTRAL_VOWEL`: f0 and f4 at the
 middle of their ranges, modal glottis, lips and blade open, velum closed, no volume change), which
