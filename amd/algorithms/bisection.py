@@ -29,7 +29,7 @@ by ``widen``.
 **Metric.** The cut assumes the teacher compares Euclidean distances in the learner's coordinates. A
 wrapper that knows how a listener hears them (:class:`amd.algorithms.subspace.Subspace` with
 ``metric``: log-frequency, Chapter 10) sets :attr:`GaussianBisection.metric`, a symmetric positive
-definite ``G`` per run, before each proposal and update; the cut of "closer in ``‖·‖_G``" is then
+semi-definite ``G`` per run, before each proposal and update; the cut of "closer in ``‖·‖_G``" is then
 ``n = G (a − x)``, ``c = ½ (aᵀGa − xᵀGx)`` (:func:`bisector`), and every other formula is unchanged.
 """
 
