@@ -1,5 +1,6 @@
 """DUDC with the reversible step size [JW03, Sec. 3.1–3.3, Eq. 1; NOTES §3]."""
 
+import dataclasses
 import numpy as np
 import pytest
 
@@ -192,3 +193,24 @@ def test_many_goods_do_not_freeze_the_step_in_subnormals():
 def test_min_step_factor_out_of_range(value):
     with pytest.raises(ValueError, match="min_step_factor"):
         DUDCConfig(min_step_factor=value)
+
+
+def test_a_persons_early_goods_never_shrink_the_step_below_one_limen():
+    """Chapter 10: a person's Good means "sounds right", not "within β d": the person-facing DUDC
+    (dudc-audible in a session) keeps d at one limen however many Goods come, the paper's does not."""
+    from amd.algorithms.registry import AUDIBLE_LIMEN, PERSON_DUDC, default_config, make_learner
+    from amd.algorithms.subspace import NEUTRAL_VOWEL
+
+    assert default_config("dudc-audible", "session").inner == PERSON_DUDC
+    assert default_config("dudc", "table1") == DUDCConfig()  # the paper's defaults are untouched
+    steps = {}
+    for name, cfg in (("person", None), ("paper", dataclasses.replace(PERSON_DUDC, min_step_factor=1e-9))):
+        config = None if cfg is None else dataclasses.replace(default_config("dudc-audible", "session"), inner=cfg)
+        lrn = make_learner("dudc-audible", 10, 2, np.random.default_rng(3), np.array(NEUTRAL_VOWEL), config,
+                           use="session")
+        for _ in range(200):
+            lrn.propose()
+            lrn.learn([1, 1])
+        steps[name] = lrn.step_length
+    np.testing.assert_allclose(steps["person"], AUDIBLE_LIMEN)
+    assert np.all(steps["paper"] < 0.01 * AUDIBLE_LIMEN)

@@ -27,7 +27,7 @@ from amd.core.validation import check_choice
 
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
-           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
+           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_LIMEN", "PERSON_DUDC", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
            "BRAIN_LISTENER_BISECTION", "learner_class", "default_config",
            "make_learner", "learner_names"]
 
@@ -43,6 +43,16 @@ SESSION_DUDC_D0 = 0.5
 #: Gaussian-bisection learners start from a prior SD of 0.3 instead of 1.5 (Chapter 10).
 AUDIBLE_DUDC_D0 = 0.2
 AUDIBLE_PRIOR_SCALE = 0.3
+#: About one difference limen of F1–F3 in the audible subspace (its formant axes are logarithmic), in
+#: units of the cube's side: finer than a person hears.
+AUDIBLE_LIMEN = 0.03
+#: DUDC for a person in the audible subspace (Chapter 10). A person's Good means "sounds right" (within
+#: their own bar), not "within β d of the target" as the paper's teacher [JW03, Sec. 5.5]: a Good given
+#: early — far from the vowel — shrinks d although nothing says the step is too large, and a run of such
+#: Goods used to collapse d until the runs were capped. No answer of a person can support a step finer
+#: than they hear, so d never shrinks below one limen (``min_step_factor = AUDIBLE_LIMEN / d0``); the
+#: paper's DUDC defaults (Table 1) are untouched.
+PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=AUDIBLE_LIMEN / AUDIBLE_DUDC_D0)
 #: The noise-aware learner for a listener (Chapter 10): it widens its belief (by 5, not 10) once it is
 #: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
 #: and expects an indifference band of 0.03 before it has estimated one.
@@ -108,7 +118,7 @@ def _audible(inner: Any, brain: Any = None) -> dict[str, SubspaceConfig]:
 LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls), defaults, in_table1=False,
                                                  summary=f"{name}, searching only f0–f3 (Chapter 10)")
                  for name, defaults in (
-                     ("dudc", _audible(DUDCConfig(d0=AUDIBLE_DUDC_D0))),
+                     ("dudc", _audible(PERSON_DUDC)),
                      ("es", {}), ("es-confirm", {}), ("cma", {}),
                      ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
                      ("bisect-robust", _audible(LISTENER_BISECTION, BRAIN_LISTENER_BISECTION)),
