@@ -263,3 +263,33 @@ def test_compare_learners_rows():
         assert r["paper_mean_steps"] == pytest.approx(35.24)
     single = run_cells("dudc", [Task(dim=2, target="center", error_rate=0.25, cap=3000)], runs=6)[0]
     assert rows[0]["mean_steps"] == pytest.approx(single.steps.mean())
+
+
+def test_a_persons_goods_are_kept_but_do_not_grow_the_confirmed_es_step():
+    """Chapter 10: with good_adapts=False an offspring answered only Good ("sounds right") is kept
+    but leaves σ alone; the adopted rule counts it as a success and grows σ. The flag survives a
+    state round trip mid-confirmation."""
+    from amd.algorithms.peers import ConfirmedESConfig
+    from amd.algorithms.registry import PERSON_ES_CONFIRM, default_config
+
+    assert default_config("es-confirm-audible", "session").inner == PERSON_ES_CONFIRM
+    assert default_config("es-confirm", "table1") == ConfirmedESConfig()
+    sigmas = {}
+    for good_adapts in (True, False):
+        lrn = ConfirmedES(3, 2, ConfirmedESConfig(good_adapts=good_adapts), rng=0, start=np.full(3, 0.5))
+        for _ in range(10):
+            before = lrn.parent.copy()
+            lrn.propose(); lrn.learn([1, 1])
+            lrn.propose(); lrn.learn([1, 1])
+            assert not np.array_equal(lrn.parent, before)  # kept either way
+        sigmas[good_adapts] = lrn.sigma.copy()
+    np.testing.assert_array_equal(sigmas[False], 0.3)
+    assert np.all(sigmas[True] > 1.0)
+    lrn = ConfirmedES(3, 2, ConfirmedESConfig(good_adapts=False), rng=1)
+    lrn.propose(); lrn.learn([1, 0])
+    copy = ConfirmedES.from_state(lrn.state())
+    np.testing.assert_array_equal(copy.only_good, [True, False])
+    for learner in (lrn, copy):
+        learner.propose(); learner.learn([1, 1])
+    np.testing.assert_array_equal(copy.sigma, lrn.sigma)
+    assert lrn.sigma[0] == 0.3 and lrn.sigma[1] > 0.3

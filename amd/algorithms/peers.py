@@ -58,12 +58,19 @@ class ESConfig:
         Damping ``d`` > 0 of the σ update; ``None`` means ``1 + D/2``.
     shows : int
         How many times each offspring is shown (≥ 1); it is kept only if no answer is Bad.
+    good_adapts : bool
+        Whether an offspring whose every answer was Good counts for the 1/5th rule (True, adopted:
+        the paper's teacher gives Good only at convergence, which ends the run). For a person
+        (Chapter 10) False: a Good says "sounds right", not "closer", so such an offspring is kept
+        but leaves σ as it is — otherwise Goods given early, far from the vowel, count as successes
+        and blow σ up.
     """
 
     sigma0: float = 0.3
     success_target: float = 0.2
     damping: float | None = None
     shows: int = 1
+    good_adapts: bool = True
 
     def __post_init__(self) -> None:
         check_real("sigma0", self.sigma0, low=0.0, low_open=True)
@@ -72,6 +79,8 @@ class ESConfig:
         if self.damping is not None:
             check_real("damping", self.damping, low=0.0, low_open=True)
         check_int("shows", self.shows, low=1)
+        if not isinstance(self.good_adapts, bool):
+            raise TypeError("good_adapts must be a bool")
 
 
 @dataclass(frozen=True)
@@ -101,7 +110,8 @@ class OnePlusOneES(BatchedLearner):
     -----
     ``point`` is the parent, the attempt its offspring ``clip(x + σ z)``. An offspring shown
     ``shows`` times is kept when none of its answers is Bad; then σ follows the 1/5th rule with
-    ``s = 1`` for a kept and ``s = 0`` for a rejected offspring (see :mod:`amd.algorithms.peers`).
+    ``s = 1`` for a kept and ``s = 0`` for a rejected offspring (see :mod:`amd.algorithms.peers`);
+    with ``good_adapts=False`` an offspring answered only Good is kept without changing σ.
     """
 
     name: ClassVar[str] = "es"
@@ -117,10 +127,27 @@ class OnePlusOneES(BatchedLearner):
         self.offspring = self.parent.copy()
         self.times_shown = np.zeros(self.runs, dtype=np.int64)
         self.refused = np.zeros(self.runs, dtype=bool)
+        #: Whether every answer to the current offspring so far was Good (kept in the state only
+        #: when ``good_adapts`` is False, so older saved states load unchanged).
+        self.only_good = np.ones(self.runs, dtype=bool)
 
     @property
     def point(self) -> np.ndarray:
         return self.parent.copy()
+
+    def keep(self, mask: np.ndarray) -> None:
+        self.only_good = self.only_good[np.asarray(mask, dtype=bool)]
+        super().keep(mask)
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {} if self.config.good_adapts else {"only_good": self.only_good.copy()}
+
+    def _restore_extra(self, state: dict[str, Any]) -> None:
+        if not self.config.good_adapts:
+            arr = np.asarray(state["only_good"])
+            if arr.shape != (self.runs,) or arr.dtype != bool:
+                raise ValueError(f"state field 'only_good' must be {self.runs} booleans")
+            self.only_good = arr.copy()
 
     @property
     def damping(self) -> float:
@@ -147,14 +174,17 @@ class OnePlusOneES(BatchedLearner):
         cfg = self.config
         self.times_shown += 1
         self.refused |= rewards == -1
+        self.only_good &= rewards == 1
         decided = self.times_shown >= cfg.shows
         kept = decided & ~self.refused
         self.parent[kept] = self.offspring[kept]
-        success = kept[decided].astype(float)
+        adapt = decided if cfg.good_adapts else decided & ~self.only_good
+        success = kept[adapt].astype(float)
         step = (success - cfg.success_target) / (self.damping * (1.0 - cfg.success_target))
-        self.sigma[decided] = np.clip(self.sigma[decided] * np.exp(step), *SIGMA_RANGE)
+        self.sigma[adapt] = np.clip(self.sigma[adapt] * np.exp(step), *SIGMA_RANGE)
         self.times_shown[decided] = 0
         self.refused[decided] = False
+        self.only_good[decided] = True
 
 
 class ConfirmedES(OnePlusOneES):

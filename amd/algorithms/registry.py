@@ -19,7 +19,7 @@ import numpy as np
 from amd.algorithms.bisection import GaussianBisection, GaussianBisectionConfig, RobustBisection, RobustBisectionConfig
 from amd.algorithms.hcgs import HCGS
 from amd.algorithms.pbo import PreferenceBO
-from amd.algorithms.peers import ConfirmedES, OnePlusOneES, RankedCMA
+from amd.algorithms.peers import ConfirmedES, ConfirmedESConfig, OnePlusOneES, RankedCMA
 from amd.algorithms.subspace import SubspaceConfig, in_subspace
 from amd.core.dudc import DUDC, DUDCConfig
 from amd.core.learner import BatchedLearner
@@ -27,7 +27,7 @@ from amd.core.validation import check_choice
 
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
-           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_LIMEN", "PERSON_DUDC", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
+           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_LIMEN", "PERSON_DUDC", "PERSON_ES_CONFIRM", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
            "BRAIN_LISTENER_BISECTION", "learner_class", "default_config",
            "make_learner", "learner_names"]
 
@@ -53,6 +53,9 @@ AUDIBLE_LIMEN = 0.03
 #: than they hear, so d never shrinks below one limen (``min_step_factor = AUDIBLE_LIMEN / d0``); the
 #: paper's DUDC defaults (Table 1) are untouched.
 PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=AUDIBLE_LIMEN / AUDIBLE_DUDC_D0)
+#: The confirmed ES for a person (Chapter 10): an offspring answered only Good ("sounds right") is kept but
+#: does not count for the 1/5th rule, so Goods given early do not blow its σ up.
+PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
 #: The noise-aware learner for a listener (Chapter 10): it widens its belief (by 5, not 10) once it is
 #: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
 #: and expects an indifference band of 0.03 before it has estimated one.
@@ -119,7 +122,7 @@ LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls),
                                                  summary=f"{name}, searching only f0–f3 (Chapter 10)")
                  for name, defaults in (
                      ("dudc", _audible(PERSON_DUDC)),
-                     ("es", {}), ("es-confirm", {}), ("cma", {}),
+                     ("es", {}), ("es-confirm", _audible(PERSON_ES_CONFIRM)), ("cma", {}),
                      ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
                      ("bisect-robust", _audible(LISTENER_BISECTION, BRAIN_LISTENER_BISECTION)),
                      ("pbo", {}))})
