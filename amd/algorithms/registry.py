@@ -19,7 +19,7 @@ import numpy as np
 from amd.algorithms.bisection import GaussianBisection, GaussianBisectionConfig, RobustBisection, RobustBisectionConfig
 from amd.algorithms.hcgs import HCGS
 from amd.algorithms.pbo import PreferenceBO
-from amd.algorithms.peers import ConfirmedES, OnePlusOneES, RankedCMA
+from amd.algorithms.peers import ConfirmedES, ConfirmedESConfig, OnePlusOneES, RankedCMA
 from amd.algorithms.subspace import AUDIBLE_FREQUENCIES, SubspaceConfig, in_subspace
 from amd.core.dudc import DUDC, DUDCConfig
 from amd.core.learner import BatchedLearner
@@ -27,8 +27,9 @@ from amd.core.validation import check_choice
 
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
-           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION",
-           "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE", "learner_class", "default_config",
+           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_CUBE_LIMEN", "PERSON_DUDC", "PERSON_ES_CONFIRM",
+           "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION", "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE",
+           "learner_class", "default_config",
            "make_learner", "learner_names"]
 
 #: Where a learner runs.
@@ -43,11 +44,24 @@ SESSION_DUDC_D0 = 0.5
 #: Gaussian-bisection learners start from a prior SD of 0.3 instead of 1.5 (Chapter 10).
 AUDIBLE_DUDC_D0 = 0.2
 AUDIBLE_PRIOR_SCALE = 0.3
+#: About one difference limen of F1–F3 in the audible subspace (its formant axes are logarithmic), in
+#: units of the cube's side: finer than a person hears.
+AUDIBLE_CUBE_LIMEN = 0.03
+#: DUDC for a person in the audible subspace (Chapter 10). A person's Good means "sounds right" (within
+#: their own bar), not "within β d of the target" as the paper's teacher [JW03, Sec. 5.5]: a Good given
+#: early — far from the vowel — shrinks d although nothing says the step is too large, and a run of such
+#: Goods used to collapse d until the runs were capped. No answer of a person can support a step finer
+#: than they hear, so d never shrinks below one limen (``min_step_factor = AUDIBLE_CUBE_LIMEN / d0``); the
+#: paper's DUDC defaults (Table 1) are untouched.
+PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=AUDIBLE_CUBE_LIMEN / AUDIBLE_DUDC_D0)
+#: The confirmed ES for a person (Chapter 10): an offspring answered only Good ("sounds right") is kept but
+#: does not count for the 1/5th rule, so Goods given early do not blow its σ up.
+PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
 #: The noise-aware learner for a listener (Chapter 10): it widens its belief (by 5, not 10) once it is
 #: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
 #: and expects an indifference band of 0.03 before it has estimated one.
-LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=0.03, widen=5.0,
-                                           band=0.03)
+LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=AUDIBLE_CUBE_LIMEN,
+                                           widen=5.0, band=AUDIBLE_CUBE_LIMEN)
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
@@ -121,8 +135,8 @@ def _audible(inner: Any, brain: Any = None) -> dict[str, SubspaceConfig]:
 LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls), defaults, in_table1=False,
                                                  summary=f"{name}, searching only f0–f3 (Chapter 10)")
                  for name, defaults in (
-                     ("dudc", _audible(DUDCConfig(d0=AUDIBLE_DUDC_D0))),
-                     ("es", {}), ("es-confirm", {}), ("cma", {}),
+                     ("dudc", _audible(PERSON_DUDC)),
+                     ("es", {}), ("es-confirm", _audible(PERSON_ES_CONFIRM)), ("cma", {}),
                      ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
                      ("bisect-robust", _audible(LISTENER_BISECTION, HEARD_SUBSPACE)),
                      ("pbo", {}))})
