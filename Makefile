@@ -35,16 +35,19 @@ book: $(STAMP) widget-js
 	@$(PY) scripts/readme_results.py --write
 	@$(PY) -c "import webbrowser, pathlib; webbrowser.open(pathlib.Path('_build/html/index.html').resolve().as_uri())" >/dev/null 2>&1 || true
 
-# The unit tests and the notebooks (each chapter executed once, FAST, by papermill), then the
-# strict book build from those executed notebooks, then the tests that read the built book.
+# One pytest run on every core (pytest-xdist; JOBS=2: two worker processes, JOBS=0: none): the unit
+# tests, the property tests at 1 000 examples per invariant and every chapter executed once, FAST, by
+# papermill (the long tests first, see tests/conftest.py); then the strict book build from those
+# executed notebooks; then the tests that read the built book.
+JOBS ?= auto
+XDIST = -n $(JOBS) --dist loadgroup --no-loadscope-reorder
+
 test: $(STAMP) widget-js
-	@echo "test: unit tests and every chapter executed small (FAST) ..."
-	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book and not slow"
-	@echo "test: property tests, 1 000 examples per invariant ..."
-	@$(PY) -m pytest tests -m slow --hypothesis-profile=slow -p no:cacheprovider
+	@echo "test: unit tests, property tests (1 000 examples per invariant), every chapter executed small (FAST) ..."
+	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book" --hypothesis-profile=slow $(XDIST)
 	@$(PY) scripts/build_book.py --fast
 	@echo "test: every page of the FAST book in Chromium; the README's numbers ..."
-	@$(PY) -m pytest tests -m built_book
+	@$(PY) -m pytest tests -m built_book $(XDIST)
 
 unit: $(STAMP)
 	$(PY) -m pytest tests -m "not notebook and not browser and not built_book and not server"

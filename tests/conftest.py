@@ -1,9 +1,17 @@
-"""Shared test set-up: a private sessions folder, hypothesis profiles and the ``slow`` run, and a
-progress line per executed chapter (with its time, even under ``-q``).
+"""Shared test set-up: a private sessions folder, hypothesis profiles and the ``slow`` run, the
+order and grouping of the tests on several processes, and a progress line per executed chapter (with
+its time, even under ``-q``).
 
 Hypothesis profiles: ``quick`` (default, 50 examples per property) and ``slow`` (1 000 examples):
-``pytest --hypothesis-profile=slow -m slow tests`` (``make test`` runs it) or
-``AMD_HYPOTHESIS_PROFILE=slow``.
+``pytest --hypothesis-profile=slow -m slow tests`` or ``AMD_HYPOTHESIS_PROFILE=slow``. The profile
+sets the example count only of the properties that do not fix their own (``@settings``): the
+invariants of ``tests/test_invariants.py``, the ``slow`` tests. So ``make test`` runs the unit tests,
+the notebooks and the slow properties in one run (``--hypothesis-profile=slow -n auto``).
+
+On several processes (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``) the long tests go
+first — the slow properties, then the chapters and the modules that share one expensive fixture
+(:data:`GROUPED`, each kept on one process so that the fixture is made once) — and the short ones
+fill the gaps; the order is the same without xdist.
 """
 
 from __future__ import annotations
@@ -24,6 +32,28 @@ settings.register_profile("slow", max_examples=1000, deadline=None,
 settings.load_profile(os.environ.get("AMD_HYPOTHESIS_PROFILE", "quick"))
 
 
+#: Modules whose module-scoped fixture is a running service (a LocalCluster, the Voila server, the
+#: teaching app in Chromium): under xdist each stays on one process, so the service starts once.
+GROUPED = ("test_fit.py", "test_server.py", "test_browser.py")
+
+
+def _rank(item: pytest.Item) -> int:
+    """0: a slow property; 1: a chapter or a grouped module; 2: the rest (short tests)."""
+    if item.get_closest_marker("slow"):
+        return 0
+    if item.get_closest_marker("notebook") or item.path.name in GROUPED:
+        return 1
+    return 2
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.name in GROUPED:
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))
+    items.sort(key=_rank)  # stable: the collection order within each rank
+
+
 def pytest_runtest_logreport(report: pytest.TestReport) -> None:
     if report.when != "call" or "test_notebook_executes_fast[" not in report.nodeid:
         return
@@ -38,4 +68,6 @@ def pytest_runtest_logreport(report: pytest.TestReport) -> None:
 
 @pytest.hookimpl(trylast=True)
 def pytest_configure(config: pytest.Config) -> None:
-    pytest_runtest_logreport.reporter = config.pluginmanager.get_plugin("terminalreporter")  # type: ignore[attr-defined]
+    # Only the process that prints: an xdist worker's reports reach it too.
+    if not hasattr(config, "workerinput"):
+        pytest_runtest_logreport.reporter = config.pluginmanager.get_plugin("terminalreporter")  # type: ignore[attr-defined]
