@@ -3,6 +3,12 @@ also runs ``pytest -m slow --hypothesis-profile=slow`` with 1 000 per invariant 
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -61,20 +67,38 @@ def test_dski_weights_sum_to_one(n_centres: int, dim: int, seed: int) -> None:
     assert np.all(res.value <= values.max(axis=1) + 1e-12) and np.all(res.value >= values.min(axis=1) - 1e-12)
 
 
-LEARNERS = ("dudc", "hcgs", "es", "es-confirm", "cma", "bisect")
+#: The slowest learner per step first (tests/conftest.py runs the slow tests first, in this order).
+LEARNERS = ("hcgs", "bisect", "cma", "dudc", "es", "es-confirm")
+
+
+@pytest.fixture(scope="module")
+def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A folder for the saved sessions, in memory (``/dev/shm``) where there is one: 6 000 saves
+    each fsync their file (amd.core.atomic), which on a disk costs more than the 100 attempts."""
+    shm = Path("/dev/shm")
+    if shm.is_dir() and os.access(shm, os.W_OK):
+        folder = Path(tempfile.mkdtemp(prefix="amd-invariants-", dir=shm))
+        try:
+            yield folder
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+    else:
+        yield tmp_path_factory.mktemp("inv")
 
 
 @pytest.mark.parametrize("learner", LEARNERS)
 @given(data=st.data())
-def test_save_load_gives_the_same_next_100_attempts(tmp_path_factory: pytest.TempPathFactory,
-                                                    learner: str, data: st.DataObject) -> None:
+def test_save_load_gives_the_same_next_100_attempts(session_dir: Path, learner: str,
+                                                    data: st.DataObject) -> None:
     before = data.draw(st.lists(st.sampled_from([-1, 0, 1]), max_size=40), label="before")
     seed = data.draw(st.integers(0, 2**16), label="seed")
     after = np.random.default_rng(seed).integers(-1, 2, 100)
     s = Session(target="a", learner=learner, seed=seed)
     for r in before:
         s.reward(r)
-    loaded = Session.load(s.save(tmp_path_factory.mktemp("inv") / "s.npz"))
+    path = session_dir / f"{learner}.npz"  # each example writes the file anew (atomically)
+    path.unlink(missing_ok=True)
+    loaded = Session.load(s.save(path))
     for r in after:
         np.testing.assert_array_equal(loaded.attempt, s.attempt)
         s.reward(int(r))
