@@ -121,32 +121,69 @@ def _import_cell(path: Path) -> str:
     raise AssertionError(f"{path.name} has no Imports cell")
 
 
+#: One fresh interpreter imports the third-party modules of every Imports cell (none imports amd),
+#: then forks a child per chapter that runs that chapter's Imports cell and reports the package's
+#: modules it loaded: each child starts with no module of amd, like a fresh interpreter per chapter,
+#: without paying numpy, pandas, matplotlib and IPython's start-up once per chapter.
+_PROBE = r"""
+import ast, importlib, json, os, sys, traceback
+cells = json.loads(sys.stdin.read())
+for source in cells.values():
+    for node in ast.walk(ast.parse(source)):
+        names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                 else [node.module] if isinstance(node, ast.ImportFrom) and node.module and not node.level else [])
+        for name in names:
+            if name.split(".")[0] != "amd":
+                importlib.import_module(name)
+assert not any(n == "amd" or n.startswith("amd.") for n in sys.modules), "a third-party module imported amd"
+report = {}
+for name, source in cells.items():
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(read)
+        try:
+            exec(compile(source, name, "exec"), {"__name__": "__main__"})
+            out = {"loaded": sorted(getattr(m, "__file__", None) or "" for n, m in list(sys.modules.items())
+                                    if n == "amd" or n.startswith("amd."))}
+        except BaseException:
+            out = {"error": traceback.format_exc()}
+        with os.fdopen(write, "w") as fh:
+            json.dump(out, fh)
+        os._exit(0)
+    os.close(write)
+    with os.fdopen(read) as fh:
+        text = fh.read()
+    os.waitpid(pid, 0)
+    report[name] = json.loads(text) if text else {"error": "the probe died"}
+print(json.dumps(report))
+"""
+
+
 def test_static_inputs_cover_the_modules_each_chapter_loads() -> None:
     """Every module of the package that a chapter's imports load (sys.modules after running its
-    Imports cell, in a fresh interpreter per chapter, all at once) is among the inputs the build
-    hashes for that chapter."""
+    Imports cell in an interpreter that has loaded no module of amd, see :data:`_PROBE`) is among
+    the inputs the build hashes for that chapter."""
     notebooks = sorted((ROOT / "notebooks").glob("*.ipynb"))
     env = {"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
-    probes = {}
-    for path in notebooks:
-        code = ("import sys, json\n" + _import_cell(path) + "\n"
-                "print(json.dumps(sorted(getattr(m, '__file__', None) or '' for n, m in sys.modules.items()"
-                " if n == 'amd' or n.startswith('amd.'))))")
-        probes[path] = subprocess.Popen([sys.executable, "-c", code], cwd=path.parent, env=env, text=True,
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    cells = {path.stem: _import_cell(path) for path in notebooks}
+    probe = subprocess.run([sys.executable, "-c", _PROBE], input=json.dumps(cells), cwd=ROOT / "notebooks",
+                           env=env, text=True, capture_output=True, timeout=300)
+    assert probe.returncode == 0, probe.stderr[-3000:]
+    report = json.loads(probe.stdout.splitlines()[-1])
     problems = []
-    for path, probe in probes.items():
-        out, err = probe.communicate(timeout=300)
-        if probe.returncode != 0:
-            problems.append(f"{path.stem}: the Imports cell failed:\n{err[-1500:]}")
+    for path in notebooks:
+        result = report[path.stem]
+        if "error" in result:
+            problems.append(f"{path.stem}: the Imports cell failed:\n{result['error'][-1500:]}")
             continue
-        loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(out.splitlines()[-1]) if f}
+        loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in result["loaded"] if f}
         missing = sorted(loaded - set(bb.chapter_inputs(path.stem)))
         if not loaded:
             problems.append(f"{path.stem}: the probe loaded no module of the package")
         elif missing:
             problems.append(f"{path.stem}: loaded but not hashed: {missing}")
-    assert len(probes) >= 8 and not problems, "\n".join(problems)
+    assert len(notebooks) >= 8 and not problems, "\n".join(problems)
 
 
 def test_glue_values_are_read_back_as_python_values(tmp_path: Path) -> None:
