@@ -69,6 +69,13 @@ def _prepare(x: ArrayLike, centres: ArrayLike, values: ArrayLike,
             np.broadcast_to(valid_arr, lead + (m,)).reshape(b, m), lead)
 
 
+def _per_row(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``a[b, idx[b]]`` for every row ``b``: ``np.take_along_axis(a, idx, axis=1)`` (for ``a`` of shape
+    (B, M) or (B, M, D) and ``idx`` (B, n)) by one fancy index, the same values without its index
+    bookkeeping (the CG search of HCGS gathers several times per step)."""
+    return a[np.arange(idx.shape[0])[:, None], idx]
+
+
 def _nearest(x: np.ndarray, centres: np.ndarray, valid: np.ndarray,
              n: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices (B, n) of the n nearest valid centres and whether each one exists."""
@@ -79,7 +86,7 @@ def _nearest(x: np.ndarray, centres: np.ndarray, valid: np.ndarray,
         idx = np.argpartition(sq, n - 1, axis=1)[:, :n]
     else:
         idx = np.broadcast_to(np.arange(n), sq.shape).copy()
-    return idx, np.isfinite(np.take_along_axis(sq, idx, axis=1))
+    return idx, np.isfinite(_per_row(sq, idx))
 
 
 def sparseness_squared(x: ArrayLike, neighbours: ArrayLike, kernel_variance: float = 1.0) -> np.ndarray:
@@ -145,9 +152,9 @@ def dski_flat(x: np.ndarray, centres: np.ndarray, values: np.ndarray, valid: np.
     and ``valid`` (B, M). No validation (the inner loop of the CG search calls it)."""
     k = kernel_variance
     idx, ok = _nearest(x, centres, valid, n_neighbors)
-    d = x[:, None, :] - np.take_along_axis(centres, idx[:, :, None], axis=1)  # (B, n, D)
+    d = x[:, None, :] - _per_row(centres, idx)  # (B, n, D)
     d = np.where(ok[:, :, None], d, 0.0)
-    y = np.where(ok, np.take_along_axis(values, idx, axis=1), 0.0)
+    y = np.where(ok, _per_row(values, idx), 0.0)
     sq = np.einsum("bnd,bnd->bn", d, d)
     n_eff = ok.sum(axis=1).astype(float)
     total = sq.sum(axis=1)
