@@ -9,7 +9,11 @@ specification on ``N`` seeds, so they cost about the same) run
 * through :class:`amd.results.engine.Engine` on a LocalCluster of 1 worker, then of 2 workers
   (cache off; cluster start-up and worker imports are excluded, as in a fit that runs for minutes).
 
-The three are measured side by side, interleaved ``--repeats`` times, and the medians reported:
+The three are measured side by side, interleaved ``--repeats`` times, and the medians reported.
+Because this machine's speed drifts between runs (the same batch varies by ±30 % from one minute to
+the next), the engine's own overhead is also measured within each 1-worker run: its wall time over
+the seconds the evaluations report from inside the worker (submission, scheduling, transfer and
+result handling, without the drift).
 the machine is shared, so only ratios measured together mean anything. Besides the wall time the
 table shows the CPU time per evaluation (of the direct process, or summed over the workers'
 processes) and the cores the runs actually got (CPU / wall): when other processes load the machine,
@@ -59,12 +63,18 @@ def _worker_cpu(engine: Engine) -> float:
     return float(sum(engine.client.run(time.process_time).values()))
 
 
+#: Per engine: the seconds each evaluation reported from inside its worker (``evaluate_spec``'s own
+#: clock), summed per batch: the compute the engine carried, measured on the same run as its wall time.
+INSIDE: dict[int, list[float]] = {}
+
+
 def on_engine(engine: Engine, batch: list[dict]) -> tuple[float, float]:
     """Wall time of the batch on the engine and the CPU time its workers spent (all their threads)."""
     cpu = _worker_cpu(engine)
     start = time.perf_counter()
-    engine.evaluate(batch)
+    results = engine.evaluate(batch)
     wall = time.perf_counter() - start
+    INSIDE.setdefault(id(engine), []).append(sum(float(r["seconds"]) for r in results))
     return wall, _worker_cpu(engine) - cpu
 
 
@@ -100,12 +110,16 @@ def main() -> None:
         cores = float(np.median(np.array(cpus[k]) / np.array(v)))
         print(f"{k:<12}{n:>7}{med[k]:>18.2f}{n / med[k]:>11.3f}{cpu_per[k]:>14.3f}{cores:>12.2f}   "
               + ", ".join(f"{t:.2f}" for t in v))
+    inside = np.array(INSIDE[id(one)])
+    own = float(np.median(np.array(walls["1 worker"]) / inside - 1.0))
     scaling = med["1 worker"] / med["2 workers"]
     overhead = med["1 worker"] / med["direct"] - 1.0
     cpu_overhead = cpu_per["1 worker"] / cpu_per["direct"] - 1.0
     print(f"\nscaling 1 -> 2 workers (wall): {scaling:.2f}x   (target >= 1.7x on 2 cores)")
     print(f"task overhead, 1 worker vs direct call: wall {100 * overhead:+.1f} %, CPU {100 * cpu_overhead:+.1f} %"
           "   (target <= 10 %)")
+    print(f"engine's own overhead, 1 worker (its wall time over the time the evaluations report from inside "
+          f"the worker, same runs): {100 * own:+.1f} %   (insensitive to the machine's speed changing between runs)")
     print(f"cores: {os.cpu_count()}; load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
           " (other processes share the machine: 'cores used' is the CPU the runs got)")
 
