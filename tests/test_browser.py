@@ -12,6 +12,7 @@ the first holds is refused and continues a copy. Screenshots go to
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 from pathlib import Path
@@ -71,6 +72,20 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path, P
 
 def _browser(pw: object) -> object:
     return pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+
+
+@contextlib.contextmanager
+def _two_tabs() -> Iterator[tuple["Page", "Page"]]:
+    """Two tabs of one Chromium window (one browser context, as a person opens a second tab)."""
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        browser = _browser(pw)
+        try:
+            context = browser.new_context(viewport={"width": 1100, "height": 1100})
+            yield context.new_page(), context.new_page()
+        finally:
+            browser.close()
 
 
 def _run(page: "Page", log: Path, name: str, body: object) -> None:
@@ -136,15 +151,12 @@ def _file_of(page: "Page") -> str:
 
 def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path]) -> None:
     """Issue #12 (11): 20 rewards, a reload, Continue: iteration 20 again; two tabs, two files."""
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
     url, folder, log = app
     names: dict[str, str] = {}  # the module's other tests share the server's folder: check these two
     ARTIFACTS.mkdir(exist_ok=True)
-    with sync_playwright() as pw:
-        browser = _browser(pw)
-        context = browser.new_context(viewport={"width": 1100, "height": 1100})
-        tab1, tab2 = context.new_page(), context.new_page()
+    with _two_tabs() as (tab1, tab2):
 
         def body() -> None:
             _open(tab1, url)
@@ -172,10 +184,7 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
             expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 21 "), timeout=STEP_MS)
             tab1.screenshot(path=str(ARTIFACTS / "teach_app_continued.png"), full_page=True)
 
-        try:
-            _run(tab1, log, "teach_app_reload", body)
-        finally:
-            browser.close()
+        _run(tab1, log, "teach_app_reload", body)
     assert Session.load(folder / names["first"]).iteration == 21
     assert Session.load(folder / names["second"]).iteration == 1
 
@@ -183,14 +192,11 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
 def test_two_tabs_cannot_both_continue_one_file(app: tuple[str, Path, Path]) -> None:
     """Issue #12: Continue of one session in two tabs let both autosave to one file (last writer
     won). The second tab is told the file is open in the first and continues a copy instead."""
-    from playwright.sync_api import expect, sync_playwright
+    from playwright.sync_api import expect
 
     url, folder, log = app
     names: dict[str, str] = {}
-    with sync_playwright() as pw:
-        browser = _browser(pw)
-        context = browser.new_context(viewport={"width": 1100, "height": 1100})
-        tab1, tab2 = context.new_page(), context.new_page()
+    with _two_tabs() as (tab1, tab2):
 
         def body() -> None:
             _open(tab1, url)
@@ -221,10 +227,7 @@ def test_two_tabs_cannot_both_continue_one_file(app: tuple[str, Path, Path]) -> 
             expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 3 "), timeout=STEP_MS)
             tab2.screenshot(path=str(ARTIFACTS / "teach_app_copy.png"), full_page=True)
 
-        try:
-            _run(tab2, log, "teach_app_two_tabs", body)
-        finally:
-            browser.close()
+        _run(tab2, log, "teach_app_two_tabs", body)
     # Each tab wrote only its own file: nothing was lost, nothing overwritten by the other tab.
     assert [int(h.reward) for h in Session.load(folder / names["first"]).history] == [1, -1, 0]
     assert [int(h.reward) for h in Session.load(folder / names["copy"]).history] == [1, -1, 1]
