@@ -151,3 +151,18 @@ def test_two_runs_on_one_panel_name_the_wrong_reward_once(book_style) -> None:
 def test_no_legend_when_no_reward_was_wrong(book_style) -> None:
     drawn = plot_trace(_trace([]))
     assert drawn["legend"] is None
+
+
+def test_attempt_and_count_axes_tick_whole_numbers() -> None:
+    """A person counts attempts: the teaching panel's progress plot read "0.0 0.5 1.0 ..." after three
+    attempts. Every tick of the attempt axis, and of the reward counts, is a whole number."""
+    from amd.plots.teaching import plot_distance, plot_rewards
+
+    fig, (a, b) = plt.subplots(1, 2)
+    plot_distance(np.array([9.0, 18.0, 9.0, 19.0]), np.array([9.0, 18.0, 9.0, 19.0]),
+                  rewards=np.array([1, -1, 1, 1]), ax=a, tolerance=3.0)
+    plot_rewards(np.array([1, -1, 1]), ax=b)
+    fig.canvas.draw()
+    for ticks in (a.get_xticks(), b.get_xticks(), b.get_yticks()):
+        assert len(ticks) >= 2 and np.all(ticks == np.round(ticks)), ticks
+    plt.close(fig)

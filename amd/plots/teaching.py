@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
 from amd.speech.mouth import HL_NAMES, from_normalized
@@ -124,6 +125,7 @@ def plot_distance(point_distances: np.ndarray, attempt_distances: np.ndarray | N
                                 label="sounds like the target"),
     }
     ax.set_xlabel("attempt")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # attempts are counted: no "0.5"
     ax.set_ylabel(ylabel)
     ax.set_ylim(bottom=0)
     if legend:
@@ -140,6 +142,8 @@ def plot_rewards(rewards: np.ndarray, ax: Axes | None = None, legend: bool = Tru
              for value, label in ((1, "Good"), (0, "No reward"), (-1, "Bad"))}
     ax.set_xlabel("rewards given")
     ax.set_ylabel("count")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(MaxNLocator(integer=True))
     if legend:
         ax.legend(handles=list(drawn.values()), loc="upper left", fontsize=8)
     return drawn
