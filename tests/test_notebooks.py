@@ -6,11 +6,12 @@ strictly (``scripts/build_book.py --fast``).
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+
+from script_modules import load_script
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -20,10 +21,7 @@ SKELETON = ("## Overview", "## Prerequisites", "## Imports", "## Parameters", "#
 
 def _build_book():
     """``scripts/build_book.py`` as a module (the kernel configuration is shared with the book)."""
-    spec = importlib.util.spec_from_file_location("build_book", ROOT / "scripts" / "build_book.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("build_book")
 
 
 def _cells(path: Path) -> list[dict]:

@@ -13,23 +13,17 @@ generated (``scripts/readme_results.py``): the values it uses are committed besi
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from pathlib import Path
 
 import pytest
 
+from script_modules import load_script
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("readme_results", ROOT / "scripts" / "readme_results.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-rr = _module()
+rr = load_script("readme_results")
 
 
 def test_readme_table_is_the_rendering_of_the_committed_results() -> None:
