@@ -43,9 +43,20 @@ __all__ = ["Engine", "DiskCache", "DEFAULT_CACHE", "ProgressBar"]
 DEFAULT_CACHE = Path(__file__).resolve().parent.parent.parent / ".cache" / "fit"
 
 
-#: Dask settings of the LocalCluster's workers (see :attr:`Engine.client`).
+#: Dask settings of the LocalCluster's workers (see :attr:`Engine.client`). A task holds the GIL
+#: for a second or more in numpy's many small operations, and each time one of the worker's
+#: periodic callbacks wakes its event loop the task's thread has to hand the GIL over. Dask's
+#: defaults wake the loop about 65 times a second besides the statistical profiler's 100: the
+#: event-loop "tick" (every 20 ms; it only measures how long the loop was blocked), the memory
+#: monitor (100 ms) and the system monitor (500 ms, for the dashboard). Measured side by side
+#: (``benchmarks/bench_fit.py``), that made an evaluation on one worker a third slower than a
+#: direct call. With the profiler and GIL monitor off and the rest at most once a second (the
+#: memory limits are still enforced, at most a second later), the loop wakes about 5 times a second.
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
-                 "distributed.admin.system-monitor.gil.enabled": False}
+                 "distributed.admin.system-monitor.gil.enabled": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.admin.system-monitor.interval": "10s"}
 
 
 class DiskCache:
@@ -180,8 +191,7 @@ class Engine:
             from dask.distributed import Client, LocalCluster
 
             if self.scheduler is None:
-                # The workers' statistical profiler and GIL monitor wake every 1-10 ms and take the
-                # GIL from numpy's many small operations: off, they cost a batched evaluation nothing.
+                # Quiet workers (WORKER_CONFIG): their event loops wake rarely, so a task keeps the GIL.
                 with dask.config.set(WORKER_CONFIG):
                     self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
                                                  processes=True, dashboard_address=":0")
