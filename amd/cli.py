@@ -62,10 +62,15 @@ def _add_option(parser: argparse.ArgumentParser, option: Option) -> None:
     if option.kind == "int":
         high = _HIGH.get(option.name, MAX_ITERATIONS)
         parser.add_argument(flag, dest=option.name, type=_int_in(option.low, high), default=option.default,
-                            help=f"{option.help} (an integer in [{option.low}, {high}])")
+                            help=_help(f"{option.help} (an integer in [{option.low}, {high}])"))
     else:
         parser.add_argument(flag, dest=option.name, default=option.default, choices=option.choices,
-                            help=option.help)
+                            help=_help(option.help))
+
+
+def _help(text: str | None) -> str | None:
+    """``text`` for argparse, which reads ``%`` as a format code ("25 % lapses" broke ``--help``)."""
+    return None if text is None else text.replace("%", "%%")
 
 
 def _reproduce(result: Result) -> Callable[[argparse.Namespace], None]:
@@ -141,7 +146,7 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="print a result of the book as CSV")
     targets = rep.add_subparsers(dest="target", required=True)
     for result in RESULTS:
-        target = targets.add_parser(result.name, help=result.summary, description=result.summary)
+        target = targets.add_parser(result.name, help=_help(result.summary), description=_help(result.summary))
         for option in result.options:
             _add_option(target, option)
         if result.name == "table1":

@@ -67,3 +67,20 @@ def test_widget_js_offline_says_what_failed(tmp_path: Path) -> None:
     assert done.returncode == 1
     assert "could not download html-manager@" in done.stderr and "offline?" in done.stderr
     assert "ENOTFOUND" in done.stderr
+
+
+def _commands() -> list[list[str]]:
+    from amd.results import RESULTS
+
+    return [[], ["reproduce"], ["list"], ["fit"], ["fit", "table1"], ["teach"],
+            *(["reproduce", r.name] for r in RESULTS)]
+
+
+@pytest.mark.parametrize("argv", _commands(), ids=lambda a: " ".join(a) or "amd")
+def test_every_help_prints(argv: list[str], capsys: pytest.CaptureFixture) -> None:
+    """``--help`` of every command and target prints its usage (a summary with "25 %" once crashed it)."""
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: amd") and "Traceback" not in out
