@@ -76,7 +76,10 @@ def _browser(pw: object) -> object:
 
 @contextlib.contextmanager
 def _two_tabs() -> Iterator[tuple["Page", "Page"]]:
-    """Two tabs of one Chromium window (one browser context, as a person opens a second tab)."""
+    """Two tabs of one Chromium window (one browser context, as a person opens a second tab).
+
+    As a person does, the tests bring a tab to the front before they use it: Chromium throttles the
+    timers of a tab in the background to one a second, which made every click there take 2-3 s."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
@@ -141,6 +144,7 @@ def _status(page: "Page") -> object:
 def _open(page: "Page", url: str) -> None:
     from playwright.sync_api import expect
 
+    page.bring_to_front()
     page.goto(url, timeout=STARTUP_MS)
     expect(_status(page)).to_have_text(re.compile(r"^Iteration 0 "), timeout=STARTUP_MS)
 
@@ -172,6 +176,7 @@ def test_reload_continues_and_two_tabs_keep_two_files(app: tuple[str, Path, Path
             assert second_file != first_file
             tab2.locator(".amd-teaching-panel").get_by_role("button", name="Bad", exact=True).click()
             expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 1 "), timeout=STEP_MS)
+            tab1.bring_to_front()
             tab1.reload(timeout=STARTUP_MS)  # the reload used to reset to 0 and lose everything
             expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 0 "), timeout=STARTUP_MS)
             recent = tab1.locator(".amd-teaching-panel .amd-recent select")
@@ -223,6 +228,7 @@ def test_two_tabs_cannot_both_continue_one_file(app: tuple[str, Path, Path]) -> 
             assert copy not in (first, own)
             panel2.get_by_role("button", name="Good", exact=True).click()
             expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 3 "), timeout=STEP_MS)
+            tab1.bring_to_front()
             panel1.get_by_role("button", name="No reward", exact=True).click()
             expect(_status(tab1)).to_have_text(re.compile(r"^Iteration 3 "), timeout=STEP_MS)
             tab2.screenshot(path=str(ARTIFACTS / "teach_app_copy.png"), full_page=True)
