@@ -73,21 +73,37 @@ def test_make_learner_uses_the_default_of_its_use() -> None:
     assert make_learner("dudc", 3, 2, rng, use="brain").config.d0 == BRAIN_DUDC_D0
 
 
+@pytest.fixture(scope="module")
+def loaded_in_a_fresh_process(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[list, list]]:
+    """A session of every learner, saved after 7 rewards here, loaded in one new interpreter that
+    never saved anything (one interpreter for all: each costs 1.5 s to start); per learner, what the
+    fresh process read (name, iteration, its next 5 attempts) and the 5 attempts the saver made."""
+    folder = tmp_path_factory.mktemp("fresh")
+    expected, paths = {}, {}
+    for name in LEARNERS:
+        session = Session(target="o", learner=name, seed=3)
+        for _ in range(7):
+            session.reward(session.hint())
+        paths[name] = str(session.save(folder / f"{name}.npz"))
+        expected[name] = []
+        for _ in range(5):
+            expected[name].append(session.attempt.tolist())
+            session.reward(session.hint())
+    code = ("import json, sys; from amd.session import Session\n"
+            f"paths = json.loads({json.dumps(paths)!r}); read = {{}}\n"
+            "for name, path in paths.items():\n"
+            "    s = Session.load(path); out = []\n"
+            "    for _ in range(5):\n        out.append(s.attempt.tolist()); s.reward(s.hint())\n"
+            "    read[name] = [s.learner_name, s.iteration, out]\n"
+            "print(json.dumps(read))")
+    read = json.loads(_fresh(code))
+    return {name: (read[name], expected[name]) for name in LEARNERS}
+
+
 @pytest.mark.parametrize("name", list(LEARNERS))
-def test_a_saved_session_of_every_learner_loads_in_a_fresh_process(name: str, tmp_path: Path) -> None:
-    session = Session(target="o", learner=name, seed=3)
-    for _ in range(7):
-        session.reward(session.hint())
-    path = session.save(tmp_path / f"{name}.npz")
-    expected = []
-    for _ in range(5):
-        expected.append(session.attempt.tolist())
-        session.reward(session.hint())
-    code = ("import json; from amd.session import Session\n"
-            f"s = Session.load({str(path)!r}); out = []\n"
-            "for _ in range(5):\n    out.append(s.attempt.tolist()); s.reward(s.hint())\n"
-            "print(json.dumps([s.learner_name, s.iteration, out]))")
-    learner, iteration, attempts = json.loads(_fresh(code))
+def test_a_saved_session_of_every_learner_loads_in_a_fresh_process(
+        name: str, loaded_in_a_fresh_process: dict[str, tuple[list, list]]) -> None:
+    (learner, iteration, attempts), expected = loaded_in_a_fresh_process[name]
     assert (learner, iteration) == (name, 12)
     assert attempts == expected  # bit-identical: JSON keeps every float exactly
 
