@@ -146,7 +146,7 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="print a result of the book as CSV")
     targets = rep.add_subparsers(dest="target", required=True)
     for result in RESULTS:
-        target = targets.add_parser(result.name, help=_help(result.summary), description=_help(result.summary))
+        target = targets.add_parser(result.name, help=_help(result.summary), description=result.summary)
         for option in result.options:
             _add_option(target, option)
         if result.name == "table1":

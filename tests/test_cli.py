@@ -84,3 +84,4 @@ def test_every_help_prints(argv: list[str], capsys: pytest.CaptureFixture) -> No
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert out.startswith("usage: amd") and "Traceback" not in out
+    assert "%%" not in out  # escaped for argparse where it formats, not where it prints as written
