@@ -144,7 +144,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     rep = sub.add_parser("reproduce", help="print a result of the book as CSV")
-    targets = rep.add_subparsers(dest="target", required=True)
+    targets = rep.add_subparsers(dest="target", required=True, metavar="TARGET",
+                                 title="targets (python -m amd list: each with its chapter)")
     for result in RESULTS:
         target = targets.add_parser(result.name, help=_help(result.summary), description=result.summary)
         for option in result.options:
