@@ -23,7 +23,7 @@ from amd.core.emmp import perturb
 from amd.core.teacher import SyntheticTeacher
 from amd.data import paper_table1
 from amd.results import family
-from amd.results.engine import DiskCache, Engine, ProgressBar
+from amd.results.engine import WORKER_CONFIG, DiskCache, Engine, ProgressBar
 from amd.results.family import (ADOPTED, CONTINUOUS, DISCRETE, PARAMETERS, evaluate_spec, make_spec,
                                 named_spec, spec_key, spec_run, task_payload)
 from amd.results.fit import (CELLS, FIT_COLUMNS, FOLDS, POPSIZE, FitSettings, Objective, fit_rows,
@@ -262,10 +262,35 @@ def test_progress_bar_is_quiet_without_a_terminal(capsys):
 # -- the fit on a 2-worker LocalCluster -------------------------------------------------------------
 @pytest.fixture(scope="module")
 def cluster():
-    from dask.distributed import LocalCluster
+    """The address of the LocalCluster an Engine starts (2 workers): the tests below connect to it."""
+    with Engine(None, workers=2, cache=False) as eng:
+        yield eng.client.scheduler.address
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as lc:
-        yield lc.scheduler_address
+
+def _callback_ms(dask_worker):
+    return {name: pc.callback_time for name, pc in dask_worker.periodic_callbacks.items()}
+
+
+def _worker_settings():
+    import dask
+
+    return {key: dask.config.get(key) for key in WORKER_CONFIG}
+
+
+def test_the_engines_workers_wake_rarely(cluster):
+    """The worker's periodic callbacks took the GIL from the task 65 times a second (Dask's
+    defaults; a third slower than a direct call, benchmarks/bench_fit.py): at most once a second."""
+    from dask.distributed import Client
+
+    with Client(cluster) as client:
+        per_worker = client.run(_callback_ms)
+        configs = client.run(_worker_settings)
+    assert len(per_worker) == 2
+    for times in per_worker.values():
+        assert times["tick"] >= 1000 and times["memory_monitor"] >= 1000 and times["monitor"] >= 1000
+        assert "profile" not in times and "profile-cycle" not in times
+    for cfg in configs.values():
+        assert cfg == WORKER_CONFIG
 
 
 def test_tiny_fit_on_two_workers_equals_in_process(cluster, tmp_path):
