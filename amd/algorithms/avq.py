@@ -29,7 +29,7 @@ import numpy as np
 from amd.core.amnesic import AmnesicSchedule, amnesic_update
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["Assignment", "nearest_cluster", "assign", "visit_weighted_centre", "pull_towards_centre",
+__all__ = ["Assignment", "nearest_cluster", "assign", "assign_flat", "visit_weighted_centre", "pull_towards_centre",
            "top_k_mask", "enclosing_box"]
 
 
@@ -66,11 +66,16 @@ def nearest_cluster(centres: np.ndarray, active: np.ndarray,
         For a run without active clusters the index is 0 and the distance ``inf``.
     """
     runs, _, dim = _check_clusters(centres, active)
-    actions = check_array("actions", actions, shape=(runs, dim))
-    sq = np.sum((centres - actions[:, None, :]) ** 2, axis=2)
+    return _nearest_cluster(centres, active, check_array("actions", actions, shape=(runs, dim)))
+
+
+def _nearest_cluster(centres: np.ndarray, active: np.ndarray,
+                     actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nearest_cluster` on checked arrays."""
+    sq = ((centres - actions[:, None, :]) ** 2).sum(axis=2)
     sq = np.where(active, sq, np.inf)
-    index = np.argmin(sq, axis=1)
-    return index, np.sqrt(sq[np.arange(runs), index])
+    index = sq.argmin(axis=1)
+    return index, np.sqrt(sq[np.arange(len(index)), index])
 
 
 def assign(centres: np.ndarray, counts: np.ndarray, visits: np.ndarray, active: np.ndarray,
@@ -103,7 +108,14 @@ def assign(centres: np.ndarray, counts: np.ndarray, visits: np.ndarray, active: 
     runs, _, dim = _check_clusters(centres, active)
     actions = check_array("actions", actions, shape=(runs, dim))
     threshold = np.broadcast_to(check_array("threshold", threshold, low=0.0), (runs,))
-    index, distance = nearest_cluster(centres, active, actions)
+    return assign_flat(centres, counts, visits, active, actions, threshold, schedule)
+
+
+def assign_flat(centres: np.ndarray, counts: np.ndarray, visits: np.ndarray, active: np.ndarray,
+                actions: np.ndarray, threshold: np.ndarray, schedule: AmnesicSchedule) -> Assignment:
+    """:func:`assign` on checked arrays: ``actions`` float (runs, D) and ``threshold`` float (runs,)
+    (HCGS, whose state is checked when it is built or loaded, calls it on every reward)."""
+    index, distance = _nearest_cluster(centres, active, actions)
     free = ~active.all(axis=1)
     created = free & (distance > threshold)  # distance is inf for an empty list
     if created.any():

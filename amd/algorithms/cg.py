@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["CGResult", "conjugate_gradient"]
+__all__ = ["CGResult", "conjugate_gradient", "search", "signed"]
 
 #: ``fun(x) -> (value, gradient)`` for a batch ``x`` of shape (B, D): shapes (B,) and (B, D).
 Objective = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -92,38 +92,53 @@ def conjugate_gradient(fun: Objective, x0: ArrayLike, step: ArrayLike, iteration
     if np.any(lo > hi):
         raise ValueError("lower must not exceed upper")
     sign = -1.0 if maximize else 1.0
-
-    def signed(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        value, grad = fun(points)
-        return sign * np.asarray(value, dtype=float), sign * np.asarray(grad, dtype=float)
-
     x = np.clip(x, lo, hi)
     if initial is None:
-        f, g = signed(x)
+        f, g = signed(fun, sign, x)
     else:
         f, g = sign * np.asarray(initial[0], dtype=float), sign * np.asarray(initial[1], dtype=float)
+    return search(fun, x, f, g, h, iterations, lo, hi, sign, shrink)
+
+
+def signed(fun: Objective, sign: float, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``sign · fun(points)``, value and gradient (``sign = −1`` turns a climb into a descent)."""
+    value, grad = fun(points)
+    return sign * np.asarray(value, dtype=float), sign * np.asarray(grad, dtype=float)
+
+
+def search(fun: Objective, x: np.ndarray, f: np.ndarray, g: np.ndarray, h: np.ndarray, iterations: int,
+           lo: np.ndarray, hi: np.ndarray, sign: float, shrink: float) -> CGResult:
+    """The iterations of :func:`conjugate_gradient` on checked arrays (HCGS calls it directly).
+
+    ``x`` (B, D) lies in the box ``[lo, hi]`` (both (B, D)), ``f, g = sign · fun(x)``, ``h`` (B,) is a
+    float array of the initial steps (not modified), ``sign`` is −1 for a climb and ``shrink`` in (0, 1).
+    """
+    b, dim = x.shape
+    h0 = h.copy()
     p = -g
     since_restart = np.zeros(b, dtype=np.int64)
     path = [x.copy()]
     for _ in range(iterations):
-        norm_p = np.linalg.norm(p, axis=1)
+        norm_p = np.sqrt((p * p).sum(axis=1))  # np.linalg.norm(p, axis=1), the same operations
         moving = (norm_p > 0) & (h > 0)
         direction = p / np.where(moving, norm_p, 1.0)[:, None]
-        trial = np.clip(x + (h * moving)[:, None] * direction, lo, hi)
-        f_trial, g_trial = signed(trial)
+        trial = (x + (h * moving)[:, None] * direction).clip(lo, hi)
+        f_trial, g_trial = signed(fun, sign, trial)
         accept = moving & (f_trial < f)
-        gg_old = np.sum(g * g, axis=1)
-        beta = np.where(gg_old > 0, np.sum(g_trial * g_trial, axis=1) / np.where(gg_old > 0, gg_old, 1.0),
-                        0.0)
-        p_new = -g_trial + beta[:, None] * p
+        gg_old = (g * g).sum(axis=1)
+        positive = gg_old > 0
+        beta = np.where(positive, (g_trial * g_trial).sum(axis=1) / np.where(positive, gg_old, 1.0), 0.0)
+        descent = -g_trial
+        p_new = descent + beta[:, None] * p
         since_restart = np.where(accept, since_restart + 1, 0)
-        restart = (np.sum(p_new * g_trial, axis=1) >= 0) | (since_restart >= dim)
-        p_new = np.where(restart[:, None], -g_trial, p_new)
+        restart = ((p_new * g_trial).sum(axis=1) >= 0) | (since_restart >= dim)
+        p_new = np.where(restart[:, None], descent, p_new)
         since_restart = np.where(restart, 0, since_restart)
-        x = np.where(accept[:, None], trial, x)
+        accepted = accept[:, None]
+        x = np.where(accepted, trial, x)
         f = np.where(accept, f_trial, f)
-        g = np.where(accept[:, None], g_trial, g)
-        p = np.where(accept[:, None], p_new, -g)
+        g = np.where(accepted, g_trial, g)
+        p = np.where(accepted, p_new, -g)
         h = np.where(accept | ~moving, h, h * shrink)
-        path.append(x.copy())
+        path.append(x)  # np.where made a new array
     return CGResult(x, sign * f, np.stack(path), h, h0)

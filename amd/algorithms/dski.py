@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike
 
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["DSKIResult", "dski", "dski_flat", "sparseness_squared", "nearest_neighbour", "top_ranked",
+__all__ = ["DSKIResult", "Surface", "dski", "dski_flat", "sparseness_squared", "nearest_neighbour", "top_ranked", "top_ranked_flat",
            "count_local_maxima"]
 
 
@@ -79,11 +79,11 @@ def _per_row(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
 def _nearest(x: np.ndarray, centres: np.ndarray, valid: np.ndarray,
              n: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices (B, n) of the n nearest valid centres and whether each one exists."""
-    sq = np.sum((centres - x[:, None, :]) ** 2, axis=2)
+    sq = ((centres - x[:, None, :]) ** 2).sum(axis=2)
     sq = np.where(valid, sq, np.inf)
     n = min(n, sq.shape[1])
     if n < sq.shape[1]:
-        idx = np.argpartition(sq, n - 1, axis=1)[:, :n]
+        idx = sq.argpartition(n - 1, axis=1)[:, :n]
     else:
         idx = np.broadcast_to(np.arange(n), sq.shape).copy()
     return idx, np.isfinite(_per_row(sq, idx))
@@ -150,30 +150,92 @@ def dski_flat(x: np.ndarray, centres: np.ndarray, values: np.ndarray, valid: np.
               kernel_variance: float, n_neighbors: int) -> DSKIResult:
     """:func:`dski` on already checked flat arrays: ``x`` (B, D), ``centres`` (B, M, D), ``values``
     and ``valid`` (B, M). No validation (the inner loop of the CG search calls it)."""
-    k = kernel_variance
-    idx, ok = _nearest(x, centres, valid, n_neighbors)
-    d = x[:, None, :] - _per_row(centres, idx)  # (B, n, D)
-    d = np.where(ok[:, :, None], d, 0.0)
-    y = np.where(ok, _per_row(values, idx), 0.0)
-    sq = np.einsum("bnd,bnd->bn", d, d)
-    n_eff = ok.sum(axis=1).astype(float)
-    total = sq.sum(axis=1)
-    spread = total > 0
-    safe_total = np.where(spread, total, 1.0)
-    # e_i = −‖x − x_i‖²/(2s²) with s² = k S/n
-    exponent = np.where(ok, -n_eff[:, None] * sq / (2.0 * k * safe_total[:, None]), -np.inf)
-    top = np.max(exponent, axis=1, keepdims=True)
-    unnorm = np.exp(exponent - np.where(np.isfinite(top), top, 0.0))
-    norm = unnorm.sum(axis=1, keepdims=True)
-    weights = unnorm / np.where(norm > 0, norm, 1.0)
-    value = np.sum(weights * y, axis=1)
-    # ∇e_i = −(n/(kS)) (d_i − (D_i/S) Σ_j d_j)
-    sum_d = d.sum(axis=1, keepdims=True)
-    grad_e = -(n_eff / (k * safe_total))[:, None, None] * (d - (sq / safe_total[:, None])[:, :, None] * sum_d)
-    grad = np.einsum("bn,bnd->bd", weights * (y - value[:, None]), grad_e)
-    grad = np.where(spread[:, None], grad, 0.0)
-    s2 = k * total / np.maximum(n_eff, 1.0)
-    return DSKIResult(value, grad, weights, idx, s2)
+    return Surface(centres, values, valid, kernel_variance, n_neighbors).evaluate(x)
+
+
+class Surface:
+    """The DSKI surface of fixed samples, queried many times (the CG search of HCGS, Chapter 4).
+
+    :func:`dski_flat` is ``Surface(...).evaluate(x)``; a search that queries one set of samples at
+    several points builds the surface once, so what does not depend on the query (the row index, the
+    number of neighbours used, whether every row has ``n`` valid samples) is not recomputed. The
+    arithmetic of every query is the same as :func:`dski_flat`'s, operation for operation.
+
+    Parameters
+    ----------
+    centres : numpy.ndarray, shape (B, M, D)
+        Checked sample positions.
+    values : numpy.ndarray, shape (B, M)
+        Their values ``y_i``.
+    valid : numpy.ndarray of bool, shape (B, M)
+        Which samples exist.
+    kernel_variance : float
+        ``k > 0`` of Eq. 9 (checked by the caller).
+    n_neighbors : int
+        ``n ≥ 1`` of Eq. 8–10 (checked by the caller).
+    bounded : bool
+        The caller guarantees that the centres and every query lie in a bounded box (HCGS: the unit
+        cube), so no squared distance overflows: with ``n`` valid samples in every row, the ``n``
+        nearest then all exist and the masks that drop missing neighbours are skipped (they would
+        select every entry). ``False`` (:func:`dski_flat`) checks each neighbour.
+    """
+
+    __slots__ = ("centres", "values", "valid", "k", "n", "rows", "all_valid", "full", "n_eff", "neg_n_eff",
+                 "n_floor", "fixed_index")
+
+    def __init__(self, centres: np.ndarray, values: np.ndarray, valid: np.ndarray, kernel_variance: float,
+                 n_neighbors: int, bounded: bool = False) -> None:
+        self.centres, self.values, self.valid = centres, values, valid
+        self.k = kernel_variance
+        b, m = values.shape
+        self.n = min(n_neighbors, m)
+        self.rows = np.arange(b)[:, None]
+        self.all_valid = bool(valid.all())
+        # Bounded, with at least n valid samples in every row, the n nearest are all valid and finite:
+        # every ``ok`` is true and the masks of dski_flat select what they would select anyway.
+        self.full = bounded and bool((valid.sum(axis=1) >= self.n).all())
+        self.n_eff = np.full(b, float(self.n))
+        self.neg_n_eff = -self.n_eff[:, None]
+        self.n_floor = np.maximum(self.n_eff, 1.0)
+        self.fixed_index = None if self.n < m else np.broadcast_to(np.arange(self.n), (b, m))
+
+    def evaluate(self, x: np.ndarray) -> DSKIResult:
+        """Value, gradient, weights, neighbour indices and ``s²`` at the queries ``x`` (B, D)."""
+        k, rows, centres = self.k, self.rows, self.centres
+        sq = ((centres - x[:, None, :]) ** 2).sum(axis=2)
+        if not self.all_valid:
+            sq = np.where(self.valid, sq, np.inf)
+        idx = sq.argpartition(self.n - 1, axis=1)[:, :self.n] if self.fixed_index is None else self.fixed_index.copy()
+        d = x[:, None, :] - centres[rows, idx]  # (B, n, D)
+        y = self.values[rows, idx]
+        if self.full:
+            n_eff, neg_n_eff = self.n_eff, self.neg_n_eff
+        else:
+            ok = np.isfinite(sq[rows, idx])
+            d = np.where(ok[:, :, None], d, 0.0)
+            y = np.where(ok, y, 0.0)
+            n_eff = ok.sum(axis=1).astype(float)
+            neg_n_eff = -n_eff[:, None]
+        sq = np.einsum("bnd,bnd->bn", d, d)
+        total = sq.sum(axis=1)
+        spread = total > 0
+        safe_total = np.where(spread, total, 1.0)
+        # e_i = −‖x − x_i‖²/(2s²) with s² = k S/n
+        exponent = neg_n_eff * sq / (2.0 * k * safe_total[:, None])
+        if not self.full:
+            exponent = np.where(ok, exponent, -np.inf)
+        top = exponent.max(axis=1, keepdims=True)
+        unnorm = np.exp(exponent - np.where(np.isfinite(top), top, 0.0))
+        norm = unnorm.sum(axis=1, keepdims=True)
+        weights = unnorm / np.where(norm > 0, norm, 1.0)
+        value = (weights * y).sum(axis=1)
+        # ∇e_i = −(n/(kS)) (d_i − (D_i/S) Σ_j d_j)
+        sum_d = d.sum(axis=1, keepdims=True)
+        grad_e = -(n_eff / (k * safe_total))[:, None, None] * (d - (sq / safe_total[:, None])[:, :, None] * sum_d)
+        grad = np.einsum("bn,bnd->bd", weights * (y - value[:, None]), grad_e)
+        grad = np.where(spread[:, None], grad, 0.0)
+        s2 = k * total / (self.n_floor if self.full else np.maximum(n_eff, 1.0))
+        return DSKIResult(value, grad, weights, idx, s2)
 
 
 def nearest_neighbour(x: ArrayLike, centres: ArrayLike, values: ArrayLike,
@@ -209,15 +271,22 @@ def top_ranked(values: ArrayLike, valid: ArrayLike, m: int) -> tuple[np.ndarray,
     valid = np.asarray(valid)
     if values.ndim != 2 or valid.shape != values.shape or valid.dtype != bool:
         raise ValueError("values must have shape (runs, M) and valid be a bool array of that shape")
+    return top_ranked_flat(values, valid, m)
+
+
+def top_ranked_flat(values: np.ndarray, valid: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`top_ranked` on checked arrays (float ``values`` and bool ``valid`` of shape (runs, M),
+    ``m ≥ 1``); the gathers are one fancy index each, the values of ``np.take_along_axis``."""
     m = min(m, values.shape[1])
     score = np.where(valid, values, -np.inf)
     if m < values.shape[1]:
-        part = np.argpartition(-score, m - 1, axis=1)[:, :m]
+        part = (-score).argpartition(m - 1, axis=1)[:, :m]
     else:
         part = np.broadcast_to(np.arange(m), values.shape).copy()
-    order = np.argsort(-np.take_along_axis(score, part, axis=1), axis=1, kind="stable")
-    index = np.take_along_axis(part, order, axis=1)
-    return index, np.take_along_axis(valid, index, axis=1)
+    rows = np.arange(values.shape[0])[:, None]
+    order = (-score[rows, part]).argsort(axis=1, kind="stable")
+    index = part[rows, order]
+    return index, valid[rows, index]
 
 
 def count_local_maxima(surface: ArrayLike) -> int:

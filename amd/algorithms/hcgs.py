@@ -38,9 +38,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from amd.core.amnesic import AmnesicSchedule
-from amd.algorithms.avq import assign, enclosing_box, pull_towards_centre, top_k_mask
-from amd.algorithms.cg import CGResult, conjugate_gradient
-from amd.algorithms.dski import dski_flat, top_ranked
+from amd.algorithms.avq import assign_flat, enclosing_box, pull_towards_centre, top_k_mask
+from amd.algorithms.cg import CGResult, search
+from amd.algorithms.dski import Surface, top_ranked_flat
 from amd.core.emmp import TAU, maturity
 from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.validation import check_array, check_choice, check_int, check_real
@@ -182,7 +182,12 @@ def boltzmann_exploration(fill: np.ndarray, t: np.ndarray, temperature: float = 
     """
     temperature = check_real("temperature", temperature, low=0.0, low_open=True)
     fill = check_array("fill", fill, low=0.0, high=1.0)
-    exploit_value = maturity(t, tau) * fill
+    return _boltzmann(maturity(t, tau), fill, temperature)
+
+
+def _boltzmann(kappa: np.ndarray, fill: np.ndarray, temperature: float) -> np.ndarray:
+    """:func:`boltzmann_exploration` from the maturity ``κ(t)`` and checked arguments."""
+    exploit_value = kappa * fill
     return 1.0 / (1.0 + np.exp((exploit_value - 1.0) / temperature))
 
 
@@ -210,18 +215,19 @@ def puq_backup(q_values: np.ndarray, queue: np.ndarray, rewards: np.ndarray, val
     first, so a cluster that appears twice in the queue is updated twice. The backup stops at the
     first empty entry.
     """
-    runs = q_values.shape[0]
-    rows = np.arange(runs)
+    # ``live``: the runs whose queue is filled up to entry j, ``target`` their backed-up values.
+    live = np.arange(q_values.shape[0])
     target = np.asarray(rewards, dtype=float) + discount * np.asarray(value, dtype=float)
-    alive = np.ones(runs, dtype=bool)
     for j in range(queue.shape[1]):
-        alive &= queue[:, j] >= 0
-        if not alive.any():
-            break
-        r, c = rows[alive], queue[alive, j]
-        q_values[r, c] = (1.0 - learning_rate) * q_values[r, c] + learning_rate * target[alive]
-        target = np.zeros(runs)
-        target[alive] = discount * q_values[r, c]
+        c = queue[live, j]
+        filled = c >= 0
+        if not filled.all():
+            live, c, target = live[filled], c[filled], target[filled]
+            if not live.size:
+                break
+        backed = (1.0 - learning_rate) * q_values[live, c] + learning_rate * target
+        q_values[live, c] = backed
+        target = discount * backed
 
 
 class HCGS(BatchedLearner):
@@ -303,7 +309,7 @@ class HCGS(BatchedLearner):
         """
         cfg = self.config
         fill = self.active.sum(axis=1) / cfg.n_clusters
-        p = boltzmann_exploration(fill, np.minimum(self.t, cfg.maturation_cap), cfg.temperature, cfg.tau)
+        p = _boltzmann(maturity(np.minimum(self.t, cfg.maturation_cap), cfg.tau), fill, float(cfg.temperature))
         return np.where(self.active.any(axis=1), p, 1.0)
 
     def _propose(self) -> np.ndarray:
@@ -322,27 +328,35 @@ class HCGS(BatchedLearner):
         """
         cfg = self.config
         rows = np.arange(self.runs) if rows is None else np.asarray(rows)
-        idx, ok = top_ranked(self.q[rows], self.active[rows], cfg.top_ranked)
-        centres = np.take_along_axis(self.centres[rows], idx[:, :, None], axis=1)
-        values = np.take_along_axis(self.q[rows], idx, axis=1)
+        idx, ok = top_ranked_flat(self.q[rows], self.active[rows], cfg.top_ranked)
+        # the gathers of np.take_along_axis as one fancy index each (the same values)
+        centres = self.centres[rows[:, None], idx]
+        values = self.q[rows[:, None], idx]
         lower, upper = self.lower[rows], self.upper[rows]
-        start = np.clip(self.position[rows], lower, upper)
+        start = self.position[rows].clip(lower, upper)
+        # the centres and every CG point lie in the unit cube: a bounded surface (amd.algorithms.dski)
+        dski = Surface(centres, values, ok, float(cfg.kernel_variance), cfg.n_neighbors, bounded=True)
 
         def surface(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            res = dski_flat(x, centres, values, ok, cfg.kernel_variance, cfg.n_neighbors)
+            res = dski.evaluate(x)
             return res.value, res.gradient
 
-        first = dski_flat(start, centres, values, ok, cfg.kernel_variance, cfg.n_neighbors)
-        return conjugate_gradient(surface, start, cfg.step_factor * np.sqrt(first.sparseness_sq),
-                                  cfg.cg_iterations, lower, upper, maximize=True,
-                                  initial=(first.value, first.gradient))
+        first = dski.evaluate(start)
+        # conjugate_gradient(surface, start, step, cg_iterations, lower, upper, maximize=True,
+        # initial=first) without re-checking what HCGS guarantees (a box, finite steps ≥ 0)
+        sign = -1.0
+        return search(surface, start.clip(lower, upper), sign * first.value, sign * first.gradient,
+                      cfg.step_factor * np.sqrt(first.sparseness_sq), cfg.cg_iterations, lower, upper,
+                      sign, 0.5)
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
-        threshold = cfg.new_cluster_distance * np.linalg.norm(self.upper - self.lower, axis=1)
-        placed = assign(self.centres, self.counts, self.visits, self.active, attempts, threshold,
-                        self._schedule)
-        value = np.max(np.where(self.active, self.q, -np.inf), axis=1)
+        width = self.upper - self.lower
+        # np.linalg.norm(width, axis=1), the same operations
+        threshold = cfg.new_cluster_distance * np.sqrt((width * width).sum(axis=1))
+        placed = assign_flat(self.centres, self.counts, self.visits, self.active, attempts, threshold,
+                             self._schedule)
+        value = np.where(self.active, self.q, -np.inf).max(axis=1)
         self.queue = np.concatenate([placed.index[:, None], self.queue[:, :-1]], axis=1)
         puq_backup(self.q, self.queue, rewards, value, cfg.learning_rate, cfg.discount)
         moves = rewards != -1
