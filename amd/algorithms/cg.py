@@ -29,7 +29,9 @@ from numpy.typing import ArrayLike
 
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["CGResult", "conjugate_gradient", "search", "signed"]
+__all__ = ["CGResult", "conjugate_gradient", "search"]
+
+_sum = np.add.reduce  # what ndarray.sum and np.sum call, without their Python wrappers
 
 #: ``fun(x) -> (value, gradient)`` for a batch ``x`` of shape (B, D): shapes (B,) and (B, D).
 Objective = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -82,7 +84,6 @@ def conjugate_gradient(fun: Objective, x0: ArrayLike, step: ArrayLike, iteration
         raise ValueError(f"x0 must have shape (B, D), got {x.shape}")
     b, dim = x.shape
     h = np.broadcast_to(check_array("step", step, low=0.0), (b,)).astype(float).copy()
-    h0 = h.copy()
     iterations = check_int("iterations", iterations, low=0)
     shrink = check_real("shrink", shrink, low=0.0, high=1.0, low_open=True, high_open=True)
     lo = np.full((b, dim), -np.inf) if lower is None else np.broadcast_to(check_array("lower", lower),
@@ -94,51 +95,76 @@ def conjugate_gradient(fun: Objective, x0: ArrayLike, step: ArrayLike, iteration
     sign = -1.0 if maximize else 1.0
     x = np.clip(x, lo, hi)
     if initial is None:
-        f, g = signed(fun, sign, x)
+        value, grad = fun(x)
     else:
-        f, g = sign * np.asarray(initial[0], dtype=float), sign * np.asarray(initial[1], dtype=float)
-    return search(fun, x, f, g, h, iterations, lo, hi, sign, shrink)
+        value, grad = initial
+    latest: list[np.ndarray] = []
+
+    def trial_value(points: np.ndarray) -> np.ndarray:
+        value, grad = fun(points)
+        latest[:] = [grad]
+        return value
+
+    return search(trial_value, lambda: latest[0], x, sign * np.asarray(value, dtype=float),
+                  sign * np.asarray(grad, dtype=float), h, iterations, lo, hi, sign, shrink)
 
 
-def signed(fun: Objective, sign: float, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``sign · fun(points)``, value and gradient (``sign = −1`` turns a climb into a descent)."""
-    value, grad = fun(points)
-    return sign * np.asarray(value, dtype=float), sign * np.asarray(grad, dtype=float)
-
-
-def search(fun: Objective, x: np.ndarray, f: np.ndarray, g: np.ndarray, h: np.ndarray, iterations: int,
-           lo: np.ndarray, hi: np.ndarray, sign: float, shrink: float) -> CGResult:
+def search(value: Callable[[np.ndarray], np.ndarray], gradient: Callable[[], np.ndarray], x: np.ndarray,
+           f: np.ndarray, g: np.ndarray, h: np.ndarray, iterations: int, lo: np.ndarray, hi: np.ndarray,
+           sign: float, shrink: float) -> CGResult:
     """The iterations of :func:`conjugate_gradient` on checked arrays (HCGS calls it directly).
 
-    ``x`` (B, D) lies in the box ``[lo, hi]`` (both (B, D)), ``f, g = sign · fun(x)``, ``h`` (B,) is a
-    float array of the initial steps (not modified), ``sign`` is −1 for a climb and ``shrink`` in (0, 1).
+    ``value(points)`` is the objective at a batch of points and ``gradient()`` its gradient at the
+    points of the last ``value`` call: the search asks for a gradient only where it is used (not after
+    a step every row rejects, whose trial gradient only enters what a rejected step discards, and not
+    after the last step). ``x`` (B, D) lies in the box ``[lo, hi]`` (both (B, D)), ``f, g`` are
+    ``sign ·`` the objective and its gradient at ``x``, ``h`` (B,) is a float array of the initial
+    steps (not modified), ``sign`` is −1 for a climb and ``shrink`` in (0, 1).
     """
     b, dim = x.shape
     h0 = h.copy()
     p = -g
     since_restart = np.zeros(b, dtype=np.int64)
     path = [x.copy()]
-    for _ in range(iterations):
-        norm_p = np.sqrt((p * p).sum(axis=1))  # np.linalg.norm(p, axis=1), the same operations
+    for step in range(iterations):
+        norm_p = np.sqrt(_sum(p * p, axis=1))  # np.linalg.norm(p, axis=1), the same operations
         moving = (norm_p > 0) & (h > 0)
-        direction = p / np.where(moving, norm_p, 1.0)[:, None]
-        trial = (x + (h * moving)[:, None] * direction).clip(lo, hi)
-        f_trial, g_trial = signed(fun, sign, trial)
+        if moving.all():  # the masks below would select every entry (h · True is h)
+            trial = (x + h[:, None] * (p / norm_p[:, None])).clip(lo, hi)
+        else:
+            direction = p / np.where(moving, norm_p, 1.0)[:, None]
+            trial = (x + (h * moving)[:, None] * direction).clip(lo, hi)
+        f_trial = sign * np.asarray(value(trial), dtype=float)
         accept = moving & (f_trial < f)
-        gg_old = (g * g).sum(axis=1)
+        if not accept.any():  # every row stays: restart from −g with a shorter step
+            p = -g
+            h = np.where(~moving, h, h * shrink)
+            since_restart = np.zeros(b, dtype=np.int64)
+            path.append(x)
+            continue
+        every = accept.all()
+        accepted = accept[:, None]
+        # np.where(accept, new, old) for x, f and h; whole arrays when every row accepts
+        x = trial if every else np.where(accepted, trial, x)
+        f = f_trial if every else np.where(accept, f_trial, f)
+        if not every:
+            h = np.where(accept | ~moving, h, h * shrink)
+        path.append(x)  # never written to in place
+        if step == iterations - 1:
+            break  # the direction and gradient after the last step are not used
+        g_trial = sign * np.asarray(gradient(), dtype=float)
+        gg_old = _sum(g * g, axis=1)
         positive = gg_old > 0
-        beta = np.where(positive, (g_trial * g_trial).sum(axis=1) / np.where(positive, gg_old, 1.0), 0.0)
+        beta = np.where(positive, _sum(g_trial * g_trial, axis=1) / np.where(positive, gg_old, 1.0), 0.0)
         descent = -g_trial
         p_new = descent + beta[:, None] * p
         since_restart = np.where(accept, since_restart + 1, 0)
-        restart = ((p_new * g_trial).sum(axis=1) >= 0) | (since_restart >= dim)
+        restart = (_sum(p_new * g_trial, axis=1) >= 0) | (since_restart >= dim)
         p_new = np.where(restart[:, None], descent, p_new)
         since_restart = np.where(restart, 0, since_restart)
-        accepted = accept[:, None]
-        x = np.where(accepted, trial, x)
-        f = np.where(accept, f_trial, f)
-        g = np.where(accepted, g_trial, g)
-        p = np.where(accepted, p_new, -g)
-        h = np.where(accept | ~moving, h, h * shrink)
-        path.append(x)  # np.where made a new array
+        if every:
+            g, p = g_trial, p_new
+        else:
+            g = np.where(accepted, g_trial, g)
+            p = np.where(accepted, p_new, -g)
     return CGResult(x, sign * f, np.stack(path), h, h0)

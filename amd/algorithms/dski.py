@@ -34,6 +34,9 @@ __all__ = ["DSKIResult", "Surface", "dski", "dski_flat", "sparseness_squared", "
            "count_local_maxima"]
 
 
+_sum, _max = np.add.reduce, np.maximum.reduce  # what ndarray.sum / .max call, without their wrappers
+
+
 class DSKIResult(NamedTuple):
     """Value ``G``, gradient ``∇G``, the weights and indices of the neighbours used, and ``s²``."""
 
@@ -158,7 +161,8 @@ class Surface:
 
     :func:`dski_flat` is ``Surface(...).evaluate(x)``; a search that queries one set of samples at
     several points builds the surface once, so what does not depend on the query (the row index, the
-    number of neighbours used, whether every row has ``n`` valid samples) is not recomputed. The
+    number of neighbours used, whether every row has ``n`` valid samples) is not recomputed, and
+    :meth:`value` leaves the gradient to :meth:`gradient` (a rejected CG step needs no gradient). The
     arithmetic of every query is the same as :func:`dski_flat`'s, operation for operation.
 
     Parameters
@@ -181,7 +185,7 @@ class Surface:
     """
 
     __slots__ = ("centres", "values", "valid", "k", "n", "rows", "all_valid", "full", "n_eff", "neg_n_eff",
-                 "n_floor", "fixed_index")
+                 "n_floor", "fixed_index", "_last")
 
     def __init__(self, centres: np.ndarray, values: np.ndarray, valid: np.ndarray, kernel_variance: float,
                  n_neighbors: int, bounded: bool = False) -> None:
@@ -198,44 +202,57 @@ class Surface:
         self.neg_n_eff = -self.n_eff[:, None]
         self.n_floor = np.maximum(self.n_eff, 1.0)
         self.fixed_index = None if self.n < m else np.broadcast_to(np.arange(self.n), (b, m))
+        self._last: tuple = ()
 
     def evaluate(self, x: np.ndarray) -> DSKIResult:
         """Value, gradient, weights, neighbour indices and ``s²`` at the queries ``x`` (B, D)."""
+        value = self.value(x)
+        grad = self.gradient()
+        idx, total, n_eff, weights = self._last[0], self._last[3], self._last[7], self._last[8]
+        s2 = self.k * total / (self.n_floor if self.full else np.maximum(n_eff, 1.0))
+        return DSKIResult(value, grad, weights, idx, s2)
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """``G`` at the queries ``x`` (B, D) (Eq. 8–10); :meth:`gradient` then gives ``∇G`` there."""
         k, rows, centres = self.k, self.rows, self.centres
-        sq = ((centres - x[:, None, :]) ** 2).sum(axis=2)
+        sq = _sum((centres - x[:, None, :]) ** 2, axis=2)
         if not self.all_valid:
             sq = np.where(self.valid, sq, np.inf)
         idx = sq.argpartition(self.n - 1, axis=1)[:, :self.n] if self.fixed_index is None else self.fixed_index.copy()
         d = x[:, None, :] - centres[rows, idx]  # (B, n, D)
         y = self.values[rows, idx]
         if self.full:
-            n_eff, neg_n_eff = self.n_eff, self.neg_n_eff
+            n_eff, neg_n_eff, ok = self.n_eff, self.neg_n_eff, None
         else:
             ok = np.isfinite(sq[rows, idx])
             d = np.where(ok[:, :, None], d, 0.0)
             y = np.where(ok, y, 0.0)
-            n_eff = ok.sum(axis=1).astype(float)
+            n_eff = _sum(ok, axis=1).astype(float)
             neg_n_eff = -n_eff[:, None]
         sq = np.einsum("bnd,bnd->bn", d, d)
-        total = sq.sum(axis=1)
+        total = _sum(sq, axis=1)
         spread = total > 0
         safe_total = np.where(spread, total, 1.0)
         # e_i = −‖x − x_i‖²/(2s²) with s² = k S/n
         exponent = neg_n_eff * sq / (2.0 * k * safe_total[:, None])
-        if not self.full:
+        if ok is not None:
             exponent = np.where(ok, exponent, -np.inf)
-        top = exponent.max(axis=1, keepdims=True)
+        top = _max(exponent, axis=1, keepdims=True)
         unnorm = np.exp(exponent - np.where(np.isfinite(top), top, 0.0))
-        norm = unnorm.sum(axis=1, keepdims=True)
+        norm = _sum(unnorm, axis=1, keepdims=True)
         weights = unnorm / np.where(norm > 0, norm, 1.0)
-        value = (weights * y).sum(axis=1)
+        value = _sum(weights * y, axis=1)
+        self._last = (idx, d, sq, total, spread, safe_total, y, n_eff, weights, value)
+        return value
+
+    def gradient(self) -> np.ndarray:
+        """``∇G`` (B, D) at the queries of the last :meth:`value`."""
+        _, d, sq, _, spread, safe_total, y, n_eff, weights, value = self._last
         # ∇e_i = −(n/(kS)) (d_i − (D_i/S) Σ_j d_j)
-        sum_d = d.sum(axis=1, keepdims=True)
-        grad_e = -(n_eff / (k * safe_total))[:, None, None] * (d - (sq / safe_total[:, None])[:, :, None] * sum_d)
+        sum_d = _sum(d, axis=1, keepdims=True)
+        grad_e = -(n_eff / (self.k * safe_total))[:, None, None] * (d - (sq / safe_total[:, None])[:, :, None] * sum_d)
         grad = np.einsum("bn,bnd->bd", weights * (y - value[:, None]), grad_e)
-        grad = np.where(spread[:, None], grad, 0.0)
-        s2 = k * total / (self.n_floor if self.full else np.maximum(n_eff, 1.0))
-        return DSKIResult(value, grad, weights, idx, s2)
+        return np.where(spread[:, None], grad, 0.0)
 
 
 def nearest_neighbour(x: ArrayLike, centres: ArrayLike, values: ArrayLike,

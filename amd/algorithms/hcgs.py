@@ -215,6 +215,16 @@ def puq_backup(q_values: np.ndarray, queue: np.ndarray, rewards: np.ndarray, val
     first, so a cluster that appears twice in the queue is updated twice. The backup stops at the
     first empty entry.
     """
+    if q_values.shape[0] == 1:  # one run (a session): the same operations on float64 scalars
+        row = q_values[0]
+        target = np.float64(np.asarray(rewards)[0]) + discount * np.float64(np.asarray(value)[0])
+        for c in queue[0].tolist():
+            if c < 0:
+                break
+            backed = (1.0 - learning_rate) * row[c] + learning_rate * target
+            row[c] = backed
+            target = discount * backed
+        return
     # ``live``: the runs whose queue is filled up to entry j, ``target`` their backed-up values.
     live = np.arange(q_values.shape[0])
     target = np.asarray(rewards, dtype=float) + discount * np.asarray(value, dtype=float)
@@ -336,18 +346,13 @@ class HCGS(BatchedLearner):
         start = self.position[rows].clip(lower, upper)
         # the centres and every CG point lie in the unit cube: a bounded surface (amd.algorithms.dski)
         dski = Surface(centres, values, ok, float(cfg.kernel_variance), cfg.n_neighbors, bounded=True)
-
-        def surface(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            res = dski.evaluate(x)
-            return res.value, res.gradient
-
         first = dski.evaluate(start)
-        # conjugate_gradient(surface, start, step, cg_iterations, lower, upper, maximize=True,
+        # conjugate_gradient(dski, start, step, cg_iterations, lower, upper, maximize=True,
         # initial=first) without re-checking what HCGS guarantees (a box, finite steps ≥ 0)
         sign = -1.0
-        return search(surface, start.clip(lower, upper), sign * first.value, sign * first.gradient,
-                      cfg.step_factor * np.sqrt(first.sparseness_sq), cfg.cg_iterations, lower, upper,
-                      sign, 0.5)
+        return search(dski.value, dski.gradient, start.clip(lower, upper), sign * first.value,
+                      sign * first.gradient, cfg.step_factor * np.sqrt(first.sparseness_sq), cfg.cg_iterations,
+                      lower, upper, sign, 0.5)
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
