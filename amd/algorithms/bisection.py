@@ -64,6 +64,17 @@ _MIN_CUT_VARIANCE = 1e-24
 _MIN_VARIANCE_KEPT = 1e-6
 #: The largest probability that a relative answer is on the wrong side, the noise-aware learner assumes.
 FLIP_CEILING = 0.45
+_sum = np.add.reduce  # what np.sum calls, without its Python wrapper
+_NDTR: list[Any] = []
+
+
+def _ndtr(x: np.ndarray) -> np.ndarray:
+    """``scipy.special.ndtr``, imported by the first call only (scipy is heavy: 0.17 s)."""
+    if not _NDTR:
+        from scipy.special import ndtr
+
+        _NDTR.append(ndtr)
+    return _NDTR[0](x)
 
 
 @dataclass(frozen=True)
@@ -153,13 +164,13 @@ def bisector(reference: np.ndarray, attempt: np.ndarray,
     """
     if metric is None:
         n = attempt - reference
-        c = 0.5 * (np.sum(attempt**2, axis=-1) - np.sum(reference**2, axis=-1))
+        c = 0.5 * (_sum(attempt**2, axis=-1) - _sum(reference**2, axis=-1))
         return n, c
     attempt, reference = np.broadcast_arrays(attempt, reference)
     g = metric.reshape(metric.shape[:1] + (1,) * (attempt.ndim - 2) + metric.shape[1:])
     g_attempt = np.einsum("...ij,...j->...i", g, attempt)
     g_reference = np.einsum("...ij,...j->...i", g, reference)
-    c = 0.5 * (np.sum(attempt * g_attempt, axis=-1) - np.sum(reference * g_reference, axis=-1))
+    c = 0.5 * (_sum(attempt * g_attempt, axis=-1) - _sum(reference * g_reference, axis=-1))
     return g_attempt - g_reference, c
 
 
@@ -176,9 +187,7 @@ def side_moments(alpha: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.nda
     """
     alpha = np.asarray(alpha, dtype=float)
     eps = np.asarray(eps, dtype=float)
-    from scipy.special import ndtr  # heavy (0.17 s): loaded by the first update only
-
-    cdf = ndtr(alpha)
+    cdf = _ndtr(alpha)
     pdf = np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI
     evidence = eps + (1.0 - eps) * cdf
     mean = (1.0 - eps) * pdf / evidence
@@ -193,9 +202,14 @@ def answer_probabilities(closer: np.ndarray, error_rate: np.ndarray) -> tuple[np
     a true Good is impossible before convergence for a learner without a step length.
     """
     q, p = np.asarray(closer, dtype=float), np.asarray(error_rate, dtype=float)
-    none = (1.0 - p) * q + 0.5 * p * (1.0 - q)
-    bad = 0.5 * p * q + (1.0 - p) * (1.0 - q)
+    none, bad = _none_and_bad(q, p)
     return none, bad, np.broadcast_to(0.5 * p, np.shape(none))
+
+
+def _none_and_bad(q: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first two of :func:`answer_probabilities` (float arrays; each product computed once)."""
+    right, half, farther = 1.0 - p, 0.5 * p, 1.0 - q
+    return right * q + half * farther, half * q + right * farther
 
 
 def expected_variance_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, sigma_n_sq: np.ndarray,
@@ -216,11 +230,14 @@ def expected_variance_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, sig
     p = np.asarray(error_rate, dtype=float)
     eps = 0.5 * p / (1.0 - p)
     alpha = (m - c) / np.sqrt(v)
-    shift_none, _, _ = side_moments(alpha, eps)
-    shift_bad, _, _ = side_moments(-alpha, eps)
-    from scipy.special import ndtr
-
-    p_none, p_bad, _ = answer_probabilities(ndtr(alpha), p)
+    # The means of side_moments(alpha, eps) and side_moments(-alpha, eps), sharing what they share:
+    # the density (φ(−α) is φ(α) bit for bit, (−α)² being α²) and 1 − ε; Φ(α) also gives P(closer).
+    cdf = _ndtr(alpha)
+    kept = 1.0 - eps
+    weighted_pdf = kept * (np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI)
+    shift_none = weighted_pdf / (eps + kept * cdf)
+    shift_bad = weighted_pdf / (eps + kept * _ndtr(-alpha))
+    p_none, p_bad = _none_and_bad(cdf, p)
     return sigma_n_sq / v * (p_none * shift_none**2 + p_bad * shift_bad**2)
 
 
@@ -244,15 +261,19 @@ def probit_moments(alpha: np.ndarray, rho: np.ndarray,
     -------
     mean, var, evidence : numpy.ndarray
     """
-    from scipy.special import ndtr
-
     alpha, rho, f = (np.asarray(x, dtype=float) for x in (alpha, rho, flip))
-    cdf = ndtr(alpha)
+    return _probit(alpha, rho, f)[:3]
+
+
+def _probit(alpha: np.ndarray, rho: np.ndarray,
+            f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`probit_moments` of float arrays, and the ``Φ(α)`` and ``φ(α)`` it used."""
+    cdf = _ndtr(alpha)
     pdf = np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI
     evidence = f + (1.0 - 2.0 * f) * cdf
     mean = (1.0 - 2.0 * f) * rho * pdf / evidence
     second = (f + (1.0 - 2.0 * f) * (cdf - rho**2 * alpha * pdf)) / evidence
-    return mean, np.maximum(second - mean**2, 0.0), evidence
+    return mean, np.maximum(second - mean**2, 0.0), evidence, cdf, pdf
 
 
 def expected_probit_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, kappa: np.ndarray,
@@ -264,8 +285,14 @@ def expected_probit_reduction(m: np.ndarray, v: np.ndarray, c: np.ndarray, kappa
     """
     scale = np.sqrt(v + kappa**2)
     alpha, rho = (m - c) / scale, np.sqrt(v) / scale
-    shift_closer, _, p_closer = probit_moments(alpha, rho, flip)
-    shift_not, _, p_not = probit_moments(-alpha, rho, flip)
+    # The means and evidences of probit_moments(±alpha, rho, flip), sharing what they share: the
+    # density (φ(−α) is φ(α) bit for bit, (−α)² being α²) and (1 − 2f) ρ φ(α).
+    f = np.asarray(flip, dtype=float)
+    kept = 1.0 - 2.0 * f
+    weighted_pdf = kept * rho * (np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI)
+    p_closer = f + kept * _ndtr(alpha)
+    p_not = f + kept * _ndtr(-alpha)
+    shift_closer, shift_not = weighted_pdf / p_closer, weighted_pdf / p_not
     return sigma_n_sq / v * (p_closer * shift_closer**2 + p_not * shift_not**2)
 
 
@@ -346,7 +373,7 @@ class GaussianBisection(BatchedLearner):
         total = self.answers + cfg.error_prior_weight
         rate = np.where(total > 0, 2.0 * false_goods / np.where(total > 0, total, 1.0),
                         cfg.error_prior)
-        return np.clip(rate, cfg.error_floor, ERROR_CEILING)
+        return rate.clip(cfg.error_floor, ERROR_CEILING)
 
     def _propose(self) -> np.ndarray:
         cfg = self.config
@@ -360,14 +387,14 @@ class GaussianBisection(BatchedLearner):
         root = eigvec * np.sqrt(eigval)[:, None, :]
         z = self.rng.standard_normal((self.runs, cfg.candidates, self.dim))
         drawn = self.mean[:, None, :] + cfg.candidate_spread * np.einsum("rij,rmj->rmi", root, z)
-        cand = np.clip(np.concatenate([self.mean[:, None, :], drawn], axis=1), 0.0, 1.0)
+        cand = np.concatenate([self.mean[:, None, :], drawn], axis=1).clip(0.0, 1.0)
         n, c = bisector(self.reference[:, None, :], cand, self.metric)
         sigma_n = np.einsum("rij,rmj->rmi", self.cov, n)
         v = np.einsum("rmi,rmi->rm", n, sigma_n)
         usable = v > _MIN_CUT_VARIANCE
         v_safe = np.where(usable, v, 1.0)
         m = np.einsum("rmi,ri->rm", n, self.mean)
-        score = self._score(cand, m, v_safe, c, np.sum(sigma_n**2, axis=-1))
+        score = self._score(cand, m, v_safe, c, _sum(sigma_n**2, axis=-1))
         score[:, 0] *= 1.0 + cfg.mean_bonus
         score = np.where(usable, score, -np.inf)
         best = np.argmax(score, axis=1)
@@ -393,8 +420,8 @@ class GaussianBisection(BatchedLearner):
         self.cov = self.cov + np.einsum("ri,rj->rij", sigma_n, sigma_n) * gain_cov[:, None, None]
         self.cov = 0.5 * (self.cov + np.swapaxes(self.cov, 1, 2))
         margin = cfg.mean_margin * np.sqrt(np.maximum(np.einsum("rii->ri", self.cov), 0.0))
-        self.mean = np.clip(self.mean, -margin, 1.0 + margin)
-        self.reference = attempts.copy() if cfg.reference == "attempt" else np.clip(self.mean, 0.0, 1.0)
+        self.mean = self.mean.clip(-margin, 1.0 + margin)
+        self.reference = attempts.copy() if cfg.reference == "attempt" else self.mean.clip(0.0, 1.0)
         self.goods += rewards == 1
         self.answers += 1.0
 
@@ -507,7 +534,7 @@ class RobustBisection(GaussianBisection):
         cfg = self.config
         prior, floor = (0.5 * p / (1.0 - 0.5 * p) for p in (cfg.error_prior, cfg.error_floor))
         rate = (self.flips + cfg.error_prior_weight * prior) / (self.compared + cfg.error_prior_weight)
-        return np.clip(rate, floor, FLIP_CEILING)
+        return rate.clip(floor, FLIP_CEILING)
 
     @property
     def noise_estimate(self) -> np.ndarray:
@@ -521,7 +548,7 @@ class RobustBisection(GaussianBisection):
         centred = points - self.mean[(slice(None), *extra, slice(None))]
         if self.metric is None:
             total = np.einsum("rii->r", self.cov)[(slice(None), *extra)]
-            return np.sqrt(np.sum(centred**2, axis=-1) + np.maximum(total, 0.0))
+            return np.sqrt(_sum(centred**2, axis=-1) + np.maximum(total, 0.0))
         total = np.einsum("rij,rji->r", self.metric, self.cov)[(slice(None), *extra)]
         g = self.metric.reshape(self.metric.shape[:1] + (1,) * (points.ndim - 2) + self.metric.shape[1:])
         quad = np.einsum("...i,...ij,...j->...", centred, g, centred)
@@ -553,26 +580,22 @@ class RobustBisection(GaussianBisection):
     def _answer_moments(self, alpha: np.ndarray, v: np.ndarray, attempts: np.ndarray,
                         informative: np.ndarray, p: np.ndarray,
                         side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from scipy.special import ndtr
-
         cfg = self.config
         kappa, h, noise = self._kappa(attempts)
         scale = np.sqrt(v + kappa**2)
         band = self.band_estimate
         a = (alpha * np.sqrt(v) + side * band * h) / scale
         f = self.flip_rate_estimate
-        shift, var, evidence = probit_moments(a, np.sqrt(v) / scale, f)
+        shift, var, evidence, q, pdf = _probit(a, np.sqrt(v) / scale, f)
         # online estimates from the answer's consistency (the belief before it)
-        q = ndtr(a)
         self.flips += np.where(informative, f * (1.0 - q) / evidence, 0.0)
         self.compared += informative
-        pdf = np.exp(-0.5 * a**2) * _INV_SQRT_2PI
         d_log_kappa = (1.0 - 2.0 * f) * pdf * (-a * kappa**2 / scale**2) / evidence
         sigma = self.noise_estimate
         parts = np.stack([sigma[:, 0], sigma[:, 1] * h], axis=1) / noise[:, None]
         step = cfg.noise_rate * np.where(informative, d_log_kappa, 0.0)[:, None] * parts
         lo_a, hi_a, lo_r, hi_r = cfg.noise_bounds
-        self.log_noise = np.clip(self.log_noise + step, np.log([lo_a, lo_r]), np.log([hi_a, hi_r]))
+        self.log_noise = (self.log_noise + step).clip(np.log([lo_a, lo_r]), np.log([hi_a, hi_r]))
         d_log_band = (1.0 - 2.0 * f) * pdf * side * band * h / scale / evidence
         self.log_band = np.clip(self.log_band + cfg.noise_rate * np.where(informative, d_log_band, 0.0),
                                 *np.log(cfg.band_bounds))
