@@ -213,7 +213,8 @@ class Session:
         if self._target_point is None:
             return None
         p = self.attempt if point is None else check_array("point", point, shape=(ACTION_DIM,))
-        return float(np.linalg.norm(p - self._target_point))
+        d = p - self._target_point
+        return float(np.sqrt(d.dot(d)))  # np.linalg.norm of a vector, without its wrapper
 
     @property
     def rewards_given(self) -> dict[Reward, int]:
@@ -281,7 +282,7 @@ class Session:
                 raise StaleAttemptError(f"attempt {attempt_id} was already rewarded; the current attempt "
                                         f"is {self.attempt_id}")
         attempt, point, step, dist = self.attempt, self.point, self.step_length, self.distance()
-        self._learner.learn(np.array([int(reward)]))
+        self._learner.apply(np.array([int(reward)], dtype=np.int64))  # parse_reward checked it
         self._log.append(attempts=attempt, points=point, rewards=int(reward),
                          step_lengths=np.nan if step is None else step, distances=np.nan if dist is None else dist)
         self._learner.propose()
