@@ -337,6 +337,8 @@ class GaussianBisection(BatchedLearner):
         #: The metric ``G`` of the teacher's comparisons, ``(runs, D, D)``, or ``None`` (Euclidean;
         #: module docstring).
         self.metric: np.ndarray | None = None
+        #: ``(Σ as bytes, eigenvalues, eigenvectors)`` of the last proposal (not part of the state).
+        self._eigh_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
 
     @property
     def point(self) -> np.ndarray:
@@ -371,13 +373,23 @@ class GaussianBisection(BatchedLearner):
         cfg = self.config
         false_goods = self.goods + 0.5 * cfg.error_prior_weight * cfg.error_prior
         total = self.answers + cfg.error_prior_weight
-        rate = np.where(total > 0, 2.0 * false_goods / np.where(total > 0, total, 1.0),
-                        cfg.error_prior)
+        positive = total > 0
+        if positive.all():  # the masks would select every entry
+            rate = 2.0 * false_goods / total
+        else:
+            rate = np.where(positive, 2.0 * false_goods / np.where(positive, total, 1.0), cfg.error_prior)
         return rate.clip(cfg.error_floor, ERROR_CEILING)
 
     def _propose(self) -> np.ndarray:
         cfg = self.config
-        eigval, eigvec = np.linalg.eigh(self.cov)
+        # A belief no answer has cut since the last proposal (a Good it ignores) has the same Σ, bit
+        # for bit: its eigendecomposition is kept rather than computed again.
+        key = self.cov.tobytes()
+        if self._eigh_cache is not None and self._eigh_cache[0] == key:
+            eigval, eigvec = self._eigh_cache[1], self._eigh_cache[2]
+        else:
+            eigval, eigvec = np.linalg.eigh(self.cov)
+            self._eigh_cache = (key, eigval, eigvec)
         eigval = np.maximum(eigval, 0.0)
         if cfg.resolution > 0:
             coarse = eigval[:, -1] < cfg.resolution**2
