@@ -539,6 +539,10 @@ class RobustBisection(GaussianBisection):
         self.compared = np.zeros(self.runs)
         self.log_noise = np.tile(np.log([cfg.noise_absolute, cfg.noise_relative]), (self.runs, 1))
         self.log_band = np.full(self.runs, np.log(cfg.band))
+        lo_a, hi_a, lo_r, hi_r = cfg.noise_bounds
+        #: The bounds of ``log σ`` and ``log b`` (from the config, computed once).
+        self._log_noise_bounds = (np.log([lo_a, lo_r]), np.log([hi_a, hi_r]))
+        self._log_band_bounds = tuple(np.log(cfg.band_bounds))
 
     @property
     def flip_rate_estimate(self) -> np.ndarray:
@@ -553,28 +557,36 @@ class RobustBisection(GaussianBisection):
         """``(σ_a, σ_r)`` of each run, shape ``(runs, 2)``."""
         return np.exp(self.log_noise)
 
-    def _spread(self, points: np.ndarray) -> np.ndarray:
+    def _trace(self) -> np.ndarray:
+        """``tr Σ`` of each run (``tr GΣ`` with a metric), shape ``(runs,)``."""
+        if self.metric is None:
+            return np.einsum("rii->r", self.cov)
+        return np.einsum("rij,rji->r", self.metric, self.cov)
+
+    def _spread(self, points: np.ndarray, trace: np.ndarray | None = None) -> np.ndarray:
         """Expected distance ``√(‖y − μ‖² + tr Σ)`` to the target of points ``(runs, ..., D)``
-        (``√(‖y − μ‖²_G + tr GΣ)`` with a metric)."""
+        (``√(‖y − μ‖²_G + tr GΣ)`` with a metric); ``trace`` is :meth:`_trace` if known."""
         extra = (points.ndim - 2) * (None,)
         centred = points - self.mean[(slice(None), *extra, slice(None))]
+        total = (self._trace() if trace is None else trace)[(slice(None), *extra)]
         if self.metric is None:
-            total = np.einsum("rii->r", self.cov)[(slice(None), *extra)]
             return np.sqrt(_sum(centred**2, axis=-1) + np.maximum(total, 0.0))
-        total = np.einsum("rij,rji->r", self.metric, self.cov)[(slice(None), *extra)]
         g = self.metric.reshape(self.metric.shape[:1] + (1,) * (points.ndim - 2) + self.metric.shape[1:])
         quad = np.einsum("...i,...ij,...j->...", centred, g, centred)
         return np.sqrt(np.maximum(quad, 0.0) + np.maximum(total, 0.0))
 
-    def _kappa(self, candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Probit scale κ of comparing each candidate with the reference, and its parts."""
+    def _kappa(self, candidates: np.ndarray,
+               sigma: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Probit scale κ of comparing each candidate with the reference, and its parts
+        (``sigma``: :attr:`noise_estimate` if known)."""
+        trace = self._trace()
+        sigma = self.noise_estimate if sigma is None else sigma
         if candidates.ndim == 3:
-            h_ref = self._spread(self.reference)[:, None]
-            sigma = self.noise_estimate[:, None, :]
+            h_ref = self._spread(self.reference, trace)[:, None]
+            sigma = sigma[:, None, :]
         else:
-            h_ref = self._spread(self.reference)
-            sigma = self.noise_estimate
-        h = 0.5 * (h_ref + self._spread(candidates))
+            h_ref = self._spread(self.reference, trace)
+        h = 0.5 * (h_ref + self._spread(candidates, trace))
         noise = sigma[..., 0] + sigma[..., 1] * h
         return noise * h, h, noise
 
@@ -593,7 +605,8 @@ class RobustBisection(GaussianBisection):
                         informative: np.ndarray, p: np.ndarray,
                         side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
-        kappa, h, noise = self._kappa(attempts)
+        sigma = self.noise_estimate
+        kappa, h, noise = self._kappa(attempts, sigma)
         scale = np.sqrt(v + kappa**2)
         band = self.band_estimate
         a = (alpha * np.sqrt(v) + side * band * h) / scale
@@ -602,13 +615,15 @@ class RobustBisection(GaussianBisection):
         # online estimates from the answer's consistency (the belief before it)
         self.flips += np.where(informative, f * (1.0 - q) / evidence, 0.0)
         self.compared += informative
-        d_log_kappa = (1.0 - 2.0 * f) * pdf * (-a * kappa**2 / scale**2) / evidence
-        sigma = self.noise_estimate
-        parts = np.stack([sigma[:, 0], sigma[:, 1] * h], axis=1) / noise[:, None]
+        kept = 1.0 - 2.0 * f
+        d_log_kappa = kept * pdf * (-a * kappa**2 / scale**2) / evidence
+        parts = np.empty_like(sigma)  # np.stack([σ_a, σ_r h], axis=1)
+        parts[:, 0] = sigma[:, 0]
+        parts[:, 1] = sigma[:, 1] * h
+        parts = parts / noise[:, None]
         step = cfg.noise_rate * np.where(informative, d_log_kappa, 0.0)[:, None] * parts
-        lo_a, hi_a, lo_r, hi_r = cfg.noise_bounds
-        self.log_noise = (self.log_noise + step).clip(np.log([lo_a, lo_r]), np.log([hi_a, hi_r]))
-        d_log_band = (1.0 - 2.0 * f) * pdf * side * band * h / scale / evidence
-        self.log_band = np.clip(self.log_band + cfg.noise_rate * np.where(informative, d_log_band, 0.0),
-                                *np.log(cfg.band_bounds))
+        self.log_noise = (self.log_noise + step).clip(*self._log_noise_bounds)
+        d_log_band = kept * pdf * side * band * h / scale / evidence
+        self.log_band = (self.log_band + cfg.noise_rate * np.where(informative, d_log_band, 0.0)).clip(
+            *self._log_band_bounds)
         return shift, var
