@@ -189,9 +189,10 @@ def side_moments(alpha: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.nda
     eps = np.asarray(eps, dtype=float)
     cdf = _ndtr(alpha)
     pdf = np.exp(-0.5 * alpha**2) * _INV_SQRT_2PI
-    evidence = eps + (1.0 - eps) * cdf
-    mean = (1.0 - eps) * pdf / evidence
-    second = (eps + (1.0 - eps) * (cdf - alpha * pdf)) / evidence
+    kept = 1.0 - eps
+    evidence = eps + kept * cdf
+    mean = kept * pdf / evidence
+    second = (eps + kept * (cdf - alpha * pdf)) / evidence
     return mean, np.maximum(second - mean**2, 0.0), evidence
 
 
@@ -404,11 +405,13 @@ class GaussianBisection(BatchedLearner):
         sigma_n = np.einsum("rij,rmj->rmi", self.cov, n)
         v = np.einsum("rmi,rmi->rm", n, sigma_n)
         usable = v > _MIN_CUT_VARIANCE
-        v_safe = np.where(usable, v, 1.0)
+        every = usable.all()  # then the masks below select every entry
+        v_safe = v if every else np.where(usable, v, 1.0)
         m = np.einsum("rmi,ri->rm", n, self.mean)
         score = self._score(cand, m, v_safe, c, _sum(sigma_n**2, axis=-1))
         score[:, 0] *= 1.0 + cfg.mean_bonus
-        score = np.where(usable, score, -np.inf)
+        if not every:
+            score = np.where(usable, score, -np.inf)
         best = np.argmax(score, axis=1)
         return cand[np.arange(self.runs), best]
 
@@ -422,12 +425,15 @@ class GaussianBisection(BatchedLearner):
         v = np.einsum("ri,ri->r", n, sigma_n)
         cut = rewards != 1 if cfg.good == "ignore" else np.ones(len(rewards), dtype=bool)
         informative = cut & (v > _MIN_CUT_VARIANCE)
-        v_safe = np.where(informative, v, 1.0)
-        alpha = (np.einsum("ri,ri->r", n, self.mean) - c) / np.sqrt(v_safe)
+        every = informative.all()  # then the masks below select every entry
+        v_safe = v if every else np.where(informative, v, 1.0)
+        root_v = np.sqrt(v_safe)
+        alpha = (np.einsum("ri,ri->r", n, self.mean) - c) / root_v
         shift, var = self._answer_moments(alpha, v_safe, attempts, informative, p, side)
         var = np.maximum(var, _MIN_VARIANCE_KEPT)
-        gain_mean = np.where(informative, shift / np.sqrt(v_safe), 0.0)
-        gain_cov = np.where(informative, (var - 1.0) / v_safe, 0.0)
+        gain_mean, gain_cov = shift / root_v, (var - 1.0) / v_safe
+        if not every:
+            gain_mean, gain_cov = np.where(informative, gain_mean, 0.0), np.where(informative, gain_cov, 0.0)
         self.mean = self.mean + sigma_n * gain_mean[:, None]
         self.cov = self.cov + np.einsum("ri,rj->rij", sigma_n, sigma_n) * gain_cov[:, None, None]
         self.cov = 0.5 * (self.cov + np.swapaxes(self.cov, 1, 2))
