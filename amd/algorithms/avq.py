@@ -129,11 +129,13 @@ def assign_flat(centres: np.ndarray, counts: np.ndarray, visits: np.ndarray, act
         active[rows, slot[rows]] = True
     moved = ~created
     if moved.any():
-        rows = np.flatnonzero(moved)
+        every = moved.all()
+        rows = np.arange(len(index)) if every else np.flatnonzero(moved)
         cols = index[rows]
-        counts[rows, cols] += 1
+        count = counts[rows, cols] + 1
+        counts[rows, cols] = count
         visits[rows, cols] += 1
-        centres[rows, cols] = amnesic_update(centres[rows, cols], actions[rows], counts[rows, cols],
+        centres[rows, cols] = amnesic_update(centres[rows, cols], actions if every else actions[rows], count,
                                              schedule)
     return Assignment(index, created)
 

@@ -86,7 +86,7 @@ def amnesic_mu(n: ArrayLike, n1: float = 20.0, n2: float = 500.0, m: float = 100
         μ(n), same shape as ``n``.
     """
     n = np.asarray(n, dtype=float)
-    if np.any(~np.isfinite(n)) or np.any(n < 1):
+    if not np.isfinite(n).all() or (n < 1).any():
         raise ValueError("n must be a finite sample count >= 1")
     ramp = c * (n - n1) / (n2 - n1)
     tail = c + (n - n2) / m

@@ -39,7 +39,7 @@ def maturity(t: ArrayLike, tau: float = TAU) -> np.ndarray:
     """
     tau = check_real("tau", tau, low=0.0, low_open=True)
     t = np.asarray(t, dtype=float)
-    if np.any(~np.isfinite(t)) or np.any(t < 0):
+    if not np.isfinite(t).all() or (t < 0).any():
         raise ValueError("t must be finite and >= 0")
     return np.log1p(t / tau)
 
