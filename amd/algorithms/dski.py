@@ -232,7 +232,9 @@ class Surface:
         sq = np.einsum("bnd,bnd->bn", d, d)
         total = _sum(sq, axis=1)
         spread = total > 0
-        safe_total = np.where(spread, total, 1.0)
+        # every row spread (the usual case): the masks on S would select every entry
+        spread = None if spread.all() else spread
+        safe_total = total if spread is None else np.where(spread, total, 1.0)
         # e_i = −‖x − x_i‖²/(2s²) with s² = k S/n
         exponent = neg_n_eff * sq / (2.0 * k * safe_total[:, None])
         if ok is not None:
@@ -252,7 +254,7 @@ class Surface:
         sum_d = _sum(d, axis=1, keepdims=True)
         grad_e = -(n_eff / (self.k * safe_total))[:, None, None] * (d - (sq / safe_total[:, None])[:, :, None] * sum_d)
         grad = np.einsum("bn,bnd->bd", weights * (y - value[:, None]), grad_e)
-        return np.where(spread[:, None], grad, 0.0)
+        return grad if spread is None else np.where(spread[:, None], grad, 0.0)
 
 
 def nearest_neighbour(x: ArrayLike, centres: ArrayLike, values: ArrayLike,

@@ -329,7 +329,7 @@ class HCGS(BatchedLearner):
         if exploit.size:
             attempts[exploit] = self.cg_action(exploit).x
         self.explored = explore
-        return np.clip(attempts, 0.0, 1.0)
+        return attempts.clip(0.0, 1.0)
 
     def cg_action(self, rows: np.ndarray | None = None) -> CGResult:
         """CG ascent of the DSKI surface from the current point (the exploit action) for ``rows``.
