@@ -8,6 +8,8 @@ target in the learners' unit cube is :math:`(h - h_{low}) / (h_{high} - h_{low})
 
 from __future__ import annotations
 
+import functools
+
 from typing import Any
 
 import numpy as np
@@ -51,7 +53,14 @@ def vowel_table(source: str = "hillenbrand_men") -> dict[str, dict[str, Any]]:
     """
     if source not in VOWEL_TABLES:
         raise ValueError(f"source must be one of {tuple(VOWEL_TABLES)}, got {source!r}")
-    return {str(row.pop("vowel")): row for row in read_csv(VOWEL_TABLES[source])}
+    return {str(row["vowel"]): {k: v for k, v in row.items() if k != "vowel"} for row in _rows(source)}
+
+
+@functools.lru_cache(maxsize=None)
+def _rows(source: str) -> tuple[dict[str, Any], ...]:
+    """The rows of a table as read once per process (every session and listener reads the targets;
+    :func:`vowel_table` hands out copies)."""
+    return tuple(read_csv(VOWEL_TABLES[source]))
 
 
 def _voice_table(voice: str) -> dict[str, dict[str, Any]]:
@@ -122,10 +131,21 @@ def vowel_sds(voice: str = "male") -> dict[str, dict[str, float]]:
 def vowel_point(vowel: str, voice: str = "male") -> np.ndarray:
     """A vowel's HL parameters as a point of ``[0, 1]^10`` (the synthetic teacher's target)."""
     check_choice("voice", voice, VOICES)
-    targets = vowel_targets(voice=voice)
-    if vowel not in targets:
-        raise ValueError(f"vowel must be one of {tuple(targets)}, got {vowel!r}")
-    return np.asarray(to_normalized(targets[vowel]), dtype=float)
+    points = _vowel_points(voice)
+    if vowel not in points:
+        raise ValueError(f"vowel must be one of {tuple(points)}, got {vowel!r}")
+    return points[vowel].copy()
+
+
+@functools.lru_cache(maxsize=None)
+def _vowel_points(voice: str) -> dict[str, np.ndarray]:
+    """Every vowel of a voice as a point of the cube, computed once per process (read-only arrays)."""
+    points = {}
+    for vowel, hl in vowel_targets(voice=voice).items():
+        point = np.asarray(to_normalized(hl), dtype=float)
+        point.flags.writeable = False
+        points[vowel] = point
+    return points
 
 
 def vowel_tokens(vowel: str, n: int, rng: np.random.Generator, voice: str = "male",
