@@ -112,6 +112,21 @@ def test_puq_backup_by_hand():
     np.testing.assert_allclose(q[1], [-0.0703125, -0.28125, 0.0])
 
 
+def test_puq_backup_of_one_run_is_that_run_of_a_batch():
+    """A session's single run takes a scalar path; it must give the batch's numbers bit for bit."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q = rng.normal(size=(3, 6))
+        queue = rng.integers(-1, 6, size=(3, 5))
+        rewards, value = rng.integers(-1, 2, 3).astype(float), rng.normal(size=3)
+        batch = q.copy()
+        puq_backup(batch, queue, rewards, value, learning_rate=0.3, discount=0.9)
+        for r in range(3):
+            alone = q[r:r + 1].copy()
+            puq_backup(alone, queue[r:r + 1], rewards[r:r + 1], value[r:r + 1], learning_rate=0.3, discount=0.9)
+            np.testing.assert_array_equal(alone[0], batch[r])
+
+
 def test_first_actions_explore_and_create_clusters():
     lrn = HCGS(3, runs=4, rng=0)
     np.testing.assert_allclose(lrn.exploration_probability(), 1.0)  # empty lists always explore

@@ -29,8 +29,8 @@ import numpy as np
 from amd.core.amnesic import AmnesicSchedule, amnesic_update
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["Assignment", "nearest_cluster", "assign", "assign_flat", "visit_weighted_centre", "pull_towards_centre",
-           "top_k_mask", "enclosing_box"]
+__all__ = ["Assignment", "nearest_cluster", "assign", "assign_flat", "visit_weighted_centre",
+           "pull_towards_centre", "top_k_mask", "enclosing_box"]
 
 
 class Assignment(NamedTuple):

@@ -29,7 +29,10 @@ from numpy.typing import ArrayLike
 
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["CGResult", "conjugate_gradient", "search"]
+__all__ = ["CGResult", "conjugate_gradient", "search", "SHRINK"]
+
+#: The default factor on a row's step after a rejected trial step.
+SHRINK = 0.5
 
 _sum = np.add.reduce  # what ndarray.sum and np.sum call, without their Python wrappers
 
@@ -50,7 +53,7 @@ class CGResult(NamedTuple):
 
 def conjugate_gradient(fun: Objective, x0: ArrayLike, step: ArrayLike, iterations: int = 10,
                        lower: ArrayLike | None = None, upper: ArrayLike | None = None,
-                       maximize: bool = False, shrink: float = 0.5,
+                       maximize: bool = False, shrink: float = SHRINK,
                        initial: tuple[np.ndarray, np.ndarray] | None = None) -> CGResult:
     """Fletcher–Reeves search with fixed-length steps instead of line minimisation.
 

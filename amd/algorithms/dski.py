@@ -30,8 +30,8 @@ from numpy.typing import ArrayLike
 
 from amd.core.validation import check_array, check_int, check_real
 
-__all__ = ["DSKIResult", "Surface", "dski", "dski_flat", "sparseness_squared", "nearest_neighbour", "top_ranked", "top_ranked_flat",
-           "count_local_maxima"]
+__all__ = ["DSKIResult", "Surface", "dski", "dski_flat", "sparseness_squared", "nearest_neighbour", "top_ranked",
+           "top_ranked_flat", "count_local_maxima"]
 
 
 _sum, _max = np.add.reduce, np.maximum.reduce  # what ndarray.sum / .max call, without their wrappers
@@ -156,6 +156,21 @@ def dski_flat(x: np.ndarray, centres: np.ndarray, values: np.ndarray, valid: np.
     return Surface(centres, values, valid, kernel_variance, n_neighbors).evaluate(x)
 
 
+class _Query(NamedTuple):
+    """What :meth:`Surface.value` computed at its last queries, for :meth:`Surface.gradient`."""
+
+    idx: np.ndarray
+    d: np.ndarray
+    sq: np.ndarray
+    total: np.ndarray
+    spread: np.ndarray | None
+    safe_total: np.ndarray
+    y: np.ndarray
+    n_eff: np.ndarray
+    weights: np.ndarray
+    value: np.ndarray
+
+
 class Surface:
     """The DSKI surface of fixed samples, queried many times (the CG search of HCGS, Chapter 4).
 
@@ -202,15 +217,16 @@ class Surface:
         self.neg_n_eff = -self.n_eff[:, None]
         self.n_floor = np.maximum(self.n_eff, 1.0)
         self.fixed_index = None if self.n < m else np.broadcast_to(np.arange(self.n), (b, m))
-        self._last: tuple = ()
+        self._last: _Query | None = None
 
     def evaluate(self, x: np.ndarray) -> DSKIResult:
         """Value, gradient, weights, neighbour indices and ``s²`` at the queries ``x`` (B, D)."""
         value = self.value(x)
         grad = self.gradient()
-        idx, total, n_eff, weights = self._last[0], self._last[3], self._last[7], self._last[8]
-        s2 = self.k * total / (self.n_floor if self.full else np.maximum(n_eff, 1.0))
-        return DSKIResult(value, grad, weights, idx, s2)
+        last = self._last
+        assert last is not None
+        s2 = self.k * last.total / (self.n_floor if self.full else np.maximum(last.n_eff, 1.0))
+        return DSKIResult(value, grad, last.weights, last.idx, s2)
 
     def value(self, x: np.ndarray) -> np.ndarray:
         """``G`` at the queries ``x`` (B, D) (Eq. 8–10); :meth:`gradient` then gives ``∇G`` there."""
@@ -244,11 +260,13 @@ class Surface:
         norm = _sum(unnorm, axis=1, keepdims=True)
         weights = unnorm / np.where(norm > 0, norm, 1.0)
         value = _sum(weights * y, axis=1)
-        self._last = (idx, d, sq, total, spread, safe_total, y, n_eff, weights, value)
+        self._last = _Query(idx, d, sq, total, spread, safe_total, y, n_eff, weights, value)
         return value
 
     def gradient(self) -> np.ndarray:
         """``∇G`` (B, D) at the queries of the last :meth:`value`."""
+        if self._last is None:
+            raise RuntimeError("Surface.gradient needs a Surface.value call first")
         _, d, sq, _, spread, safe_total, y, n_eff, weights, value = self._last
         # ∇e_i = −(n/(kS)) (d_i − (D_i/S) Σ_j d_j)
         sum_d = _sum(d, axis=1, keepdims=True)

@@ -39,7 +39,7 @@ import numpy as np
 
 from amd.core.amnesic import AmnesicSchedule
 from amd.algorithms.avq import assign_flat, enclosing_box, pull_towards_centre, top_k_mask
-from amd.algorithms.cg import CGResult, search
+from amd.algorithms.cg import SHRINK, CGResult, search
 from amd.algorithms.dski import Surface, top_ranked_flat
 from amd.core.emmp import TAU, maturity
 from amd.core.learner import BatchedLearner, check_state_field
@@ -350,9 +350,9 @@ class HCGS(BatchedLearner):
         # conjugate_gradient(dski, start, step, cg_iterations, lower, upper, maximize=True,
         # initial=first) without re-checking what HCGS guarantees (a box, finite steps ≥ 0)
         sign = -1.0
-        return search(dski.value, dski.gradient, start.clip(lower, upper), sign * first.value,
-                      sign * first.gradient, cfg.step_factor * np.sqrt(first.sparseness_sq), cfg.cg_iterations,
-                      lower, upper, sign, 0.5)
+        return search(dski.value, dski.gradient, start, sign * first.value, sign * first.gradient,
+                      cfg.step_factor * np.sqrt(first.sparseness_sq), cfg.cg_iterations, lower, upper, sign,
+                      SHRINK)
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
