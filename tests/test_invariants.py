@@ -3,6 +3,7 @@ also runs ``pytest -m slow --hypothesis-profile=slow`` with 1 000 per invariant 
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import tempfile
@@ -86,20 +87,47 @@ def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
         yield tmp_path_factory.mktemp("inv")
 
 
+#: Save points: after 0 … ``BEFORE`` rewards; then the next ``AFTER`` attempts must be the same.
+BEFORE, AFTER = 40, 100
+#: The reward streams a saved session can be cut from (the stream of seed ``s`` is
+#: ``default_rng(s).integers(-1, 2, BEFORE + AFTER)``): with 41 save points each, 4 100 distinct
+#: examples to draw 1 000 from.
+STREAMS = 100
+
+
+@functools.lru_cache(maxsize=STREAMS)
+def _uninterrupted(learner: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rewards of stream ``seed`` and the attempts of a session that is never saved, given them
+    all: ``attempts[i]`` is the attempt after ``i`` rewards."""
+    rewards = np.random.default_rng(seed).integers(-1, 2, BEFORE + AFTER)
+    s = Session(target="a", learner=learner, seed=seed)
+    attempts = [s.attempt.copy()]
+    for r in rewards:
+        s.reward(int(r))
+        attempts.append(s.attempt.copy())
+    return rewards, np.array(attempts)
+
+
 @pytest.mark.parametrize("learner", LEARNERS)
 @given(data=st.data())
 def test_save_load_gives_the_same_next_100_attempts(session_dir: Path, learner: str,
                                                     data: st.DataObject) -> None:
-    before = data.draw(st.lists(st.sampled_from([-1, 0, 1]), max_size=40), label="before")
-    seed = data.draw(st.integers(0, 2**16), label="seed")
-    after = np.random.default_rng(seed).integers(-1, 2, 100)
+    """A session saved after any rewards and loaded gives the next 100 attempts a session that was
+    never saved gives. The uninterrupted sessions are computed once per stream (cached), so an
+    example costs its own prefix, the save, the load and the loaded session's 100 rewards."""
+    seed = data.draw(st.integers(0, STREAMS - 1), label="stream")
+    k = data.draw(st.integers(0, BEFORE), label="rewards before the save")
+    rewards, attempts = _uninterrupted(learner, seed)
     s = Session(target="a", learner=learner, seed=seed)
-    for r in before:
-        s.reward(r)
+    for r in rewards[:k]:
+        s.reward(int(r))
+    np.testing.assert_array_equal(s.attempt, attempts[k])
     path = session_dir / f"{learner}.npz"  # each example writes the file anew (atomically)
     path.unlink(missing_ok=True)
     loaded = Session.load(s.save(path))
-    for r in after:
-        np.testing.assert_array_equal(loaded.attempt, s.attempt)
-        s.reward(int(r))
+    got = [loaded.attempt.copy()]
+    for r in rewards[k:k + AFTER]:
         loaded.reward(int(r))
+        got.append(loaded.attempt.copy())
+    # row i: the attempt after k + i rewards
+    np.testing.assert_array_equal(np.array(got), attempts[k:k + AFTER + 1])
