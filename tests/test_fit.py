@@ -346,14 +346,17 @@ def test_write_fit_and_fitted_spec_round_trip(cluster, tmp_path, monkeypatch):
 
 
 # -- killed midway, resumed -------------------------------------------------------------------------
+#: The fit that is killed and resumed (small: 8 of its tasks are done within seconds).
+KILL_FIT = dict(budget=20, runs=2, cap=120, seeds=(3,), fresh_seeds=(4,), top=1)
 _FIT_SCRIPT = textwrap.dedent("""
     import json, sys
     sys.path.insert(0, {repo!r})
     from amd.results.engine import Engine
     from amd.results.fit import FitSettings, fit_table1
     choices = json.loads({choices!r})
+    KILL_FIT = {kill_fit!r}
     if __name__ == "__main__":
-        st = FitSettings(budget=20, runs=2, cap=120, seeds=(3,), fresh_seeds=(4,), choices=choices, top=1)
+        st = FitSettings(**KILL_FIT, choices=choices)
         with Engine(None, workers=2, cache=sys.argv[1]) as eng:
             fit = fit_table1(eng, st)
         out = {{"fit": {{k: fit[k] for k in ("search", "fresh", "cv", "profiles")}},
@@ -367,9 +370,22 @@ def _cached_keys(folder):
     return {p.stem for p in Path(folder).rglob("*.json")}
 
 
-def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path):
+def _fit_on(cluster, cache):
+    """The killed fit, run whole in this process on ``cluster`` with the cache folder ``cache``."""
+    with Engine(cluster, cache=cache) as eng:
+        fit = fit_table1(eng, FitSettings(**KILL_FIT, choices=TINY_CHOICES))
+    return {"fit": json.loads(json.dumps({k: fit[k] for k in ("search", "fresh", "cv", "profiles")},
+                                         sort_keys=True)),
+            "computed": eng.computed_keys, "hits": eng.hits}
+
+
+def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path, cluster):
+    """A fit killed with its workers (a process group) resumes in a new process from its cache
+    without computing a finished task again, and ends where a fit never killed ends (run here, on the
+    module's cluster); a repeated fit computes nothing."""
     script = tmp_path / "fit.py"
-    script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES)), encoding="utf-8")
+    script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES), kill_fit=KILL_FIT),
+                      encoding="utf-8")
     cache = tmp_path / "cache"
     proc = subprocess.Popen([PY, str(script), str(cache), str(tmp_path / "killed.json")], env=ENV,
                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -387,15 +403,11 @@ def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path):
     resumed = json.loads((tmp_path / "resumed.json").read_text())
     assert not set(resumed["computed"]) & before, "a finished task was computed again"
     assert resumed["hits"] >= len(before)
-    subprocess.run([PY, str(script), str(tmp_path / "fresh-cache"), str(tmp_path / "whole.json")], env=ENV,
-                   check=True, timeout=600, capture_output=True)
-    whole = json.loads((tmp_path / "whole.json").read_text())
+    whole = _fit_on(cluster, tmp_path / "fresh-cache")
     assert resumed["fit"] == whole["fit"]
     assert len(resumed["computed"]) + len(before) == len(whole["computed"])
     # and a repeated fit is free
-    subprocess.run([PY, str(script), str(cache), str(tmp_path / "again.json")], env=ENV, check=True,
-                   timeout=600, capture_output=True)
-    again = json.loads((tmp_path / "again.json").read_text())
+    again = _fit_on(cluster, cache)
     assert again["computed"] == [] and again["fit"] == whole["fit"]
 
 
