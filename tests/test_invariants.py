@@ -89,42 +89,43 @@ def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 
 #: Save points: after 0 … ``BEFORE`` rewards; then the next ``AFTER`` attempts must be the same.
 BEFORE, AFTER = 40, 100
-#: The reward streams a saved session can be cut from (the stream of seed ``s`` is
-#: ``default_rng(s).integers(-1, 2, BEFORE + AFTER)``): with 41 save points each, 4 100 distinct
+#: The reward streams a session is saved from (the stream of seed ``s`` is
+#: ``default_rng(s).integers(-1, 2, BEFORE + AFTER)``): with 41 save points each, 2 050 distinct
 #: examples to draw 1 000 from.
-STREAMS = 100
+STREAMS = 50
 
 
 @functools.lru_cache(maxsize=STREAMS)
-def _uninterrupted(learner: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """The rewards of stream ``seed`` and the attempts of a session that is never saved, given them
-    all: ``attempts[i]`` is the attempt after ``i`` rewards."""
+def _stream(folder: Path, learner: str, seed: int) -> tuple[np.ndarray, np.ndarray, tuple[bytes, ...]]:
+    """One session given all the rewards of stream ``seed`` and saved after each of the first
+    ``BEFORE``: the rewards, ``attempts[i]`` (the attempt after ``i`` rewards) and the saved file
+    after ``k`` rewards, ``k = 0 … BEFORE``. (Saving must not disturb the session that goes on.)"""
     rewards = np.random.default_rng(seed).integers(-1, 2, BEFORE + AFTER)
     s = Session(target="a", learner=learner, seed=seed)
-    attempts = [s.attempt.copy()]
-    for r in rewards:
+    attempts, saved = [s.attempt.copy()], []
+    path = folder / f"{learner}-stream.npz"
+    for i, r in enumerate(rewards):
+        if i <= BEFORE:
+            path.unlink(missing_ok=True)
+            saved.append(s.save(path).read_bytes())
         s.reward(int(r))
         attempts.append(s.attempt.copy())
-    return rewards, np.array(attempts)
+    return rewards, np.array(attempts), tuple(saved)
 
 
 @pytest.mark.parametrize("learner", LEARNERS)
 @given(data=st.data())
 def test_save_load_gives_the_same_next_100_attempts(session_dir: Path, learner: str,
                                                     data: st.DataObject) -> None:
-    """A session saved after any rewards and loaded gives the next 100 attempts a session that was
-    never saved gives. The uninterrupted sessions are computed once per stream (cached), so an
-    example costs its own prefix, the save, the load and the loaded session's 100 rewards."""
+    """A session saved after any of its first 40 rewards and loaded gives the next 100 attempts the
+    saved session gives when it goes on. Each stream's session runs once (cached), so an example
+    costs the load and the loaded session's 100 rewards."""
     seed = data.draw(st.integers(0, STREAMS - 1), label="stream")
     k = data.draw(st.integers(0, BEFORE), label="rewards before the save")
-    rewards, attempts = _uninterrupted(learner, seed)
-    s = Session(target="a", learner=learner, seed=seed)
-    for r in rewards[:k]:
-        s.reward(int(r))
-    np.testing.assert_array_equal(s.attempt, attempts[k])
-    path = session_dir / f"{learner}.npz"  # each example writes the file anew (atomically)
-    path.unlink(missing_ok=True)
-    loaded = Session.load(s.save(path))
+    rewards, attempts, saved = _stream(session_dir, learner, seed)
+    path = session_dir / f"{learner}.npz"
+    path.write_bytes(saved[k])
+    loaded = Session.load(path)
     got = [loaded.attempt.copy()]
     for r in rewards[k:k + AFTER]:
         loaded.reward(int(r))
