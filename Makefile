@@ -41,13 +41,16 @@ book: $(STAMP) widget-js
 # executed notebooks; then the tests that read the built book.
 JOBS ?= auto
 XDIST = -n $(JOBS) --dist loadgroup --no-loadscope-reorder
+# The modules with tests that read the built book (marked built_book; tests/test_build_book.py checks
+# the list): the second pytest run collects only these.
+BOOK_TESTS = tests/test_pages.py tests/test_readme.py
 
 test: $(STAMP) widget-js
 	@echo "test: unit tests, property tests (1 000 examples per invariant), every chapter executed small (FAST) ..."
 	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book" --hypothesis-profile=slow $(XDIST)
 	@$(PY) scripts/build_book.py --fast
 	@echo "test: every page of the FAST book in Chromium; the README's numbers ..."
-	@$(PY) -m pytest tests -m built_book $(XDIST)
+	@$(PY) -m pytest $(BOOK_TESTS) -m built_book $(XDIST)
 
 unit: $(STAMP)
 	$(PY) -m pytest tests -m "not notebook and not browser and not built_book and not server"
@@ -59,7 +62,7 @@ book-fast: $(STAMP) widget-js
 	$(PY) scripts/build_book.py --fast
 
 pages: $(STAMP)
-	$(PY) -m pytest tests -m built_book
+	$(PY) -m pytest $(BOOK_TESTS) -m built_book
 
 # Every benchmark prints its table; a missed target is reported at the end (machines are noisy).
 benchmarks: $(STAMP)

@@ -196,3 +196,15 @@ def test_glue_values_are_read_back_as_python_values(tmp_path: Path) -> None:
     (tmp_path / "b.ipynb").write_text(json.dumps(nb))
     with pytest.raises(ValueError, match="glued by both"):
         bb.collect_glue(tmp_path, ["a", "b"], "fast")
+
+
+def test_the_second_pytest_run_collects_every_module_that_reads_the_built_book() -> None:
+    """``make test`` runs the tests marked ``built_book`` after the FAST build, collecting only the
+    modules the Makefile's ``BOOK_TESTS`` names: a module with such tests left out would never run."""
+    root = Path(__file__).resolve().parents[1]
+    line = next(l for l in (root / "Makefile").read_text(encoding="utf-8").splitlines()
+                if l.startswith("BOOK_TESTS"))
+    listed = set(line.split("=", 1)[1].split())
+    marked = {f"tests/{p.name}" for p in (root / "tests").glob("test_*.py")
+              if p.name != Path(__file__).name and "mark.built_book" in p.read_text(encoding="utf-8")}
+    assert marked and listed == marked
