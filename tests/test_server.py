@@ -127,6 +127,19 @@ def test_another_clients_kernel_is_refused(server: dict) -> None:
     ws.close()
 
 
+def _live_kernels(pid: int) -> list[psutil.Process]:
+    """The server's kernel processes still running (a kernel that exits while it is looked at, or
+    is a zombie not yet reaped, is gone)."""
+    live = []
+    for p in psutil.Process(pid).children(recursive=True):
+        try:
+            if p.status() != psutil.STATUS_ZOMBIE and "ipykernel" in " ".join(p.cmdline()):
+                live.append(p)
+        except (psutil.NoSuchProcess, psutil.ZombieProcess):
+            continue
+    return live
+
+
 def test_shutdown_beacon_works_without_xsrf_and_idle_kernels_are_culled(server: dict) -> None:
     """Issue #12 (3): a reload logged 403 ... '_xsrf' argument missing and left its kernel running."""
     kernel, client = _page(server)
@@ -141,8 +154,7 @@ def test_shutdown_beacon_works_without_xsrf_and_idle_kernels_are_culled(server: 
     _page(server)  # a page nobody connects to: culled after cull_idle_timeout = 4 s
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
-        kernels = [p for p in psutil.Process(server["proc"].pid).children(recursive=True)
-                   if "ipykernel" in " ".join(p.cmdline())]
+        kernels = _live_kernels(server["proc"].pid)
         if not kernels:
             break
         time.sleep(1)
