@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import argparse
 import ast
+import atexit
+import functools
 import hashlib
 import json
 import os
@@ -37,6 +39,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Iterable
@@ -210,13 +213,26 @@ def read_manifest() -> dict[str, Any]:
 # Executing notebooks
 
 
+@functools.cache
+def _ipc_folder() -> str:
+    """A folder of this process's own for its kernels' sockets, removed at exit. (Without it the
+    sockets are ``kernel-ipc-1``, ``-2``, … in the working directory: two processes that start a
+    kernel at the same moment, e.g. two test workers, pick the same names and each client then
+    talks to the other's kernel — "Invalid Signature".)"""
+    folder = tempfile.mkdtemp(prefix="amd-kernels-")
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
+
+
 def kernel_config() -> Any:
-    """Kernel over IPC sockets: nothing listens on TCP (and ipykernel's "running over TCP without
-    encryption" warning, printed once per kernel, stays away)."""
+    """Kernel over IPC sockets in a folder of this process (:func:`_ipc_folder`): nothing listens
+    on TCP (and ipykernel's "running over TCP without encryption" warning, printed once per kernel,
+    stays away)."""
     from traitlets.config import Config
 
     config = Config()
     config.KernelManager.transport = "ipc"
+    config.KernelManager.ip = os.path.join(_ipc_folder(), "kernel")
     return config
 
 
