@@ -140,3 +140,20 @@ def test_a_one_run_listener_judges_many_points_against_its_vowel():
     points = np.concatenate([template_points(["i", "a"]), _vowel_like(3, 11, 0.01)])
     want = [bool(listener.taught(p[None])[0]) for p in points]
     assert list(listener.taught(points)) == want and want[:2] == [False, True]
+
+
+def test_a_point_given_in_many_rows_is_heard_once(monkeypatch):
+    """One template for many runs (a sweep's cells) is synthesised and measured once."""
+    import amd.teaching.listener as module
+    real, batches = module.held_sounds, []
+
+    def counting(points, *args, **kwargs):
+        batches.append(len(points))
+        return real(points, *args, **kwargs)
+
+    monkeypatch.setattr(module, "held_sounds", counting)
+    listener = Listener(template_points(["a"] * 50 + ["i"] * 50))
+    assert batches == [2]
+    np.testing.assert_array_equal(listener.templates[:50], np.tile(listener.templates[0], (50, 1)))
+    single = Listener(template_points(["i"]))
+    np.testing.assert_array_equal(listener.templates[50:], np.tile(single.templates[0], (50, 1)))

@@ -168,14 +168,18 @@ class Listener(NoisyTeacher):
 
     # -- hearing ---------------------------------------------------------------------------------
     def heard(self, points: Any) -> Heard:
-        """F1–F3 (Hz) and level (dB) of the mouth's utterance of each point, remembered once heard."""
+        """F1–F3 (Hz) and level (dB) of the mouth's utterance of each point, remembered once heard
+        (a point given in several rows — e.g. the same template for many runs — is heard once)."""
         pts = self._check_points(points)
         keys = [row.tobytes() for row in pts]
-        missing = [i for i, k in enumerate(keys) if k not in self._cache]
+        missing: dict[bytes, int] = {}  # each point not heard yet, once (its first row)
+        for i, k in enumerate(keys):
+            if k not in self._cache and k not in missing:
+                missing[k] = i
         if missing:
-            fresh = heard_formants(held_sounds(pts[missing], self.samples, self.fs), self.fs)
-            for j, i in enumerate(missing):
-                self._cache[keys[i]] = (fresh.formants[j], float(fresh.level_db[j]))
+            fresh = heard_formants(held_sounds(pts[list(missing.values())], self.samples, self.fs), self.fs)
+            for j, k in enumerate(missing):
+                self._cache[k] = (fresh.formants[j], float(fresh.level_db[j]))
         formants = np.empty((len(pts), FORMANTS_HEARD))
         level = np.empty(len(pts))
         for i, k in enumerate(keys):
