@@ -41,6 +41,9 @@ TINY_CHOICES = {"convergence_reading": ["initial", "diagonal"], "c_init": ["rand
                 **{d.name: [d.adopted] for d in DISCRETE
                    if d.name not in ("convergence_reading", "c_init")}}
 
+#: The parts of a fit's result that two fits of the same settings must agree on.
+FIT_PARTS = ("search", "fresh", "cv", "profiles")
+
 
 def tiny_settings(**kw):
     return FitSettings(**{"budget": 20, "runs": 2, "cap": 120, "seeds": (3,), "fresh_seeds": (4,),
@@ -299,7 +302,7 @@ def test_tiny_fit_on_two_workers_equals_in_process(cluster, tmp_path):
         on_cluster = fit_table1(eng, st)
     with Engine("inprocess", cache=False) as eng:
         here = fit_table1(eng, st)
-    for key in ("search", "fresh", "cv", "profiles"):
+    for key in FIT_PARTS:
         assert json.dumps(on_cluster[key], sort_keys=True) == json.dumps(here[key], sort_keys=True), key
     # every combination tried lies in the tiny grid; the best is first and its loss is recomputable
     combos = on_cluster["search"]["combos"]
@@ -355,11 +358,12 @@ _FIT_SCRIPT = textwrap.dedent("""
     from amd.results.fit import FitSettings, fit_table1
     choices = json.loads({choices!r})
     KILL_FIT = {kill_fit!r}
+    FIT_PARTS = {fit_parts!r}
     if __name__ == "__main__":
         st = FitSettings(**KILL_FIT, choices=choices)
         with Engine(None, workers=2, cache=sys.argv[1]) as eng:
             fit = fit_table1(eng, st)
-        out = {{"fit": {{k: fit[k] for k in ("search", "fresh", "cv", "profiles")}},
+        out = {{"fit": {{k: fit[k] for k in FIT_PARTS}},
                "computed": eng.computed_keys, "hits": eng.hits}}
         with open(sys.argv[2], "w") as fh:
             json.dump(out, fh, sort_keys=True)
@@ -374,8 +378,7 @@ def _fit_on(cluster, cache):
     """The killed fit, run whole in this process on ``cluster`` with the cache folder ``cache``."""
     with Engine(cluster, cache=cache) as eng:
         fit = fit_table1(eng, FitSettings(**KILL_FIT, choices=TINY_CHOICES))
-    return {"fit": json.loads(json.dumps({k: fit[k] for k in ("search", "fresh", "cv", "profiles")},
-                                         sort_keys=True)),
+    return {"fit": json.loads(json.dumps({k: fit[k] for k in FIT_PARTS}, sort_keys=True)),
             "computed": eng.computed_keys, "hits": eng.hits}
 
 
@@ -384,7 +387,8 @@ def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path, cluster):
     without computing a finished task again, and ends where a fit never killed ends (run here, on the
     module's cluster); a repeated fit computes nothing."""
     script = tmp_path / "fit.py"
-    script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES), kill_fit=KILL_FIT),
+    script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES), kill_fit=KILL_FIT,
+                                          fit_parts=FIT_PARTS),
                       encoding="utf-8")
     cache = tmp_path / "cache"
     proc = subprocess.Popen([PY, str(script), str(cache), str(tmp_path / "killed.json")], env=ENV,

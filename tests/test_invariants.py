@@ -74,8 +74,9 @@ LEARNERS = ("hcgs", "bisect", "cma", "dudc", "es", "es-confirm")
 
 @pytest.fixture(scope="module")
 def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """A folder for the saved sessions, in memory (``/dev/shm``) where there is one: 6 000 saves
-    each fsync their file (amd.core.atomic), which on a disk costs more than the 100 attempts."""
+    """A folder for the saved sessions, in memory (``/dev/shm``) where there is one: 12 300 saves
+    (50 streams × 41 save points × 6 learners) each fsync their file (amd.core.atomic), which on a
+    disk costs more than the rewards."""
     shm = Path("/dev/shm")
     if shm.is_dir() and os.access(shm, os.W_OK):
         folder = Path(tempfile.mkdtemp(prefix="amd-invariants-", dir=shm))
