@@ -171,8 +171,13 @@ def _console(message: object) -> str | None:
     return f"console error: {message.text}" + (f" ({where})" if where else "")  # type: ignore[attr-defined]
 
 
+#: Screenshots are JPEG at this quality: Chromium encodes a long page's full-page PNG in about 2 s,
+#: a JPEG in under 1 s, and at 90 the text reads as well.
+SHOT_QUALITY = 90
+
+
 def _shot_name(page: str) -> str:
-    return page.removesuffix(".html").replace("/", "__") + ".png"
+    return page.removesuffix(".html").replace("/", "__") + ".jpg"
 
 
 @pytest.mark.parametrize("page", PAGES)
@@ -193,7 +198,8 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
         unlabelled = tab.evaluate(UNLABELLED_AUDIO_JS)
         durations = tab.evaluate(AUDIO_DURATIONS_JS)
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-        tab.screenshot(path=str(SCREENSHOTS / _shot_name(page)), full_page=True)
+        tab.screenshot(path=str(SCREENSHOTS / _shot_name(page)), full_page=True, type="jpeg",
+                       quality=SHOT_QUALITY)
     finally:
         context.close()
     problems += [f"wider than the content column: {o}" for o in layout["offenders"]]
