@@ -40,7 +40,7 @@ TINY: dict[str, dict] = {
     "bisect-checks": {"runs": 2, "cap": 50},
     "bisect-swap": {"runs": 2, "cap": 50},
     "cma-sort-cost": {},
-    "sensitivity": {"runs": 1, "choices": ("shrink",)},
+    "sensitivity": {"runs": 1, "choices": ("shrink",), "cap": 200},
     "sensitivity-effects": {"runs": 1, "cap": 50},
     "listening": {"learners": ("dudc", "bisect-robust"), "runs": 1, "cap": 30, "vowels": ("a",),
                   "lapses": (0.25,), "noises": (1.0,)},
