@@ -78,7 +78,8 @@ def test_shaping_starts_at_the_first_point_and_tightens_after_each_good():
 
 
 def test_lapses_replace_that_fraction_of_answers_and_everything_is_seeded():
-    points, attempts = _vowel_like(4000, 5), _vowel_like(4000, 6)
+    # 4 000 answers about 80 pairs of sounds (each heard once: the listener hears a repeated point once)
+    points, attempts = np.tile(_vowel_like(80, 5), (50, 1)), np.tile(_vowel_like(80, 6), (50, 1))
     listener = Listener(template_points(["a"] * 4000), noise=0.0, lapse=0.25, rng=3)
     j = listener.judge(points, attempts, None)
     assert np.mean(j.reward != j.true_reward) == pytest.approx(0.25, abs=0.02)
