@@ -218,6 +218,9 @@ def test_two_tabs_cannot_both_continue_one_file(app: tuple[str, Path, Path]) -> 
             assert option.replace("\xa0", " ").endswith("(open in another tab)")  # the menu says so
             recent.select_option(label=option)
             panel2.get_by_role("button", name="Continue", exact=True).click()
+            # said while it waits for the other tab, not after a silent pause
+            expect(panel2.get_by_text(re.compile(r"is open in another tab; waiting up to \d+ s in case that "
+                                                 "tab is closing"))).to_have_count(1, timeout=STEP_MS)
             expect(panel2.get_by_text(re.compile(rf"^Could not continue: {re.escape(first)} is open in "
                                                  "another tab"))).to_have_count(1, timeout=STEP_MS)
             expect(_status(tab2)).to_have_text(re.compile(r"^Iteration 0 "))  # nothing changed

@@ -253,6 +253,21 @@ def test_two_tabs_cannot_both_continue_one_file(panel: TeachingPanel, tmp_path: 
     assert not lock_path(tmp_path / other.file).exists()  # closing the panel releases its file
 
 
+def test_continue_says_at_once_that_it_waits_for_the_other_tab(panel: TeachingPanel, tmp_path: Path) -> None:
+    """A person who clicks Continue on a file another live tab holds is told at once that the panel
+    waits (up to ``lock_wait``), then that the file is open elsewhere; nothing changes."""
+    panel.buttons["Good"].click()
+    other = TeachingPanel(target="a", seed=0, progress=False, folder=tmp_path, lock_wait=0.2)
+    said: list[str] = []
+    other.message.observe(lambda change: said.append(change["new"]), names="value")
+    other.recent.value = panel.file
+    assert continue_session(other) is False
+    assert len(said) >= 2 and "waiting up to 0.2 s in case that tab is closing" in said[-2]
+    assert "is open in another tab" in said[-1] and "Nothing was changed" in said[-1]
+    assert other.session.iteration == 0
+    other.close()
+
+
 def test_a_panel_whose_lock_was_taken_over_saves_elsewhere(panel: TeachingPanel, tmp_path: Path) -> None:
     """A tab suspended past the heartbeat loses its file to a new holder; it must not write it."""
     import os

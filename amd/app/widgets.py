@@ -458,7 +458,16 @@ def _adopt(panel: TeachingPanel, name: str, verb: str) -> bool:
     if name != panel.file:
         lock = SessionLock(panel.folder / name)
         try:
-            lock.acquire(wait=panel.lock_wait)
+            try:
+                lock.acquire()
+            except SessionLockedError:
+                if panel.lock_wait <= 0:
+                    raise
+                # said at once (the widget updates while the callback waits): a reloaded tab's old
+                # kernel may still be letting go of the file
+                panel.message.value = (f"{html.escape(name)} is open in another tab; waiting up to "
+                                       f"{panel.lock_wait:g} s in case that tab is closing ...")
+                lock.acquire(wait=panel.lock_wait)
         except OSError as exc:
             panel.message.value = f"Could not {verb}: {html.escape(str(exc))}"
             return False
