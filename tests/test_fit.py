@@ -45,9 +45,12 @@ TINY_CHOICES = {"convergence_reading": ["initial", "diagonal"], "c_init": ["rand
 FIT_PARTS = ("search", "fresh", "cv", "profiles")
 
 
+#: The tiny fit's settings besides its choices (also those of the fit that is killed and resumed).
+TINY_FIT = dict(budget=20, runs=2, cap=120, seeds=(3,), fresh_seeds=(4,), top=1)
+
+
 def tiny_settings(**kw):
-    return FitSettings(**{"budget": 20, "runs": 2, "cap": 120, "seeds": (3,), "fresh_seeds": (4,),
-                          "choices": TINY_CHOICES, "top": 1, **kw})
+    return FitSettings(**{**TINY_FIT, "choices": TINY_CHOICES, **kw})
 
 
 # -- the new choices, derived from their definitions ------------------------------------------------
@@ -296,10 +299,19 @@ def test_the_engines_workers_wake_rarely(cluster):
         assert cfg == WORKER_CONFIG
 
 
-def test_tiny_fit_on_two_workers_equals_in_process(cluster, tmp_path):
+@pytest.fixture(scope="module")
+def cluster_fit(cluster, tmp_path_factory):
+    """The tiny fit, computed once on the module's cluster: its result, its cache folder and the
+    tasks it computed (the two-worker and the killed-fit tests compare with it)."""
+    cache = tmp_path_factory.mktemp("cluster-fit")
+    with Engine(cluster, cache=cache) as eng:
+        fit = fit_table1(eng, tiny_settings())
+    return {"fit": fit, "cache": cache, "computed": eng.computed_keys}
+
+
+def test_tiny_fit_on_two_workers_equals_in_process(cluster_fit):
     st = tiny_settings()
-    with Engine(cluster, cache=tmp_path / "a") as eng:
-        on_cluster = fit_table1(eng, st)
+    on_cluster = cluster_fit["fit"]
     with Engine("inprocess", cache=False) as eng:
         here = fit_table1(eng, st)
     for key in FIT_PARTS:
@@ -308,7 +320,7 @@ def test_tiny_fit_on_two_workers_equals_in_process(cluster, tmp_path):
     combos = on_cluster["search"]["combos"]
     assert all(c["combo"][k] in v for c in combos for k, v in TINY_CHOICES.items())
     assert [c["loss"] for c in combos] == sorted(c["loss"] for c in combos)
-    with Engine("inprocess", cache=tmp_path / "a") as eng:
+    with Engine("inprocess", cache=cluster_fit["cache"]) as eng:
         obj = Objective(eng, st)
         assert obj.losses([combos[0]["spec"]])[0] == combos[0]["loss"]
         assert eng.computed == 0  # already cached by the cluster run
@@ -350,7 +362,7 @@ def test_write_fit_and_fitted_spec_round_trip(cluster, tmp_path, monkeypatch):
 
 # -- killed midway, resumed -------------------------------------------------------------------------
 #: The fit that is killed and resumed (small: 8 of its tasks are done within seconds).
-KILL_FIT = dict(budget=20, runs=2, cap=120, seeds=(3,), fresh_seeds=(4,), top=1)
+KILL_FIT = TINY_FIT
 _FIT_SCRIPT = textwrap.dedent("""
     import json, sys
     sys.path.insert(0, {repo!r})
@@ -361,7 +373,8 @@ _FIT_SCRIPT = textwrap.dedent("""
     FIT_PARTS = {fit_parts!r}
     if __name__ == "__main__":
         st = FitSettings(**KILL_FIT, choices=choices)
-        with Engine(None, workers=2, cache=sys.argv[1]) as eng:
+        # argv[3]: "cluster" (a LocalCluster of 2 worker processes) or "inprocess"
+        with Engine(None if sys.argv[3] == "cluster" else "inprocess", workers=2, cache=sys.argv[1]) as eng:
             fit = fit_table1(eng, st)
         out = {{"fit": {{k: fit[k] for k in FIT_PARTS}},
                "computed": eng.computed_keys, "hits": eng.hits}}
@@ -374,24 +387,28 @@ def _cached_keys(folder):
     return {p.stem for p in Path(folder).rglob("*.json")}
 
 
+def _parts(fit):
+    """The parts of a fit two fits must agree on, as the killed-fit script writes them (JSON)."""
+    return json.loads(json.dumps({k: fit[k] for k in FIT_PARTS}, sort_keys=True))
+
+
 def _fit_on(cluster, cache):
     """The killed fit, run whole in this process on ``cluster`` with the cache folder ``cache``."""
     with Engine(cluster, cache=cache) as eng:
         fit = fit_table1(eng, FitSettings(**KILL_FIT, choices=TINY_CHOICES))
-    return {"fit": json.loads(json.dumps({k: fit[k] for k in FIT_PARTS}, sort_keys=True)),
-            "computed": eng.computed_keys, "hits": eng.hits}
+    return {"fit": _parts(fit), "computed": eng.computed_keys, "hits": eng.hits}
 
 
-def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path, cluster):
+def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path, cluster, cluster_fit):
     """A fit killed with its workers (a process group) resumes in a new process from its cache
-    without computing a finished task again, and ends where a fit never killed ends (run here, on the
-    module's cluster); a repeated fit computes nothing."""
+    without computing a finished task again, and ends where a fit never killed ends (the module's
+    fit on its cluster); a repeated fit computes nothing."""
     script = tmp_path / "fit.py"
     script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES), kill_fit=KILL_FIT,
                                           fit_parts=FIT_PARTS),
                       encoding="utf-8")
     cache = tmp_path / "cache"
-    proc = subprocess.Popen([PY, str(script), str(cache), str(tmp_path / "killed.json")], env=ENV,
+    proc = subprocess.Popen([PY, str(script), str(cache), str(tmp_path / "killed.json"), "cluster"], env=ENV,
                             start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 240
     while len(_cached_keys(cache)) < 8 and proc.poll() is None and time.monotonic() < deadline:
@@ -402,17 +419,18 @@ def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path, cluster):
     assert not (tmp_path / "killed.json").exists()
     before = _cached_keys(cache)
     assert len(before) >= 8
-    subprocess.run([PY, str(script), str(cache), str(tmp_path / "resumed.json")], env=ENV, check=True,
+    # the new process needs no cluster of its own to show what it reuses
+    subprocess.run([PY, str(script), str(cache), str(tmp_path / "resumed.json"), "inprocess"], env=ENV, check=True,
                    timeout=600, capture_output=True)
     resumed = json.loads((tmp_path / "resumed.json").read_text())
     assert not set(resumed["computed"]) & before, "a finished task was computed again"
     assert resumed["hits"] >= len(before)
-    whole = _fit_on(cluster, tmp_path / "fresh-cache")
-    assert resumed["fit"] == whole["fit"]
-    assert len(resumed["computed"]) + len(before) == len(whole["computed"])
+    whole = _parts(cluster_fit["fit"])
+    assert resumed["fit"] == whole
+    assert len(resumed["computed"]) + len(before) == len(cluster_fit["computed"])
     # and a repeated fit is free
     again = _fit_on(cluster, cache)
-    assert again["computed"] == [] and again["fit"] == whole["fit"]
+    assert again["computed"] == [] and again["fit"] == whole
 
 
 # -- the CLI and the existing studies on the engine -------------------------------------------------
