@@ -315,3 +315,79 @@ def test_a_good_says_not_worse_when_the_learner_is_told_so():
     assert told.goods[0] == 1 and none.goods[0] == 0
     with pytest.raises(ValueError, match="good"):
         RobustBisectionConfig(good="closer")
+
+
+# -- a Good read by what every protocol shares (good="closer-than-misses", Chapter 10) ------------------
+def _robust_ctm(dim=2, runs=1, **cfg):
+    config = RobustBisectionConfig(prior_scale=0.3, good="closer-than-misses", **cfg)
+    return RobustBisection(dim, runs, config, rng=7, start=np.full(dim, 0.5))
+
+
+def _estimates(lrn):
+    return [np.array(getattr(lrn, k)) for k in ("flips", "compared", "log_noise", "log_band")]
+
+
+def test_a_good_before_any_miss_says_nothing_and_a_later_one_is_cut_against_the_nearest_miss():
+    lrn = _robust_ctm()
+    lrn.propose()
+    before = lrn.state()
+    lrn.learn([1])  # a Good before any miss: no cut, no estimate moves
+    for k in ("mean", "cov", "flips", "compared", "log_noise", "log_band"):
+        np.testing.assert_array_equal(getattr(lrn, k), before[k])
+    assert lrn.miss_count[0] == 0
+    for r in (0, -1, 0):  # three misses
+        lrn.propose()
+        lrn.learn([r])
+    assert lrn.miss_count[0] == 3
+    misses = lrn.misses[0, :3].copy()
+    for _ in range(2):  # two Goods in a row: each is closer than the nearest miss, not the previous attempt
+        attempt = lrn.propose()[0]
+        nearest = misses[np.argmin(np.linalg.norm(misses - lrn.mean[0], axis=1))]
+        n, c = bisector(nearest, attempt)
+        estimates, side = _estimates(lrn), n @ lrn.mean[0] - c
+        lrn.learn([1])
+        assert n @ lrn.mean[0] - c > side  # the belief moved to the Good's side of that cut
+        for got, want in zip(_estimates(lrn), estimates):  # the comparisons' estimates learn from
+            np.testing.assert_array_equal(got, want)       # the listener's own comparisons only
+    assert lrn.miss_count[0] == 3 and lrn.goods[0] == 3
+
+
+def test_the_learner_remembers_its_last_misses_and_loads_a_state_saved_before_it_did():
+    lrn = _robust_ctm(runs=2, misses=4)
+    attempts = []
+    for _ in range(6):
+        attempts.append(lrn.propose())
+        lrn.learn([0, 1])
+    np.testing.assert_array_equal(lrn.miss_count, [6, 0])
+    np.testing.assert_array_equal(lrn.misses[0, [0, 1]], [attempts[4][0], attempts[5][0]])  # a ring
+    np.testing.assert_array_equal(lrn.misses[0, [2, 3]], [attempts[2][0], attempts[3][0]])
+    old = {k: v for k, v in RobustBisection(3, 2, rng=1).state().items() if k not in ("misses", "miss_count")}
+    restored = RobustBisection.from_state(old)
+    assert restored.misses.shape == (2, 8, 3) and not restored.miss_count.any()
+    copy = RobustBisection.from_state(lrn.state())
+    lrn.propose()
+    copy.propose()
+    lrn.learn([1, -1])
+    copy.learn([1, -1])
+    np.testing.assert_array_equal(copy.mean, lrn.mean)
+    with pytest.raises(ValueError, match="misses"):
+        RobustBisectionConfig(misses=0)
+
+
+def test_goods_given_early_cost_the_old_reading_rewards_and_the_new_one_none():
+    """A teacher whose Good bar is three times the goal (Good given early, Chapter 10): ignoring Goods
+    hides every comparison inside the bar; a Good read as closer than the earlier misses does not."""
+    def rewards(good, bar, runs=80, dim=3, goal=0.05):
+        rng = np.random.default_rng(0)
+        target = rng.uniform(0.3, 0.7, (runs, dim))
+        teacher = NoisySyntheticTeacher(target, noise=0.01, noise_scale="absolute", band=0.01, error_rate=0.1,
+                                        fallback_radius=bar, rng=rng)
+        cfg = RobustBisectionConfig(prior_scale=0.3, resolution=0.03, widen=5.0, band=0.03, good=good)
+        lrn = RobustBisection(dim, runs, cfg, rng=rng, start=np.full(dim, 0.5))
+        res = converge(lrn, teacher, np.zeros(runs), 2000,
+                       reached=lambda learner, teacher, step: teacher.distance(learner.point) <= goal)
+        return float(np.median(res.steps))
+
+    ratio = {good: rewards(good, 0.15) / rewards(good, 0.05) for good in ("ignore", "closer-than-misses")}
+    assert ratio["ignore"] > 1.15
+    assert ratio["closer-than-misses"] < 1.1
