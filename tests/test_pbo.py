@@ -65,35 +65,3 @@ def test_state_round_trip_and_bad_config():
         PBOConfig(lapse=0.5)
     with pytest.raises(ValueError, match="memory"):
         PBOConfig(memory=2)
-
-
-def test_a_good_read_as_closer_than_the_misses_duels_the_best_miss_not_the_incumbent():
-    lrn = PreferenceBO(2, 1, PBOConfig(good="closer-than-misses"), rng=0, start=[0.5, 0.5])
-    lrn.propose()
-    lrn.learn([1])  # a Good before any miss: no duel (nothing it is known to beat)
-    assert lrn.duel_count[0] == 0 and lrn.count[0] == 2 and not lrn.missed[0, 1]
-    for r in (0, -1):  # two misses: duels with the incumbent, as always
-        lrn.propose()
-        lrn.learn([r])
-    np.testing.assert_array_equal(lrn.missed[0, :4], [False, False, True, True])
-    assert lrn.duel_count[0] == 2
-    for new in (4, 5):  # two Goods in a row: each beats the best miss, neither the other
-        lrn.propose()
-        best_miss = 2 + int(np.argmax(lrn.utility[0, 2:4]))
-        lrn.learn([1])
-        np.testing.assert_array_equal(lrn.duels[0, lrn.duel_count[0] - 1], [new, best_miss])
-        assert lrn.utility[0, new] > lrn.utility[0, best_miss]
-    adopted = PreferenceBO(2, 1, rng=0, start=[0.5, 0.5])
-    adopted.propose()
-    adopted.learn([1])  # the adopted reading: a Good is a duel won against the incumbent
-    np.testing.assert_array_equal(adopted.duels[0, 0], [1, 0])
-    old = {k: v for k, v in adopted.state().items() if k != "missed"}  # saved before it marked misses
-    assert not PreferenceBO.from_state(old).missed.any()
-    copy = PreferenceBO.from_state(lrn.state())
-    lrn.propose()
-    copy.propose()
-    lrn.learn([1])
-    copy.learn([1])
-    np.testing.assert_array_equal(copy.duels, lrn.duels)
-    with pytest.raises(ValueError, match="good"):
-        PBOConfig(good="ignore")

@@ -64,8 +64,7 @@ def test_the_brains_listener_learner_expects_a_persons_limens_in_the_heard_metri
     assert default_config(SESSION_LEARNER, "brain") == HEARD_SUBSPACE and HEARD_SUBSPACE.metric is not None
     # a teaching session's learner is the one it was
     assert default_config(SESSION_LEARNER, "session").inner == LISTENER_BISECTION
-    assert default_config(SESSION_LEARNER, "session").metric is None
-    assert LISTENER_BISECTION.good == "closer-than-misses"  # a Good however early it comes (Chapter 10)
+    assert default_config(SESSION_LEARNER, "session").metric is None and LISTENER_BISECTION.good == "ignore"
 
 
 def test_make_learner_uses_the_default_of_its_use() -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import dataclasses
 import json
 
 from amd.algorithms.bisection import RobustBisection
@@ -124,23 +123,19 @@ def test_the_brain_learner_is_told_the_metric_at_its_point_and_needs_a_metric_le
         in_subspace(DUDC)(10, 1, SubspaceConfig(inner=DUDCConfig(), metric=AUDIBLE_FREQUENCIES))
 
 
-def test_a_state_saved_before_the_metric_goods_and_misses_existed_loads_without_them():
-    now = default_config("bisect-robust-audible", "session")
-    then = dataclasses.replace(now, inner=dataclasses.replace(now.inner, good="ignore"))  # the default of then
-    lrn = make_learner("bisect-robust-audible", 10, 1, np.random.default_rng(0), np.array(NEUTRAL_VOWEL), then)
+def test_a_state_saved_before_the_metric_and_goods_existed_loads_without_them():
+    lrn = make_learner("bisect-robust-audible", 10, 1, np.random.default_rng(0), np.array(NEUTRAL_VOWEL),
+                       use="session")
     lrn.propose()
     lrn.learn([0])
     state = lrn.state()
     fields = json.loads(state["config"])
     assert fields.pop("metric") is None and fields["inner"].pop("good") == "ignore"
-    assert fields["inner"].pop("misses") == 8
     state["config"] = json.dumps(fields)
     inner = json.loads(state["inner.config"])
     inner.pop("good")
-    inner.pop("misses")
     state["inner.config"] = json.dumps(inner)
-    del state["inner.misses"], state["inner.miss_count"]
     old = type(lrn).from_state(state)
-    assert old.config == then
+    assert old.config == default_config("bisect-robust-audible", "session")
     assert isinstance(old.inner, RobustBisection) and old.inner.config.good == "ignore"
     np.testing.assert_array_equal(old.propose(), lrn.propose())

@@ -7,7 +7,7 @@ answer to the attempt ``a`` against the reference ``x`` (the previous attempt) [
           c = \\tfrac12 (\\lVert a \\rVert^2 - \\lVert x \\rVert^2).
 
 No reward says "closer", Bad "not closer" (a Good before convergence is an error; with ``good="not-worse"``
-it says what No reward says; with ``good="closer-than-misses"`` it is a cut against an earlier miss, below). With likelihood 1
+it says what No reward says). With likelihood 1
 on the answer's side and ``ε = (p/2)/(1 − p)`` on the other, ``v = nᵀΣn``, ``α = (nᵀμ − c)/√v`` and
 ``y = (nᵀt − nᵀμ)/√v`` (``α, y → −α, −y`` for "not closer"), assumed-density filtering matches
 
@@ -25,18 +25,6 @@ multiplied by ``1 + mean_bonus``), the one with the largest expected reduction o
 ``p̂ = 2 (Goods + w p₀/2)/(answers + w)`` is kept in ``[error_floor, ½]``, the mean within
 ``mean_margin`` standard deviations of the cube, and a belief narrower than ``resolution`` is widened
 by ``widen``.
-
-**A Good read by what every protocol shares** (``good="closer-than-misses"``, Chapter 10). A teacher
-with a Good bar of its own (the listener) gives Good to an attempt it hears within its bar, and the bar
-never widens: a fixed tolerance, a shaping bar that only tightens, a Good given early (three times the
-bar). So an attempt answered Good is closer than every earlier attempt that was *not* (each was outside
-the bar of its time, at least as wide as today's), whatever the bar is — a reading that holds under
-every protocol, unlike "Good = an error" (Table 1's teacher) or "Good = not worse than the reference"
-(false when Goods come early: two attempts within a wide bar are in either order). The learner keeps
-its last ``misses`` non-Good attempts and cuts a Good against the one its belief puts nearest the
-target, :math:`\\arg\\min_m \\lVert m - \\mu\\rVert_G` (the cut that binds most; "closer than every
-miss" is "closer than the nearest"); a Good before any miss says nothing. Reading Goods as answers, it
-cannot also count them as errors: its error rate stays the prior guess ``p₀``.
 
 **Metric.** The cut assumes the teacher compares Euclidean distances in the learner's coordinates. A
 wrapper that knows how a listener hears them (:class:`amd.algorithms.subspace.Subspace` with
@@ -69,9 +57,7 @@ REFERENCES = ("attempt", "mean")
 #: What a Good tells the learner: nothing (a Good before convergence is an error, Table 1), or that
 #: the attempt is not worse than its reference — the answer No reward gives (a teacher with a Good bar
 #: of its own, such as the listener, gives its best answer to an attempt within it; Chapter 10).
-#: Or that the attempt is closer than the earlier attempts that were not Good (below a bar that never
-#: widens; module docstring).
-GOODS = ("ignore", "not-worse", "closer-than-misses")
+GOODS = ("ignore", "not-worse")
 #: Smallest ``nᵀΣn`` for which a cut is used (an attempt equal to its reference carries nothing).
 _MIN_CUT_VARIANCE = 1e-24
 #: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite).
@@ -123,14 +109,10 @@ class GaussianBisectionConfig:
         What the next attempt is compared with (the learner's ``point``): the previous attempt
         (adopted for Table 1) or the belief's mean clipped to the cube (the learner's best guess,
         what it would answer if asked; Chapter 10).
-    good : {"ignore", "not-worse", "closer-than-misses"}
+    good : {"ignore", "not-worse"}
         What a Good tells the learner (:data:`GOODS`): nothing (default), or "not worse than the
         reference", the cut of a No reward. A listener near its vowel gives mostly Goods (its bar is
-        one limen), so a learner that ignores them stops learning once it is taught (Chapter 10). Or
-        "closer than the earlier attempts that were not Good" (module docstring): true under every
-        protocol of the listener, Goods given early included; the error rate is then ``p₀``.
-    misses : int
-        Non-Good attempts remembered for ``good="closer-than-misses"`` (≥ 1; 8).
+        one limen), so a learner that ignores them stops learning once it is taught (Chapter 10).
     """
 
     prior_scale: float = 1.5
@@ -145,7 +127,6 @@ class GaussianBisectionConfig:
     widen: float = 10.0
     reference: str = "attempt"
     good: str = "ignore"
-    misses: int = 8
 
     def __post_init__(self) -> None:
         check_real("prior_scale", self.prior_scale, low=0.0, low_open=True)
@@ -160,7 +141,6 @@ class GaussianBisectionConfig:
         check_real("widen", self.widen, low=1.0, low_open=True)
         check_choice("reference", self.reference, REFERENCES)
         check_choice("good", self.good, GOODS)
-        check_int("misses", self.misses, low=1)
 
 
 def bisector(reference: np.ndarray, attempt: np.ndarray,
@@ -343,8 +323,7 @@ class GaussianBisection(BatchedLearner):
 
     name: ClassVar[str] = "bisect"
     config_class: ClassVar[type] = GaussianBisectionConfig
-    _run_arrays: ClassVar[tuple[str, ...]] = ("mean", "cov", "reference", "goods", "answers", "misses",
-                                              "miss_count")
+    _run_arrays: ClassVar[tuple[str, ...]] = ("mean", "cov", "reference", "goods", "answers")
 
     def __init__(self, dim: int, runs: int = 1, config: GaussianBisectionConfig | None = None,
                  rng: np.random.Generator | int | None = None, start: Any = None) -> None:
@@ -356,10 +335,6 @@ class GaussianBisection(BatchedLearner):
         self.cov = np.broadcast_to(prior, (self.runs, self.dim, self.dim)).copy()
         self.goods = np.zeros(self.runs)
         self.answers = np.zeros(self.runs)
-        #: The last ``config.misses`` attempts not answered Good (a ring: the ``k``-th miss of a run is
-        #: in slot ``k mod misses``), and how many there were; used by ``good="closer-than-misses"``.
-        self.misses = np.zeros((self.runs, self.config.misses, self.dim))
-        self.miss_count = np.zeros(self.runs, dtype=np.int64)
         #: The metric ``G`` of the teacher's comparisons, ``(runs, D, D)``, or ``None`` (Euclidean;
         #: module docstring).
         self.metric: np.ndarray | None = None
@@ -377,20 +352,8 @@ class GaussianBisection(BatchedLearner):
         super().keep(mask)
 
 
-    @classmethod
-    def from_state(cls, state: dict[str, Any]) -> "GaussianBisection":
-        """:meth:`BatchedLearner.from_state`; a state saved before the learner remembered its misses
-        gets an empty memory (its reading of a Good, ``"ignore"`` or ``"not-worse"``, never used one)."""
-        if "misses" not in state and "miss_count" not in state:
-            runs, dim = int(np.asarray(state["runs"])), int(np.asarray(state["dim"]))
-            size = cls.config_from_state(state).misses
-            state = {**state, "misses": np.zeros((runs, size, dim)), "miss_count": np.zeros(runs, dtype=np.int64)}
-        return super().from_state(state)  # type: ignore[return-value]
-
     def _check_state(self) -> None:
         check_state_field("reference", self.reference, low=0.0, high=1.0)
-        check_state_field("misses", self.misses, low=0.0, high=1.0)
-        check_state_field("miss_count", self.miss_count, low=0)
         check_state_field("goods", self.goods, low=0.0, integral=True)
         check_state_field("answers", self.answers, low=0.0, integral=True)
         if np.any(self.goods > self.answers):
@@ -409,8 +372,6 @@ class GaussianBisection(BatchedLearner):
     def error_rate_estimate(self) -> np.ndarray:
         """The error rate ``p̂`` each run assumes (estimated from the Goods received)."""
         cfg = self.config
-        if cfg.good == "closer-than-misses":  # Goods are answers, not errors: the prior guess
-            return np.full(self.runs, cfg.error_prior)
         false_goods = self.goods + 0.5 * cfg.error_prior_weight * cfg.error_prior
         total = self.answers + cfg.error_prior_weight
         positive = total > 0
@@ -457,27 +418,18 @@ class GaussianBisection(BatchedLearner):
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
         p = self.error_rate_estimate
-        compared, relative = self.reference, None
-        if cfg.good == "closer-than-misses":
-            good = rewards == 1
-            against = good & (self.miss_count > 0)  # a Good is cut against the nearest miss
-            relative = ~good  # the answers that compare the attempt with the reference
-            if against.any():
-                compared = np.where(against[:, None], self._nearest_miss(), self.reference)
-            cut = relative | against
-        else:
-            cut = rewards != 1 if cfg.good == "ignore" else np.ones(len(rewards), dtype=bool)
-        n, c = bisector(compared, attempts, self.metric)
+        n, c = bisector(self.reference, attempts, self.metric)
         side = np.where(rewards == -1, -1.0, 1.0)  # orient the cut towards the answered side
         n, c = n * side[:, None], c * side
         sigma_n = np.einsum("rij,rj->ri", self.cov, n)
         v = np.einsum("ri,ri->r", n, sigma_n)
+        cut = rewards != 1 if cfg.good == "ignore" else np.ones(len(rewards), dtype=bool)
         informative = cut & (v > _MIN_CUT_VARIANCE)
         every = informative.all()  # then the masks below select every entry
         v_safe = v if every else np.where(informative, v, 1.0)
         root_v = np.sqrt(v_safe)
         alpha = (np.einsum("ri,ri->r", n, self.mean) - c) / root_v
-        shift, var = self._answer_moments(alpha, v_safe, attempts, informative, p, side, compared, relative)
+        shift, var = self._answer_moments(alpha, v_safe, attempts, informative, p, side)
         var = np.maximum(var, _MIN_VARIANCE_KEPT)
         gain_mean, gain_cov = shift / root_v, (var - 1.0) / v_safe
         if not every:
@@ -488,25 +440,8 @@ class GaussianBisection(BatchedLearner):
         margin = cfg.mean_margin * np.sqrt(np.maximum(np.einsum("rii->ri", self.cov), 0.0))
         self.mean = self.mean.clip(-margin, 1.0 + margin)
         self.reference = attempts.copy() if cfg.reference == "attempt" else self.mean.clip(0.0, 1.0)
-        if cfg.good == "closer-than-misses":
-            missed = rewards != 1
-            rows = np.flatnonzero(missed)
-            self.misses[rows, self.miss_count[rows] % cfg.misses] = attempts[rows]
-            self.miss_count += missed
         self.goods += rewards == 1
         self.answers += 1.0
-
-    def _nearest_miss(self) -> np.ndarray:
-        """Of each run's remembered misses, the one nearest the belief's mean (``‖m − μ‖_G`` with a
-        metric), shape ``(runs, D)`` (a run without a miss: its first slot)."""
-        centred = self.misses - self.mean[:, None, :]
-        if self.metric is None:
-            far = _sum(centred**2, axis=-1)
-        else:
-            far = np.einsum("rki,rij,rkj->rk", centred, self.metric, centred)
-        stored = np.arange(self.config.misses)[None, :] < self.miss_count[:, None]
-        nearest = np.argmin(np.where(stored, far, np.inf), axis=1)
-        return self.misses[np.arange(self.runs), nearest]
 
     # -- hooks of the noise-aware learner ---------------------------------------------------------
     def _score(self, cand: np.ndarray, m: np.ndarray, v: np.ndarray, c: np.ndarray,
@@ -515,12 +450,10 @@ class GaussianBisection(BatchedLearner):
         return expected_variance_reduction(m, v, c, sigma_n_sq, self.error_rate_estimate[:, None])
 
     def _answer_moments(self, alpha: np.ndarray, v: np.ndarray, attempts: np.ndarray,
-                        informative: np.ndarray, p: np.ndarray, side: np.ndarray,
-                        compared: np.ndarray, relative: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+                        informative: np.ndarray, p: np.ndarray,
+                        side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Mean and variance of the standardised projection after the answers (exact comparisons;
-        ``side`` is +1 for "closer", −1 for "not closer"; each attempt was compared with
-        ``compared``, and ``relative`` marks the teacher's own comparisons with the reference —
-        ``None``: all; the others are Goods cut against a miss)."""
+        ``side`` is +1 for "closer", −1 for "not closer")."""
         shift, var, _ = side_moments(alpha, 0.5 * p / (1.0 - p))
         return shift, var
 
@@ -584,9 +517,8 @@ class RobustBisection(GaussianBisection):
     ``h`` the mean of the expected distances ``√(‖·− μ‖² + tr Σ)`` of ``x`` and ``a``; then the answer
     is on the wrong side with probability ``f`` (a lapse). Moments: :func:`probit_moments`.
 
-    Both are estimated online from the answers' consistency, never from Goods (which it ignores, or
-    with ``good="closer-than-misses"`` cuts against an earlier miss without a band — either way its
-    estimates do not depend on what Good means):
+    Both are estimated online from the answers' consistency, never from Goods (which it ignores, so
+    it does not depend on what Good means):
 
     * ``f``: the expected number of flipped answers, each answer's responsibility
       ``f (1 − q) / (f + (1 − 2f) q)`` under the belief before it (``q = Φ(α)`` the probability of
@@ -649,18 +581,17 @@ class RobustBisection(GaussianBisection):
         quad = np.einsum("...i,...ij,...j->...", centred, g, centred)
         return np.sqrt(np.maximum(quad, 0.0) + np.maximum(total, 0.0))
 
-    def _kappa(self, candidates: np.ndarray, sigma: np.ndarray | None = None,
-               reference: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Probit scale κ of comparing each candidate with ``reference`` (default the learner's),
-        and its parts (``sigma``: :attr:`noise_estimate` if known)."""
+    def _kappa(self, candidates: np.ndarray,
+               sigma: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Probit scale κ of comparing each candidate with the reference, and its parts
+        (``sigma``: :attr:`noise_estimate` if known)."""
         trace = self._trace()
         sigma = self.noise_estimate if sigma is None else sigma
-        reference = self.reference if reference is None else reference
         if candidates.ndim == 3:
-            h_ref = self._spread(reference, trace)[:, None]
+            h_ref = self._spread(self.reference, trace)[:, None]
             sigma = sigma[:, None, :]
         else:
-            h_ref = self._spread(reference, trace)
+            h_ref = self._spread(self.reference, trace)
         h = 0.5 * (h_ref + self._spread(candidates, trace))
         noise = sigma[..., 0] + sigma[..., 1] * h
         return noise * h, h, noise
@@ -677,20 +608,16 @@ class RobustBisection(GaussianBisection):
         return expected_probit_reduction(m, v, shifted, kappa, sigma_n_sq, self.flip_rate_estimate[:, None])
 
     def _answer_moments(self, alpha: np.ndarray, v: np.ndarray, attempts: np.ndarray,
-                        informative: np.ndarray, p: np.ndarray, side: np.ndarray,
-                        compared: np.ndarray, relative: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+                        informative: np.ndarray, p: np.ndarray,
+                        side: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
         sigma = self.noise_estimate
-        kappa, h, noise = self._kappa(attempts, sigma, compared)
+        kappa, h, noise = self._kappa(attempts, sigma)
         scale = np.sqrt(v + kappa**2)
         band = self.band_estimate
-        if relative is not None:  # a Good cut against a miss: heard strictly closer, no band
-            band = np.where(relative, band, 0.0)
         a = (alpha * np.sqrt(v) + side * band * h) / scale
         f = self.flip_rate_estimate
         shift, var, evidence, q, pdf = _probit(a, np.sqrt(v) / scale, f)
-        if relative is not None:  # the estimates learn from the teacher's own comparisons only
-            informative = informative & relative
         # online estimates from the answer's consistency (the belief before it)
         self.flips += np.where(informative, f * (1.0 - q) / evidence, 0.0)
         self.compared += informative

@@ -14,11 +14,7 @@ A utility ``u`` over the action space with a Gaussian-process prior,
 
 (Thurstone–Mosteller's probit with noise σ, and a lapse rate λ that bounds the influence of one
 wrong answer). No reward and Good say the attempt won (closer, the same, or sounding right), Bad
-that the point won. With ``good="closer-than-misses"`` a Good is read by what every protocol of the
-listener shares (its Good bar never widens, Chapter 10; :mod:`amd.algorithms.bisection`): the attempt
-beat every earlier point answered No reward or Bad — one duel against the best of them (highest
-posterior utility), none before the first — and says nothing about the incumbent (two attempts within
-a bar given early are in either order). The posterior of ``u`` at the points shown is approximated by Laplace's method
+that the point won. The posterior of ``u`` at the points shown is approximated by Laplace's method
 at its mode :math:`\\hat u`, found by Fisher scoring,
 
 .. math:: \\hat u \\leftarrow K (I + W K)^{-1} (W \\hat u + \\nabla \\log p), \\qquad
@@ -50,12 +46,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from amd.core.learner import BatchedLearner
-from amd.core.validation import check_choice, check_int, check_real
+from amd.core.validation import check_int, check_real
 
-__all__ = ["PBOConfig", "PreferenceBO", "rbf_kernel", "expected_improvement", "PBO_GOODS"]
-
-#: What a Good is (:class:`PBOConfig`): a duel won against the incumbent, or against the best miss.
-PBO_GOODS = ("wins", "closer-than-misses")
+__all__ = ["PBOConfig", "PreferenceBO", "rbf_kernel", "expected_improvement"]
 
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 _JITTER = 1e-8
@@ -83,11 +76,6 @@ class PBOConfig:
         Most points kept per run (≥ 4; 32).
     newton : int
         Fisher-scoring iterations per answer (≥ 1; 2).
-    good : {"wins", "closer-than-misses"}
-        What a Good is: a duel the attempt won against the incumbent, as No reward (default), or a
-        duel won against the best earlier point that was not answered Good (module docstring). The
-        latter holds however early Goods come, but gives up what the adopted shaping bar tells (a
-        Good after a Good is closer there), so it is not the session's default (Chapter 10).
     """
 
     length_scale: float = 0.2
@@ -98,7 +86,6 @@ class PBOConfig:
     local_scale: float = 0.5
     memory: int = 32
     newton: int = 2
-    good: str = "wins"
 
     def __post_init__(self) -> None:
         check_real("length_scale", self.length_scale, low=0.0, low_open=True)
@@ -109,7 +96,6 @@ class PBOConfig:
         check_real("local_scale", self.local_scale, low=0.0, low_open=True)
         check_int("memory", self.memory, low=4)
         check_int("newton", self.newton, low=1)
-        check_choice("good", self.good, PBO_GOODS)
 
 
 def rbf_kernel(a: np.ndarray, b: np.ndarray, length_scale: float, amplitude: float) -> np.ndarray:
@@ -149,7 +135,7 @@ class PreferenceBO(BatchedLearner):
     name: ClassVar[str] = "pbo"
     config_class: ClassVar[type] = PBOConfig
     _run_arrays: ClassVar[tuple[str, ...]] = ("points", "count", "duels", "duel_count", "utility",
-                                              "incumbent", "missed")
+                                              "incumbent")
 
     def __init__(self, dim: int, runs: int = 1, config: PBOConfig | None = None,
                  rng: np.random.Generator | int | None = None, start: Any = None) -> None:
@@ -163,17 +149,6 @@ class PreferenceBO(BatchedLearner):
         self.duel_count = np.zeros(self.runs, dtype=np.int64)
         self.utility = np.zeros((self.runs, m))
         self.incumbent = np.zeros(self.runs, dtype=np.int64)
-        #: Which points were answered No reward or Bad (``good="closer-than-misses"``).
-        self.missed = np.zeros((self.runs, m), dtype=bool)
-
-    @classmethod
-    def from_state(cls, state: dict[str, Any]) -> "PreferenceBO":
-        """:meth:`BatchedLearner.from_state`; a state saved before the learner marked its misses gets
-        none marked (its reading of a Good, ``"wins"``, never used them)."""
-        if "missed" not in state:
-            runs, size = int(np.asarray(state["runs"])), cls.config_from_state(state).memory
-            state = {**state, "missed": np.zeros((runs, size), dtype=bool)}
-        return super().from_state(state)  # type: ignore[return-value]
 
     @property
     def point(self) -> np.ndarray:
@@ -268,20 +243,9 @@ class PreferenceBO(BatchedLearner):
         self.points[rows, new] = attempts
         self.count += 1
         won = rewards != -1
-        winner, loser = np.where(won, new, self.incumbent), np.where(won, self.incumbent, new)
-        if self.config.good == "closer-than-misses":
-            good = rewards == 1
-            misses = self.missed & (np.arange(self.config.memory)[None, :] < new[:, None])
-            best_miss = np.argmax(np.where(misses, self.utility, -np.inf), axis=1)
-            loser = np.where(good, best_miss, loser)
-            duel = ~good | misses.any(axis=1)  # a Good before any miss is no duel
-            self.missed[rows, new] = ~good
-        self.duels[rows, self.duel_count, 0] = winner
-        self.duels[rows, self.duel_count, 1] = loser
-        if self.config.good == "closer-than-misses":
-            self.duel_count += duel
-        else:
-            self.duel_count += 1
+        self.duels[rows, self.duel_count, 0] = np.where(won, new, self.incumbent)
+        self.duels[rows, self.duel_count, 1] = np.where(won, self.incumbent, new)
+        self.duel_count += 1
         self.utility[rows, new] = self.utility[rows, self.incumbent]
         self._posterior(self.config.newton)
         n = int(self.count.max())
@@ -304,7 +268,6 @@ class PreferenceBO(BatchedLearner):
         duels = index[duels[kept]]
         count = int(keep.sum())
         self.points[r, :count] = self.points[r, keep]
-        self.missed[r, :count] = self.missed[r, keep]
         self.utility[r, :count] = self.utility[r, keep]
         self.incumbent[r] = index[self.incumbent[r]]
         self.count[r] = count

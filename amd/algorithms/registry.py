@@ -59,12 +59,9 @@ PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=AUDIBLE_CUBE_LIMEN 
 PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
 #: The noise-aware learner for a listener (Chapter 10): it widens its belief (by 5, not 10) once it is
 #: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
-#: and expects an indifference band of 0.03 before it has estimated one. It reads a Good by what every
-#: protocol of the listener shares (``good="closer-than-misses"``): the listener's bar never widens, so
-#: a Good is closer than every earlier attempt that was not Good, however early Goods are given (ignored
-#: Goods hid every comparison within three times the tolerance; Chapter 10 measures both).
+#: and expects an indifference band of 0.03 before it has estimated one.
 LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=AUDIBLE_CUBE_LIMEN,
-                                           widen=5.0, band=AUDIBLE_CUBE_LIMEN, good="closer-than-misses")
+                                           widen=5.0, band=AUDIBLE_CUBE_LIMEN)
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
