@@ -40,6 +40,12 @@ def test_robustness_ratios_are_against_the_adopted_rule():
     assert base["median_ratio"] == 1.0 and base["worst_cell_ratio"] == 1.0
     for r in rows[1:]:
         assert r["median_ratio"] == pytest.approx(r["median_rewards"] / base["median_rewards"])
+    # the reseeded ratio: the adopted rule's cell medians at seed + 1 over those at seed, worst cell
+    cells = [dict(vowel=v, protocol="fixed", lapse=0.1, noise=1.0) for v in ("a", "i")]
+    at = {s: [float(np.median(c)) for c in listening.taught_rewards("bisect-robust", cells, 2, 40, s, "audible")[0::2]]
+          for s in (0, 1)}
+    expected = max(b / a for a, b in zip(at[0], at[1]))
+    assert all(r["reseed_cell_ratio"] == pytest.approx(expected) for r in rows)
 
 
 def test_fig9_summary_and_cube_checks_follow_their_definitions():

@@ -135,7 +135,7 @@ def listening(learners: Iterable[str] | None = None, runs: int = 20, cap: int = 
 
 # -- robustness: Good given early, the margin rule ------------------------------------------------
 ROBUSTNESS_COLUMNS = ("learner", "rule", "runs", "median_rewards", "p90_rewards", "capped", "median_ratio",
-                      "worst_cell_ratio")
+                      "worst_cell_ratio", "reseed_cell_ratio")
 #: The listener's rules compared (name → :class:`~amd.teaching.listener.Listener` keywords).
 RULES: dict[str, dict[str, Any]] = {"adopted": {}, "Good early (3x tolerance)": {"early": 3.0},
                                     "margin (closer by 10 %)": {"comparison": "margin", "margin": 0.1}}
@@ -154,6 +154,9 @@ def robustness(learners: Iterable[str] | None = None, runs: int = 20, cap: int =
         Rows :data:`ROBUSTNESS_COLUMNS`: over all the rule's runs the median and 90th percentile of
         the rewards and the capped runs; ``median_ratio`` is the median over the adopted rule's median,
         ``worst_cell_ratio`` the largest ratio of a cell's median to its median under the adopted rule.
+        ``reseed_cell_ratio`` (the same in each row of a learner) is what chance alone does to that
+        ratio: the largest ratio of a cell's median under the adopted rule at ``seed + 1`` to its
+        median at ``seed``.
     """
     names = list(LISTENING_LEARNERS) if learners is None else list(learners)
     cells = [dict(vowel=v, protocol=p, lapse=float(lapse), noise=float(noise))
@@ -162,6 +165,7 @@ def robustness(learners: Iterable[str] | None = None, runs: int = 20, cap: int =
     for name in names:
         base_cells: list[float] = []
         base_median = 1.0
+        reseeded = [float(np.median(c)) for c in taught_rewards(name, cells, runs, cap, seed + 1, space)[0::2]]
         for rule, options in RULES.items():
             res = taught_rewards(name, cells, runs, cap, seed, space, **options)
             steps = np.concatenate(res[0::2])
@@ -173,7 +177,8 @@ def robustness(learners: Iterable[str] | None = None, runs: int = 20, cap: int =
                          "p90_rewards": float(np.percentile(steps, 90)),
                          "capped": int(np.concatenate(res[1::2]).sum()),
                          "median_ratio": float(np.median(steps)) / base_median,
-                         "worst_cell_ratio": max(m / b for m, b in zip(medians, base_cells))})
+                         "worst_cell_ratio": max(m / b for m, b in zip(medians, base_cells)),
+                         "reseed_cell_ratio": max(m / b for m, b in zip(reseeded, base_cells))})
     return rows
 
 
