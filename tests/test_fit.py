@@ -361,18 +361,17 @@ def test_write_fit_and_fitted_spec_round_trip(cluster, tmp_path, monkeypatch):
 
 
 # -- killed midway, resumed -------------------------------------------------------------------------
-#: The fit that is killed and resumed (small: 8 of its tasks are done within seconds).
-KILL_FIT = TINY_FIT
+# The fit that is killed and resumed is the tiny fit (small: 8 of its tasks are done within seconds).
 _FIT_SCRIPT = textwrap.dedent("""
     import json, sys
     sys.path.insert(0, {repo!r})
     from amd.results.engine import Engine
     from amd.results.fit import FitSettings, fit_table1
     choices = json.loads({choices!r})
-    KILL_FIT = {kill_fit!r}
+    TINY_FIT = {tiny_fit!r}
     FIT_PARTS = {fit_parts!r}
     if __name__ == "__main__":
-        st = FitSettings(**KILL_FIT, choices=choices)
+        st = FitSettings(**TINY_FIT, choices=choices)
         # argv[3]: "cluster" (a LocalCluster of 2 worker processes) or "inprocess"
         with Engine(None if sys.argv[3] == "cluster" else "inprocess", workers=2, cache=sys.argv[1]) as eng:
             fit = fit_table1(eng, st)
@@ -393,9 +392,9 @@ def _parts(fit):
 
 
 def _fit_on(cluster, cache):
-    """The killed fit, run whole in this process on ``cluster`` with the cache folder ``cache``."""
+    """The tiny fit, run whole in this process on ``cluster`` with the cache folder ``cache``."""
     with Engine(cluster, cache=cache) as eng:
-        fit = fit_table1(eng, FitSettings(**KILL_FIT, choices=TINY_CHOICES))
+        fit = fit_table1(eng, tiny_settings())
     return {"fit": _parts(fit), "computed": eng.computed_keys, "hits": eng.hits}
 
 
@@ -404,7 +403,7 @@ def test_killed_fit_resumes_and_reuses_every_finished_task(tmp_path, cluster, cl
     without computing a finished task again, and ends where a fit never killed ends (the module's
     fit on its cluster); a repeated fit computes nothing."""
     script = tmp_path / "fit.py"
-    script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES), kill_fit=KILL_FIT,
+    script.write_text(_FIT_SCRIPT.format(repo=str(REPO), choices=json.dumps(TINY_CHOICES), tiny_fit=TINY_FIT,
                                           fit_parts=FIT_PARTS),
                       encoding="utf-8")
     cache = tmp_path / "cache"
