@@ -194,10 +194,69 @@ from amd.core.teacher import NoisySyntheticTeacher  # noqa: E402
 
 
 def test_bisect_is_the_learner_it_was_before_the_noise_aware_one():
-    # steps of the learner at commit 502aea1 (before RobustBisection), same cells and seed
-    res = run_cells("bisect", [Task(dim=5, target="center", error_rate=0.25),
-                               Task(dim=5, target="random", error_rate=0.0)], 4, seed=2)
-    assert [r.steps.tolist() for r in res] == [[135, 136, 66, 124], [53, 46, 40, 38]]
+    """Every step of the exact learner is the module docstring's, recomputed here from its state.
+
+    (This test used to compare whole runs with the steps recorded before RobustBisection existed;
+    those paths depend on the machine's floating point — a near tie between two candidates goes the
+    other way on another CPU — so each step is checked against the equations instead.)
+    """
+    import copy
+
+    from amd.core.loop import step
+    from amd.core.teacher import SyntheticTeacher
+
+    dim, runs = 5, 8
+    cfg = GaussianBisectionConfig()
+    lrn = GaussianBisection(dim, runs, cfg, rng=2)
+    targets = np.random.default_rng(3).random((runs, dim))
+    teacher = SyntheticTeacher(targets, error_rate=0.25, fallback_radius=np.full(runs, 0.01), rng=4)
+    seen = set()
+    for _ in range(60):
+        before = copy.deepcopy(lrn)
+        s = step(lrn, teacher)
+        seen.update(np.unique(s.reward).tolist())
+        # the attempt: of the mean and `candidates` draws from N(μ, spread² Σ), clipped to the cube,
+        # the largest expected decrease of tr Σ (the mean's times 1 + mean_bonus)
+        rng = copy.deepcopy(before.rng)
+        cov = before.cov.copy()
+        w, v = np.linalg.eigh(cov)
+        w = np.maximum(w, 0.0)
+        coarse = w[:, -1] < cfg.resolution**2
+        cov[coarse] *= cfg.widen**2
+        w[coarse] *= cfg.widen**2
+        z = rng.standard_normal((runs, cfg.candidates, dim))
+        drawn = before.mean[:, None] + cfg.candidate_spread * np.einsum("rij,rmj->rmi", v * np.sqrt(w)[:, None], z)
+        cand = np.concatenate([before.mean[:, None], drawn], axis=1).clip(0.0, 1.0)
+        n = cand - before.reference[:, None]
+        c = 0.5 * ((cand**2).sum(-1) - (before.reference**2).sum(-1)[:, None])
+        sn = np.einsum("rij,rmj->rmi", cov, n)
+        var_n = (n * sn).sum(-1)
+        usable = var_n > 1e-24  # an attempt equal to its reference carries nothing
+        with np.errstate(invalid="ignore", divide="ignore"):
+            score = expected_variance_reduction((n * before.mean[:, None]).sum(-1), np.where(usable, var_n, 1.0),
+                                                c, (sn**2).sum(-1), before.error_rate_estimate[:, None])
+        score[:, 0] *= 1.0 + cfg.mean_bonus
+        score = np.where(usable, score, -np.inf)
+        np.testing.assert_array_equal(s.attempt, cand[np.arange(runs), np.argmax(score, axis=1)])
+        # the answer: No reward cuts towards "closer", Bad away from it, a Good is only counted
+        p = before.error_rate_estimate
+        sign = np.where(s.reward == -1, -1.0, 1.0)
+        n1 = (s.attempt - before.reference) * sign[:, None]
+        c1 = 0.5 * ((s.attempt**2).sum(-1) - (before.reference**2).sum(-1)) * sign
+        sn1 = np.einsum("rij,rj->ri", cov, n1)
+        v1 = (n1 * sn1).sum(-1)
+        cut = (s.reward != 1) & (v1 > 1e-24)
+        v1 = np.where(cut, v1, 1.0)
+        shift, var, _ = side_moments(((n1 * before.mean).sum(-1) - c1) / np.sqrt(v1), 0.5 * p / (1 - p))
+        mean = before.mean + np.where(cut[:, None], sn1 * (shift / np.sqrt(v1))[:, None], 0.0)
+        new_cov = cov + np.where(cut[:, None, None], np.einsum("ri,rj->rij", sn1, sn1)
+                                 * ((np.maximum(var, 1e-6) - 1) / v1)[:, None, None], 0.0)
+        margin = cfg.mean_margin * np.sqrt(np.einsum("rii->ri", new_cov))
+        np.testing.assert_allclose(lrn.cov, new_cov, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(lrn.mean, mean.clip(-margin, 1 + margin), rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(lrn.reference, s.attempt)
+        np.testing.assert_array_equal(lrn.goods, before.goods + (s.reward == 1))
+    assert seen == {-1, 0, 1}  # every answer was met
 
 
 @pytest.mark.parametrize("alpha", [-3.0, -0.5, 0.0, 1.2])

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.signal
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from amd.speech.lpc import levinson
@@ -39,6 +39,11 @@ def resonator_poles(freqs_hz: list[float], bandwidths_hz: list[float]) -> np.nda
 def test_recursion_matches_sum_of_pole_powers(pairs, real_poles):
     poles = np.array([r * np.exp(s * 1j * t) for r, t in pairs for s in (1, -1)] + real_poles,
                      dtype=complex)
+    # Poles at least 0.02 apart: the reference is the cepstrum of the exact poles, but the recursion
+    # sees the rounded coefficients of np.poly, whose roots move by about eps^(1/k) at a k-fold pole
+    # (a four-fold pole moved the cepstrum by 4e-9, on one machine and not on another).
+    gaps = np.abs(poles[:, None] - poles[None, :])[np.triu_indices(len(poles), 1)]
+    assume(gaps.size == 0 or gaps.min() >= 0.02)
     a = np.real(np.poly(poles))
     c = lpc_to_cepstrum(a, 30)
     np.testing.assert_allclose(c, analytic_cepstrum(poles, 30), atol=1e-9)

@@ -173,10 +173,17 @@ def test_follow_hint_gets_closer() -> None:
     s.follow_hint(150, judge="synthetic")
     assert s.iteration == 150
     assert s.distance(s.point) < start
-    heard = _Session(target="a", seed=0)
-    start = heard.listener().distance(heard.point[None])[0]
-    heard.follow_hint(40)
-    assert heard.listener().distance(heard.point[None])[0] < start / 2
+    # By ear, over eight sessions (one seeded session's path depends on the machine's floating
+    # point: seed 0 ends 4.7 limens from /a/ on one machine, under half its 8.9 on another):
+    # every session ends closer than it started, and the typical one within half its start.
+    ends, starts = [], []
+    for seed in range(8):
+        heard = _Session(target="a", seed=seed)
+        starts.append(heard.listener().distance(heard.point[None])[0])
+        heard.follow_hint(40)
+        ends.append(heard.listener().distance(heard.point[None])[0])
+    assert np.all(np.array(ends) < np.array(starts))
+    assert np.median(ends) < np.median(starts) / 2
 
 
 def test_no_target() -> None:
