@@ -2,7 +2,8 @@
 order and grouping of the tests on several processes, and a progress line per executed chapter (with
 its time, even under ``-q``).
 
-Hypothesis profiles: ``quick`` (default, 50 examples per property) and ``slow`` (1 000 examples):
+Hypothesis profiles: ``quick`` (default, 50 examples per property) and ``slow`` (1 000 examples), both
+derandomised (the same examples every run), and ``explore`` (1 000 new examples each run):
 ``pytest --hypothesis-profile=slow -m slow tests`` or ``AMD_HYPOTHESIS_PROFILE=slow``. The profile
 sets the example count only of the properties that do not fix their own (``@settings``): the
 invariants of ``tests/test_invariants.py``, the ``slow`` tests. So ``make test`` runs the unit tests,
@@ -25,9 +26,13 @@ from hypothesis import HealthCheck, settings
 # Panels autosave; tests (and the notebooks they execute) must never write to the user's data dir.
 os.environ.setdefault("AMD_SESSIONS_DIR", tempfile.mkdtemp(prefix="amd-test-sessions-"))
 
-settings.register_profile("quick", max_examples=50, deadline=None,
+# ``quick`` and ``slow`` are derandomised: every run (CI's included) meets the same examples, so a
+# test that passes passes again. ``explore`` draws new examples each run, to look for new failures.
+settings.register_profile("quick", max_examples=50, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("slow", max_examples=1000, deadline=None,
+settings.register_profile("slow", max_examples=1000, deadline=None, derandomize=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("explore", max_examples=1000, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile(os.environ.get("AMD_HYPOTHESIS_PROFILE", "quick"))
 
