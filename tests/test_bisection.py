@@ -189,8 +189,11 @@ def test_trace_belief_ends_within_goal():
 # -- the noise-aware learner (Chapter 9) -------------------------------------------------------
 from amd.algorithms.bisection import (RobustBisection, RobustBisectionConfig,  # noqa: E402
                                       expected_probit_reduction, probit_moments)
-from amd.core.loop import converge  # noqa: E402
-from amd.core.teacher import NoisySyntheticTeacher  # noqa: E402
+import copy  # noqa: E402
+
+from amd.algorithms.bisection import _MIN_CUT_VARIANCE, _MIN_VARIANCE_KEPT  # noqa: E402
+from amd.core.loop import converge, step  # noqa: E402
+from amd.core.teacher import NoisySyntheticTeacher, SyntheticTeacher  # noqa: E402
 
 
 def test_bisect_is_the_learner_it_was_before_the_noise_aware_one():
@@ -200,11 +203,6 @@ def test_bisect_is_the_learner_it_was_before_the_noise_aware_one():
     those paths depend on the machine's floating point — a near tie between two candidates goes the
     other way on another CPU — so each step is checked against the equations instead.)
     """
-    import copy
-
-    from amd.core.loop import step
-    from amd.core.teacher import SyntheticTeacher
-
     dim, runs = 5, 8
     cfg = GaussianBisectionConfig()
     lrn = GaussianBisection(dim, runs, cfg, rng=2)
@@ -231,7 +229,7 @@ def test_bisect_is_the_learner_it_was_before_the_noise_aware_one():
         c = 0.5 * ((cand**2).sum(-1) - (before.reference**2).sum(-1)[:, None])
         sn = np.einsum("rij,rmj->rmi", cov, n)
         var_n = (n * sn).sum(-1)
-        usable = var_n > 1e-24  # an attempt equal to its reference carries nothing
+        usable = var_n > _MIN_CUT_VARIANCE  # an attempt equal to its reference carries nothing
         with np.errstate(invalid="ignore", divide="ignore"):
             score = expected_variance_reduction((n * before.mean[:, None]).sum(-1), np.where(usable, var_n, 1.0),
                                                 c, (sn**2).sum(-1), before.error_rate_estimate[:, None])
@@ -245,12 +243,12 @@ def test_bisect_is_the_learner_it_was_before_the_noise_aware_one():
         c1 = 0.5 * ((s.attempt**2).sum(-1) - (before.reference**2).sum(-1)) * sign
         sn1 = np.einsum("rij,rj->ri", cov, n1)
         v1 = (n1 * sn1).sum(-1)
-        cut = (s.reward != 1) & (v1 > 1e-24)
+        cut = (s.reward != 1) & (v1 > _MIN_CUT_VARIANCE)
         v1 = np.where(cut, v1, 1.0)
         shift, var, _ = side_moments(((n1 * before.mean).sum(-1) - c1) / np.sqrt(v1), 0.5 * p / (1 - p))
         mean = before.mean + np.where(cut[:, None], sn1 * (shift / np.sqrt(v1))[:, None], 0.0)
         new_cov = cov + np.where(cut[:, None, None], np.einsum("ri,rj->rij", sn1, sn1)
-                                 * ((np.maximum(var, 1e-6) - 1) / v1)[:, None, None], 0.0)
+                                 * ((np.maximum(var, _MIN_VARIANCE_KEPT) - 1) / v1)[:, None, None], 0.0)
         margin = cfg.mean_margin * np.sqrt(np.einsum("rii->ri", new_cov))
         np.testing.assert_allclose(lrn.cov, new_cov, rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(lrn.mean, mean.clip(-margin, 1 + margin), rtol=1e-9, atol=1e-12)
