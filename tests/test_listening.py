@@ -103,3 +103,10 @@ def test_a_brain_taught_by_ear_gets_closer_to_every_vowel():
     assert [s["vowel"] for s in summary] == list(listening.VOWELS)
     for s in summary:
         assert 0.0 < s["end"] < s["start"], s
+
+
+def test_the_seed_spread_repeats_the_cube_at_each_seed():
+    spread = listening.noisy_cube_seeds([0, 1], runs=2, dim=2, cap=60)
+    for seed in (0, 1):
+        alone = listening.noisy_cube(["bisect-robust"], 2, seed, dims=(2,), cap=60)
+        assert [{k: v for k, v in r.items() if k != "seed"} for r in spread if r["seed"] == seed] == alone

@@ -41,6 +41,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from amd.core.learner import BatchedLearner, check_state_field
+from amd.algorithms.expectation import Sites
 from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "RobustBisectionConfig", "RobustBisection",
@@ -395,7 +396,7 @@ class GaussianBisection(BatchedLearner):
         if cfg.resolution > 0:
             coarse = eigval[:, -1] < cfg.resolution**2
             if coarse.any():
-                self.cov[coarse] *= cfg.widen**2
+                self._widen(coarse)
                 eigval[coarse] *= cfg.widen**2
         root = eigvec * np.sqrt(eigval)[:, None, :]
         z = self.rng.standard_normal((self.runs, cfg.candidates, self.dim))
@@ -437,6 +438,7 @@ class GaussianBisection(BatchedLearner):
         self.mean = self.mean + sigma_n * gain_mean[:, None]
         self.cov = self.cov + np.einsum("ri,rj->rij", sigma_n, sigma_n) * gain_cov[:, None, None]
         self.cov = 0.5 * (self.cov + np.swapaxes(self.cov, 1, 2))
+        self._revisit(n, c, informative)
         margin = cfg.mean_margin * np.sqrt(np.maximum(np.einsum("rii->ri", self.cov), 0.0))
         self.mean = self.mean.clip(-margin, 1.0 + margin)
         self.reference = attempts.copy() if cfg.reference == "attempt" else self.mean.clip(0.0, 1.0)
@@ -444,6 +446,14 @@ class GaussianBisection(BatchedLearner):
         self.answers += 1.0
 
     # -- hooks of the noise-aware learner ---------------------------------------------------------
+    def _widen(self, coarse: np.ndarray) -> None:
+        """Widen the belief of the runs ``coarse`` (a boolean mask) by ``widen``."""
+        self.cov[coarse] *= self.config.widen**2
+
+    def _revisit(self, n: np.ndarray, c: np.ndarray, informative: np.ndarray) -> None:
+        """After an answer's cut ``nᵀt > c`` (oriented to its side): nothing here; the noise-aware
+        learner may refit its belief to every answer so far."""
+
     def _score(self, cand: np.ndarray, m: np.ndarray, v: np.ndarray, c: np.ndarray,
                sigma_n_sq: np.ndarray) -> np.ndarray:
         """Expected variance reduction of each candidate (exact comparisons, error rate from Goods)."""
@@ -477,6 +487,11 @@ class RobustBisectionConfig(GaussianBisectionConfig):
         calls an attempt up to ``b`` farther than the reference "the same", not worse.
     band_bounds : (float, float)
         ``b`` in ``[b₀, b₁]`` (both > 0).
+    refit_passes : int
+        Passes of expectation propagation over every answer so far after each answer (≥ 0; 0, the
+        learner's cut alone). :mod:`amd.algorithms.expectation`.
+    refit_damping : float
+        Damping ``δ`` of those passes, in ``(0, 1]`` (0.5).
     """
 
     noise_absolute: float = 0.02
@@ -485,6 +500,8 @@ class RobustBisectionConfig(GaussianBisectionConfig):
     noise_rate: float = 0.05
     band: float = 0.01
     band_bounds: tuple[float, float] = (1e-4, 0.2)
+    refit_passes: int = 0
+    refit_damping: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -496,6 +513,8 @@ class RobustBisectionConfig(GaussianBisectionConfig):
         lo_b, hi_b = (check_real(f"band_bounds[{i}]", b, low=0.0, low_open=True)
                       for i, b in enumerate(self.band_bounds))
         check_real("band", self.band, low=lo_b, high=hi_b)
+        check_int("refit_passes", self.refit_passes, low=0)
+        check_real("refit_damping", self.refit_damping, low=0.0, high=1.0, low_open=True)
 
     @classmethod
     def from_dict(cls, fields: dict[str, Any]) -> "RobustBisectionConfig":
@@ -529,6 +548,10 @@ class RobustBisection(GaussianBisection):
       with respect to ``log σ_a`` and ``log σ_r`` (surprising answers widen σ, expected ones narrow
       it), kept in ``noise_bounds``.
 
+    With ``refit_passes > 0`` every answer is kept as a site of expectation propagation and the belief
+    is refitted to all of them after each answer (:class:`amd.algorithms.expectation.Sites`), so that
+    a lapse contradicted by later answers loses its weight; the cube's configuration does (Chapter 10).
+
     Registered as ``"bisect-robust"``. Chapter 10.
     """
 
@@ -549,6 +572,39 @@ class RobustBisection(GaussianBisection):
         #: The bounds of ``log σ`` and ``log b`` (from the config, computed once).
         self._log_noise_bounds = (np.log([lo_a, lo_r]), np.log([hi_a, hi_r]))
         self._log_band_bounds = tuple(np.log(cfg.band_bounds))
+        #: Every answer as a site of expectation propagation (``None`` unless ``refit_passes > 0``).
+        self.sites: Sites | None = None
+        if cfg.refit_passes > 0:
+            precision = 1.0 / cfg.prior_scale**2
+            self.sites = Sites(np.full(self.runs, precision), precision * self.mean)
+        #: The probit scale and the band's shift of the offset of the last answer (for its site).
+        self._last_site: tuple[np.ndarray, np.ndarray] | None = None
+
+    def keep(self, mask: np.ndarray) -> None:
+        if self.sites is not None:
+            self.sites.keep(np.asarray(mask, dtype=bool))
+        super().keep(mask)
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {} if self.sites is None else self.sites.state()
+
+    def _restore_extra(self, state: dict[str, Any]) -> None:
+        if self.sites is not None:
+            answers = int(self.answers.max()) if self.runs else 0
+            self.sites = Sites.from_state(state, self.runs, self.dim, answers)
+
+    def _widen(self, coarse: np.ndarray) -> None:
+        super()._widen(coarse)
+        if self.sites is not None:
+            self.sites.forget(coarse, self.config.widen**2)
+
+    def _revisit(self, n: np.ndarray, c: np.ndarray, informative: np.ndarray) -> None:
+        if self.sites is None or self._last_site is None:
+            return
+        kappa, band_shift = self._last_site
+        self.sites.add(n, c - band_shift, kappa, informative)
+        self.mean, self.cov = self.sites.refit(self.flip_rate_estimate, self.config.refit_passes,
+                                               self.config.refit_damping, _probit)
 
     @property
     def flip_rate_estimate(self) -> np.ndarray:
@@ -618,6 +674,7 @@ class RobustBisection(GaussianBisection):
         a = (alpha * np.sqrt(v) + side * band * h) / scale
         f = self.flip_rate_estimate
         shift, var, evidence, q, pdf = _probit(a, np.sqrt(v) / scale, f)
+        self._last_site = (kappa, side * band * h)
         # online estimates from the answer's consistency (the belief before it)
         self.flips += np.where(informative, f * (1.0 - q) / evidence, 0.0)
         self.compared += informative

@@ -28,7 +28,7 @@ from amd.core.validation import check_choice
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
            "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_CUBE_LIMEN", "PERSON_DUDC", "PERSON_ES_CONFIRM",
-           "AUDIBLE_PRIOR_SCALE", "LISTENER_BISECTION", "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE",
+           "AUDIBLE_PRIOR_SCALE", "CUBE_BISECTION", "LISTENER_BISECTION", "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE",
            "learner_class", "default_config",
            "make_learner", "learner_names"]
 
@@ -62,6 +62,11 @@ PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
 #: and expects an indifference band of 0.03 before it has estimated one.
 LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=AUDIBLE_CUBE_LIMEN,
                                            widen=5.0, band=AUDIBLE_CUBE_LIMEN)
+#: The noise-aware learner in the cube of Table 1 with noisy comparisons (Chapter 10): it scores 96
+#: candidates, not 24, widens its belief once finer than 0.02 of the cube, not 0.01, and refits its
+#: belief to every answer so far by three damped passes of expectation propagation after each answer
+#: (:mod:`amd.algorithms.expectation`), so that a lapse the later answers contradict loses its weight.
+CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, refit_passes=3)
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
@@ -120,7 +125,7 @@ LEARNERS: dict[str, LearnerSpec] = {
     "es-confirm": LearnerSpec(ConfirmedES, summary="(1+1)-ES that confirms a success before moving"),
     "cma": LearnerSpec(RankedCMA, summary="CMA-ES ranking by the teacher's comparisons"),
     "bisect": LearnerSpec(GaussianBisection, summary="Gaussian bisection of the target's belief (ours)"),
-    "bisect-robust": LearnerSpec(RobustBisection, in_table1=False,
+    "bisect-robust": LearnerSpec(RobustBisection, {"table1": CUBE_BISECTION}, in_table1=False,
                                  summary="Gaussian bisection with noisy comparisons and lapses (ours, Chapter 10)"),
     "pbo": LearnerSpec(PreferenceBO, in_table1=False, summary="preferential Bayesian optimisation: a GP utility from duels"),
 }

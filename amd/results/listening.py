@@ -43,7 +43,7 @@ from amd.teaching.vowel_teacher import REST_POSTURE
 __all__ = ["LISTENING_COLUMNS", "SPACES", "LAPSES", "NOISES", "LISTENING_CAP", "listening", "taught_rewards",
            "ROBUSTNESS_COLUMNS", "RULES", "robustness", "FIG9_EAR_COLUMNS", "FIG9_TEACHERS", "fig9_by_ear",
            "FIG9_EAR_SUMMARY_COLUMNS", "fig9_by_ear_summary", "NOISY_CUBE_COLUMNS", "CUBE_NOISE", "noisy_cube",
-           "noisy_cube_checks", "FIG8_COLUMNS", "FIG8_VOWELS", "fig8", "fig8_overlap", "OVERLAP_COLUMNS",
+           "noisy_cube_checks", "noisy_cube_seeds", "FIG8_COLUMNS", "FIG8_VOWELS", "fig8", "fig8_overlap", "OVERLAP_COLUMNS",
            "RESULTS"]
 
 LISTENING_COLUMNS = ("learner", "vowel", "protocol", "lapse", "noise", "runs", "median_rewards", "p90_rewards",
@@ -288,6 +288,15 @@ def noisy_cube_checks(rows: Iterable[dict[str, Any]], learner: str = "bisect-rob
     centre and random cells at D = 5 and 10, with and without lapses (``met`` per cell)."""
     return [{**r, "goal": "<= paper / 2", "met": bool(r["mean_steps"] <= r["paper_mean_steps"] / 2)}
             for r in rows if r["learner"] == learner and r["dim"] in (5, 10) and r["target"] != "boundary"]
+
+
+def noisy_cube_seeds(seeds: Iterable[int], learner: str = "bisect-robust", runs: int = 50, dim: int = 5,
+                     cap: int = 10_000) -> list[dict[str, Any]]:
+    """:func:`noisy_cube` for ``learner`` at one ``dim``, once per seed (each seed's cells are those
+    :func:`noisy_cube` runs with that seed), with a ``seed`` column: how much a 50-run cell mean moves
+    from seed to seed beside the goal of :func:`noisy_cube_checks` (Chapter 10)."""
+    return [{"seed": int(seed), **row} for seed in seeds
+            for row in noisy_cube([learner], runs, int(seed), dims=(dim,), cap=cap)]
 
 
 # -- Fig. 8 ---------------------------------------------------------------------------------------------
