@@ -138,4 +138,4 @@ def test_only_the_cube_revisits_its_answers():
     for use in ("brain", "session"):
         inner = default_config("bisect-robust-audible", use).inner
         assert inner.refit_passes == 0
-    assert dataclasses.replace(CUBE_BISECTION, refit_passes=0, candidates=24, resolution=0.01) == RobustBisectionConfig()
+    assert dataclasses.replace(CUBE_BISECTION, refit_passes=0, candidates=24, resolution=0.01, widen=10.0) == RobustBisectionConfig()

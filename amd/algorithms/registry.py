@@ -63,10 +63,11 @@ PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
 LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, resolution=AUDIBLE_CUBE_LIMEN,
                                            widen=5.0, band=AUDIBLE_CUBE_LIMEN)
 #: The noise-aware learner in the cube of Table 1 with noisy comparisons (Chapter 10): it scores 96
-#: candidates, not 24, widens its belief once finer than 0.02 of the cube, not 0.01, and refits its
+#: candidates, not 24, widens its belief (by 5, not 10, as for a listener) once finer than 0.02 of the
+#: cube, not 0.01, and refits its
 #: belief to every answer so far by three damped passes of expectation propagation after each answer
 #: (:mod:`amd.algorithms.expectation`), so that a lapse the later answers contradict loses its weight.
-CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, refit_passes=3)
+CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, widen=5.0, refit_passes=3)
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
