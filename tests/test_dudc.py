@@ -195,22 +195,27 @@ def test_min_step_factor_out_of_range(value):
         DUDCConfig(min_step_factor=value)
 
 
-def test_a_persons_early_goods_never_shrink_the_step_below_one_limen():
+def test_a_persons_answers_leave_the_step_at_d0():
     """Chapter 10: a person's Good means "sounds right", not "within β d": the person-facing DUDC
-    (dudc-audible in a session) keeps d at one limen however many Goods come, the paper's does not."""
-    from amd.algorithms.registry import AUDIBLE_CUBE_LIMEN, PERSON_DUDC, default_config, make_learner
+    (dudc-audible in a session) keeps d at d0 through any run of Goods or Bads, the paper's rule does not."""
+    from amd.algorithms.registry import AUDIBLE_DUDC_D0, PERSON_DUDC, default_config, make_learner
     from amd.algorithms.subspace import NEUTRAL_VOWEL
 
     assert default_config("dudc-audible", "session").inner == PERSON_DUDC
     assert default_config("dudc", "table1") == DUDCConfig()  # the paper's defaults are untouched
+    paper_rule = dataclasses.replace(PERSON_DUDC, min_step_factor=DUDCConfig().min_step_factor,
+                                     max_step_factor=DUDCConfig().max_step_factor)
     steps = {}
-    for name, cfg in (("person", None), ("paper", dataclasses.replace(PERSON_DUDC, min_step_factor=1e-9))):
+    for name, cfg in (("person", None), ("paper", paper_rule)):
         config = None if cfg is None else dataclasses.replace(default_config("dudc-audible", "session"), inner=cfg)
         lrn = make_learner("dudc-audible", 10, 2, np.random.default_rng(3), np.array(NEUTRAL_VOWEL), config,
                            use="session")
-        for _ in range(200):
-            lrn.propose()
-            lrn.learn([1, 1])
-        steps[name] = lrn.step_length
-    np.testing.assert_allclose(steps["person"], AUDIBLE_CUBE_LIMEN)
-    assert np.all(steps["paper"] < 0.01 * AUDIBLE_CUBE_LIMEN)
+        for answer in (1, -1):
+            for _ in range(200):
+                lrn.propose()
+                lrn.learn([answer, answer])
+            steps[name, answer] = lrn.step_length
+    for answer in (1, -1):
+        np.testing.assert_allclose(steps["person", answer], AUDIBLE_DUDC_D0)
+    assert np.all(steps["paper", 1] < 0.01 * AUDIBLE_DUDC_D0)  # 200 Goods: 0.95^200
+    assert np.all(steps["paper", -1] > steps["paper", 1])  # the Bads grew it again

@@ -47,13 +47,15 @@ AUDIBLE_PRIOR_SCALE = 0.3
 #: About one difference limen of F1–F3 in the audible subspace (its formant axes are logarithmic), in
 #: units of the cube's side: finer than a person hears.
 AUDIBLE_CUBE_LIMEN = 0.03
-#: DUDC for a person in the audible subspace (Chapter 10). A person's Good means "sounds right" (within
-#: their own bar), not "within β d of the target" as the paper's teacher [JW03, Sec. 5.5]: a Good given
-#: early — far from the vowel — shrinks d although nothing says the step is too large, and a run of such
-#: Goods used to collapse d until the runs were capped. No answer of a person can support a step finer
-#: than they hear, so d never shrinks below one limen (``min_step_factor = AUDIBLE_CUBE_LIMEN / d0``); the
-#: paper's DUDC defaults (Table 1) are untouched.
-PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=AUDIBLE_CUBE_LIMEN / AUDIBLE_DUDC_D0)
+#: DUDC for a person in the audible subspace (Chapter 10). Its step-size rule reads the paper's teacher:
+#: a Good means "within β d of the target" [JW03, Sec. 5.5], so d shrinks, and T Bads in a row grow it
+#: again [JW03, Sec. 3.3]. A person's Good means "sounds right" (a fixed tolerance) or "better than my
+#: bar" (shaping) and says nothing about the step: given early or by a lapse, far from the vowel, it
+#: shrinks d where nothing calls for it, and the run then crawls (with d floored at one limen, runs
+#: with many such Goods still reached the cap). For a person the rule is off: d stays d0, the step bounds
+#: ``[d0, d0]``; DUDC learns its direction (Eq. 1) and moves on every answer but Bad. The paper's DUDC
+#: defaults (Table 1) are untouched.
+PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=1.0, max_step_factor=1.0)
 #: The confirmed ES for a person (Chapter 10): an offspring answered only Good ("sounds right") is kept but
 #: does not count for the 1/5th rule, so Goods given early do not blow its σ up.
 PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
