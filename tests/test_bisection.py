@@ -372,3 +372,22 @@ def test_a_good_says_not_worse_when_the_learner_is_told_so():
     assert told.goods[0] == 1 and none.goods[0] == 0
     with pytest.raises(ValueError, match="good"):
         RobustBisectionConfig(good="closer")
+
+
+def test_with_the_error_rate_from_the_prior_goods_are_not_errors():
+    """A person's Good is not a teacher's error (Chapter 10): with ``error_source="prior"`` a run of
+    Goods leaves p̂ at p₀ and the cuts after them as sharp; counted as errors they drive p̂ to ½."""
+    def after_goods(source):
+        lrn = GaussianBisection(3, 1, GaussianBisectionConfig(error_source=source, error_prior=0.25), rng=5,
+                                start=np.full(3, 0.5))
+        for _ in range(6):
+            lrn.propose()
+            lrn.learn(np.array([1]))
+        return lrn
+
+    prior, goods = after_goods("prior"), after_goods("goods")
+    np.testing.assert_array_equal(prior.error_rate_estimate, [0.25])
+    assert goods.error_rate_estimate[0] == pytest.approx(0.5)
+    np.testing.assert_array_equal(prior.goods, goods.goods)
+    with pytest.raises(ValueError, match="error_source"):
+        GaussianBisectionConfig(error_source="answers")

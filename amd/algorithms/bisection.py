@@ -22,7 +22,8 @@ on the answer's side and ``ε = (p/2)/(1 − p)`` on the other, ``v = nᵀΣn``,
 The next attempt is, of ``candidates`` draws from ``N(μ, spread² Σ)`` and ``μ`` itself (whose score is
 multiplied by ``1 + mean_bonus``), the one with the largest expected reduction of ``tr Σ``,
 :math:`\\lVert\\Sigma n\\rVert^2/v \\cdot (P_{none}\\,\\mathbb E_{none}[y]^2 + P_{bad}\\,\\mathbb E_{bad}[y]^2)`.
-``p̂ = 2 (Goods + w p₀/2)/(answers + w)`` is kept in ``[error_floor, ½]``, the mean within
+``p̂ = 2 (Goods + w p₀/2)/(answers + w)`` (``p̂ = p₀`` with ``error_source="prior"``, for a teacher
+whose Goods are not errors, Chapter 10) is kept in ``[error_floor, ½]``, the mean within
 ``mean_margin`` standard deviations of the cube, and a belief narrower than ``resolution`` is widened
 by ``widen``.
 
@@ -47,7 +48,7 @@ from amd.core.validation import check_choice, check_int, check_real
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "RobustBisectionConfig", "RobustBisection",
            "bisector", "side_moments", "probit_moments", "answer_probabilities",
            "expected_variance_reduction", "expected_probit_reduction", "ERROR_CEILING", "FLIP_CEILING", "REFERENCES",
-           "GOODS"]
+           "GOODS", "ERROR_SOURCES"]
 
 #: The largest error rate the learner assumes (beyond ½ a wrong answer would be as likely as a
 #: right one on the answered side).
@@ -59,6 +60,10 @@ REFERENCES = ("attempt", "mean")
 #: the attempt is not worse than its reference — the answer No reward gives (a teacher with a Good bar
 #: of its own, such as the listener, gives its best answer to an attempt within it; Chapter 10).
 GOODS = ("ignore", "not-worse")
+#: Where the error rate ``p̂`` comes from: the Goods received (each a teacher's error, as in Table 1,
+#: where a Good ends the run), or the prior guess ``p₀`` alone (a person's Good is their own answer,
+#: "sounds right", not an error; Chapter 10).
+ERROR_SOURCES = ("goods", "prior")
 #: Smallest ``nᵀΣn`` for which a cut is used (an attempt equal to its reference carries nothing).
 _MIN_CUT_VARIANCE = 1e-24
 #: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite).
@@ -114,6 +119,12 @@ class GaussianBisectionConfig:
         What a Good tells the learner (:data:`GOODS`): nothing (default), or "not worse than the
         reference", the cut of a No reward. A listener near its vowel gives mostly Goods (its bar is
         one limen), so a learner that ignores them stops learning once it is taught (Chapter 10).
+    error_source : {"goods", "prior"}
+        Where the error rate ``p̂`` comes from (:data:`ERROR_SOURCES`): the Goods received, each
+        counted as a teacher's error (default; before convergence a Good of Table 1's teacher is
+        one), or the prior guess ``p₀`` alone. A person gives Good by a bar of their own, and given
+        early ("Good early", Chapter 10) the first answers are all Goods: counted as errors they
+        drive ``p̂`` to ½ within a few answers, after which no cut carries anything.
     """
 
     prior_scale: float = 1.5
@@ -128,6 +139,7 @@ class GaussianBisectionConfig:
     widen: float = 10.0
     reference: str = "attempt"
     good: str = "ignore"
+    error_source: str = "goods"
 
     def __post_init__(self) -> None:
         check_real("prior_scale", self.prior_scale, low=0.0, low_open=True)
@@ -142,6 +154,7 @@ class GaussianBisectionConfig:
         check_real("widen", self.widen, low=1.0, low_open=True)
         check_choice("reference", self.reference, REFERENCES)
         check_choice("good", self.good, GOODS)
+        check_choice("error_source", self.error_source, ERROR_SOURCES)
 
 
 def bisector(reference: np.ndarray, attempt: np.ndarray,
@@ -371,8 +384,11 @@ class GaussianBisection(BatchedLearner):
 
     @property
     def error_rate_estimate(self) -> np.ndarray:
-        """The error rate ``p̂`` each run assumes (estimated from the Goods received)."""
+        """The error rate ``p̂`` each run assumes: estimated from the Goods received, or the prior
+        guess ``p₀`` with ``error_source="prior"`` (clipped to ``[error_floor, ½]``)."""
         cfg = self.config
+        if cfg.error_source == "prior":
+            return np.full(self.runs, cfg.error_prior)  # validated within [error_floor, ½]
         false_goods = self.goods + 0.5 * cfg.error_prior_weight * cfg.error_prior
         total = self.answers + cfg.error_prior_weight
         positive = total > 0

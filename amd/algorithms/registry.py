@@ -28,7 +28,7 @@ from amd.core.validation import check_choice
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
            "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_CUBE_LIMEN", "PERSON_DUDC", "PERSON_ES_CONFIRM",
-           "AUDIBLE_PRIOR_SCALE", "CUBE_BISECTION", "LISTENER_BISECTION", "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE",
+           "AUDIBLE_PRIOR_SCALE", "CUBE_BISECTION", "PERSON_BISECTION", "LISTENER_BISECTION", "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE",
            "learner_class", "default_config",
            "make_learner", "learner_names"]
 
@@ -70,6 +70,14 @@ LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, reso
 #: belief to every answer so far by three damped passes of expectation propagation after each answer
 #: (:mod:`amd.algorithms.expectation`), so that a lapse the later answers contradict loses its weight.
 CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, widen=5.0, refit_passes=3)
+#: Gaussian bisection for a person in the audible subspace (Chapter 10). A person's Good is their own
+#: answer ("sounds right" by their bar), not a teacher's error as before convergence in Table 1: given
+#: early, the first answers are all Goods, and counted as errors they drive the learner's error rate to ½
+#: within five answers, after which no cut carries anything. Its error rate is instead the prior guess,
+#: 0.25: a difference of one limen is heard the wrong way round a quarter of the time (the definition of
+#: a difference limen), and the lapses add to it. The brain keeps the plain prior-scaled configuration.
+PERSON_BISECTION = GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, error_source="prior",
+                                           error_prior=0.25)
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
@@ -145,7 +153,8 @@ LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls),
                  for name, defaults in (
                      ("dudc", _audible(PERSON_DUDC)),
                      ("es", {}), ("es-confirm", _audible(PERSON_ES_CONFIRM)), ("cma", {}),
-                     ("bisect", _audible(GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE))),
+                     ("bisect", _audible(PERSON_BISECTION, SubspaceConfig(
+                         inner=GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE)))),
                      ("bisect-robust", _audible(LISTENER_BISECTION, HEARD_SUBSPACE)),
                      ("pbo", {}))})
 #: The learners compared on Table 1, in the book's order.
