@@ -65,3 +65,25 @@ def test_state_round_trip_and_bad_config():
         PBOConfig(lapse=0.5)
     with pytest.raises(ValueError, match="memory"):
         PBOConfig(memory=2)
+
+
+def test_global_fraction_decides_how_far_the_candidates_reach():
+    """With no uniform candidates every attempt lies within a few local SDs (r ℓ) of the incumbent; with
+    only uniform ones the first attempt of an uninformed utility is far (expected improvement favours
+    the least known). A person's session searches locally (``PERSON_PBO``, Chapter 10)."""
+    from amd.algorithms.registry import PERSON_PBO, default_config
+
+    start = np.full(4, 0.5)
+    reach = {}
+    for fraction in (0.0, 1.0):
+        lrn = PreferenceBO(4, 200, PBOConfig(global_fraction=fraction), rng=11, start=start)
+        reach[fraction] = np.linalg.norm(lrn.propose() - start, axis=1)
+    local_sd = PBOConfig().local_scale * PBOConfig().length_scale
+    # |z| of a 4-D normal: P(|z| > 6) = 19 exp(-18) < 3e-7 for each of the 200 × 32 candidates.
+    assert reach[0.0].max() < 6.0 * local_sd
+    assert np.median(reach[1.0]) > 6.0 * local_sd
+    assert PERSON_PBO.global_fraction == 0.0
+    assert default_config("pbo-audible", "session").inner == PERSON_PBO
+    assert default_config("pbo", "table1") == PBOConfig()
+    with pytest.raises(ValueError, match="global_fraction"):
+        PBOConfig(global_fraction=1.5)

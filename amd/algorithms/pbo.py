@@ -28,8 +28,9 @@ of duel ``k`` (positive, unlike the Hessian of the lapse likelihood); prediction
 The duels it asks for
 ---------------------
 The learner's point is its **incumbent**, the shown point of highest posterior utility. Each step
-``candidates`` points are scored — half near the incumbent (``N(x, (r ℓ)² I)``), half uniform in the
-cube — by the expected improvement of the duel, :math:`\\mathbb E[\\max(0, u_a - u_x)] = \\mu_d
+``candidates`` points are scored — a fraction ``global_fraction`` uniform in the cube (half by
+default), the rest near the incumbent (``N(x, (r ℓ)² I)``) — by the expected improvement of the
+duel, :math:`\\mathbb E[\\max(0, u_a - u_x)] = \\mu_d
 \\Phi(\\mu_d / s_d) + s_d \\varphi(\\mu_d / s_d)` with the posterior mean and SD of
 :math:`u_a - u_x`; the best one is the attempt. At most ``memory`` points are kept: a full run keeps
 its incumbent and its most recent half, and the duels among them.
@@ -72,6 +73,9 @@ class PBOConfig:
         Candidates scored per step (≥ 2; 32).
     local_scale : float
         ``r > 0``: the local candidates' SD is ``r ℓ`` (0.5).
+    global_fraction : float
+        Fraction in [0, 1] of the candidates drawn uniformly in the cube (½); the rest are local.
+        With a fraction 0 the search stays near the incumbent (a person's session, Chapter 10).
     memory : int
         Most points kept per run (≥ 4; 32).
     newton : int
@@ -84,6 +88,7 @@ class PBOConfig:
     lapse: float = 0.1
     candidates: int = 32
     local_scale: float = 0.5
+    global_fraction: float = 0.5
     memory: int = 32
     newton: int = 2
 
@@ -94,6 +99,7 @@ class PBOConfig:
         check_real("lapse", self.lapse, low=0.0, high=0.5, high_open=True)
         check_int("candidates", self.candidates, low=2)
         check_real("local_scale", self.local_scale, low=0.0, low_open=True)
+        check_real("global_fraction", self.global_fraction, low=0.0, high=1.0)
         check_int("memory", self.memory, low=4)
         check_int("newton", self.newton, low=1)
 
@@ -215,11 +221,11 @@ class PreferenceBO(BatchedLearner):
         n = int(self.count.max())
         k, b_mat, w, b = self._posterior(1)
         valid = np.arange(n)[None, :] < self.count[:, None]
-        half = cfg.candidates // 2
+        spread_count = int(round(cfg.global_fraction * cfg.candidates))
         x_inc = self.point
         local = x_inc[:, None, :] + cfg.local_scale * cfg.length_scale * self.rng.standard_normal(
-            (self.runs, half, self.dim))
-        spread = self.rng.random((self.runs, cfg.candidates - half, self.dim))
+            (self.runs, cfg.candidates - spread_count, self.dim))
+        spread = self.rng.random((self.runs, spread_count, self.dim))
         cand = np.clip(np.concatenate([local, spread], axis=1), 0.0, 1.0)
         x = self.points[:, :n]
         k_star = np.where(valid[:, :, None], rbf_kernel(x, cand, cfg.length_scale, cfg.amplitude), 0.0)

@@ -18,7 +18,7 @@ import numpy as np
 
 from amd.algorithms.bisection import GaussianBisection, GaussianBisectionConfig, RobustBisection, RobustBisectionConfig
 from amd.algorithms.hcgs import HCGS
-from amd.algorithms.pbo import PreferenceBO
+from amd.algorithms.pbo import PBOConfig, PreferenceBO
 from amd.algorithms.peers import ConfirmedES, ConfirmedESConfig, OnePlusOneES, RankedCMA
 from amd.algorithms.subspace import AUDIBLE_FREQUENCIES, SubspaceConfig, in_subspace
 from amd.core.dudc import DUDC, DUDCConfig
@@ -27,7 +27,7 @@ from amd.core.validation import check_choice
 
 __all__ = ["USES", "LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "BRAIN_DUDC_D0",
-           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_CUBE_LIMEN", "PERSON_DUDC", "PERSON_ES_CONFIRM",
+           "SESSION_DUDC_D0", "AUDIBLE_DUDC_D0", "AUDIBLE_CUBE_LIMEN", "PERSON_DUDC", "PERSON_ES_CONFIRM", "PERSON_PBO",
            "AUDIBLE_PRIOR_SCALE", "CUBE_BISECTION", "PERSON_BISECTION", "LISTENER_BISECTION", "BRAIN_LISTENER_BISECTION", "AUDIBLE_LIMEN", "HEARD_SUBSPACE",
            "learner_class", "default_config",
            "make_learner", "learner_names"]
@@ -78,6 +78,11 @@ CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, widen=5.0
 #: a difference limen), and the lapses add to it. The brain keeps the plain prior-scaled configuration.
 PERSON_BISECTION = GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, error_source="prior",
                                            error_prior=0.25)
+#: Preferential Bayesian optimisation for a person (Chapter 10): every candidate near the incumbent,
+#: none uniform in the cube. Before the utility has learnt anything, expected improvement favours the
+#: attempts it knows least about, the far ones, and each such attempt costs a person's answer like a
+#: near one; Good given early then moves the incumbent to a far point at every Good.
+PERSON_PBO = PBOConfig(global_fraction=0.0)
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
@@ -156,7 +161,7 @@ LEARNERS.update({f"{name}-audible": LearnerSpec(in_subspace(LEARNERS[name].cls),
                      ("bisect", _audible(PERSON_BISECTION, SubspaceConfig(
                          inner=GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE)))),
                      ("bisect-robust", _audible(LISTENER_BISECTION, HEARD_SUBSPACE)),
-                     ("pbo", {}))})
+                     ("pbo", _audible(PERSON_PBO)))})
 #: The learners compared on Table 1, in the book's order.
 TABLE1_LEARNERS: tuple[str, ...] = tuple(n for n, s in LEARNERS.items() if s.in_table1)
 #: The learner a teaching session starts with: the one that needs the fewest rewards under the
