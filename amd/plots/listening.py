@@ -11,6 +11,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.ticker import NullFormatter
 
 from amd.plots.beyond import LEARNER_STYLES
 from amd.plots.speech import VOWEL_COLORS
@@ -116,12 +117,20 @@ def plot_robustness(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None) -
         med = [next(r["median_rewards"] for r in rows if r["learner"] == n and r["rule"] == rule) for n in learners]
         p90 = [next(r["p90_rewards"] for r in rows if r["learner"] == n and r["rule"] == rule) for n in learners]
         x = np.arange(len(learners)) + (k - (len(rules) - 1) / 2) * width
-        drawn[rule] = ax.bar(x, med, width, label=rule)
-        ax.plot(x, p90, "k_", ms=8)
+        drawn[rule] = ax.bar(x, med, width, label=f"{rule}: median")
+        ax.plot(x, p90, "k_", ms=8, label="90th percentile" if k == 0 else None)
     ax.set_xticks(np.arange(len(learners)), learners, rotation=30, ha="right")
     ax.set_yscale("log")
-    ax.set_ylabel("rewards until taught (median; - : 90th percentile)")
-    ax.legend(fontsize="small")
+    low = min(float(r["median_rewards"]) for r in rows)
+    top = max(float(r["p90_rewards"]) for r in rows)
+    ticks = [t for t in (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
+             if 0.5 * low <= t <= 1.5 * top]
+    ax.set_yticks(ticks, [str(t) for t in ticks])
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.set_ylabel("rewards until taught")
+    ax.grid(axis="y", alpha=0.3)
+    # Above the bars, so that no bar or tick hides behind it.
+    ax.legend(fontsize="small", ncol=2, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
     return drawn
 
 
