@@ -35,34 +35,50 @@ def _style(learner: str) -> dict[str, Any]:
     return LISTENING_STYLES.get(learner, {"color": "0.3", "marker": ".", "ls": "-"})
 
 
+def _label_rewards_axis(ax: Axes, low: float, top: float) -> None:
+    """A log axis of rewards labelled in plain numbers (1, 2, 5, 10, ...) from ``low`` to ``top``."""
+    ax.set_yscale("log")
+    ticks = [t for t in (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
+             if 0.5 * low <= t <= 1.5 * top]
+    ax.set_yticks(ticks, [str(t) for t in ticks])
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_ylabel("rewards until taught")
+
+
 def plot_rewards_by_lapse(rows: Iterable[Mapping[str, Any]], learners: Sequence[str] | None = None,
                           protocol: str = "fixed", noise: float = 1.0, ax: Axes | None = None,
-                          cap: float | None = None) -> dict[str, Any]:
+                          cap: float | None = None, legend: bool = True) -> dict[str, Any]:
     """Rewards until taught against the lapse rate, one line per learner (rows of ``listening``).
 
     Each point is the median over the five vowels of the cells' medians, the bar reaches the largest
-    cell's 90th percentile; only ``protocol`` and ``noise``. ``cap`` draws the reward cap.
+    cell's 90th percentile; only ``protocol`` and ``noise``. The learners are set a little apart
+    along the lapse axis, so that no bar hides another. ``cap`` draws the reward cap; ``legend``
+    puts the learners' legend to the right of the axes (once per figure: on its last panel).
     """
     ax = _ax(ax)
     rows = [r for r in rows if r["protocol"] == protocol and float(r["noise"]) == noise]
     names = list(dict.fromkeys(r["learner"] for r in rows)) if learners is None else list(learners)
     drawn: dict[str, Any] = {}
-    for name in names:
+    lapse_step = 100 * min(np.diff(sorted({float(r["lapse"]) for r in rows})), default=0.1)
+    for k, name in enumerate(names):
         sel = [r for r in rows if r["learner"] == name]
         lapses = sorted({float(r["lapse"]) for r in sel})
         med = [np.median([r["median_rewards"] for r in sel if float(r["lapse"]) == p]) for p in lapses]
         top = [max(r["p90_rewards"] for r in sel if float(r["lapse"]) == p) for p in lapses]
         st = _style(name)
-        x = 100 * np.array(lapses)
+        x = 100 * np.array(lapses) + 0.25 * lapse_step * (k - (len(names) - 1) / 2) / max(len(names), 1)
         drawn[name] = ax.errorbar(x, med, yerr=[np.zeros(len(med)), np.array(top) - np.array(med)],
                                   color=st["color"], marker=st["marker"], ls=st["ls"], capsize=3, label=name)
     if cap is not None:
-        drawn["cap"] = ax.axhline(cap, color="k", ls=":", lw=0.8)
-    ax.set_yscale("log")
+        drawn["cap"] = ax.axhline(cap, color="k", ls=":", lw=0.8, label=f"cap ({cap:g})")
+    _label_rewards_axis(ax, min(float(r["median_rewards"]) for r in rows),
+                        max([float(r["p90_rewards"]) for r in rows] + ([cap] if cap is not None else [])))
+    ax.set_xticks(sorted({100 * float(r["lapse"]) for r in rows}))
     ax.set_xlabel("lapses (% of the answers)")
-    ax.set_ylabel("rewards until taught")
     ax.set_title(f"{protocol}, noise {noise:g} x the limens", fontsize=10)
-    ax.legend(fontsize="small")
+    if legend:
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
     return drawn
 
 
@@ -120,15 +136,8 @@ def plot_robustness(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None) -
         drawn[rule] = ax.bar(x, med, width, label=f"{rule}: median")
         ax.plot(x, p90, "k_", ms=8, label="90th percentile" if k == 0 else None)
     ax.set_xticks(np.arange(len(learners)), learners, rotation=30, ha="right")
-    ax.set_yscale("log")
-    low = min(float(r["median_rewards"]) for r in rows)
-    top = max(float(r["p90_rewards"]) for r in rows)
-    ticks = [t for t in (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
-             if 0.5 * low <= t <= 1.5 * top]
-    ax.set_yticks(ticks, [str(t) for t in ticks])
-    ax.yaxis.set_minor_formatter(NullFormatter())
-    ax.set_ylabel("rewards until taught")
-    ax.grid(axis="y", alpha=0.3)
+    _label_rewards_axis(ax, min(float(r["median_rewards"]) for r in rows),
+                        max(float(r["p90_rewards"]) for r in rows))
     # Above the bars, so that no bar or tick hides behind it.
     ax.legend(fontsize="small", ncol=2, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
     return drawn
