@@ -41,8 +41,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from amd.algorithms.expectation import _MIN_VARIANCE_KEPT, Sites
 from amd.core.learner import BatchedLearner, check_state_field
-from amd.algorithms.expectation import Sites
 from amd.core.validation import check_choice, check_int, check_real
 
 __all__ = ["GaussianBisectionConfig", "GaussianBisection", "RobustBisectionConfig", "RobustBisection",
@@ -66,8 +66,6 @@ GOODS = ("ignore", "not-worse")
 ERROR_SOURCES = ("goods", "prior")
 #: Smallest ``nᵀΣn`` for which a cut is used (an attempt equal to its reference carries nothing).
 _MIN_CUT_VARIANCE = 1e-24
-#: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite).
-_MIN_VARIANCE_KEPT = 1e-6
 #: The largest probability that a relative answer is on the wrong side, the noise-aware learner assumes.
 FLIP_CEILING = 0.45
 _sum = np.add.reduce  # what np.sum calls, without its Python wrapper

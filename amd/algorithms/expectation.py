@@ -35,7 +35,7 @@ C. E. Rasmussen, C. K. I. Williams, *Gaussian Processes for Machine Learning*, M
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -45,7 +45,8 @@ __all__ = ["Sites", "SITE_FIELDS"]
 SITE_FIELDS = ("normal", "offset", "kappa", "tau", "nu", "active", "frozen")
 #: Smallest cavity precision used (a site may not take more than the belief has).
 _MIN_CAVITY_PRECISION = 1e-12
-#: Smallest fraction of the cavity's variance a tilted distribution keeps (as the learner's cut).
+#: Smallest fraction of the variance along a cut that an answer keeps (keeps Σ positive definite):
+#: of the cavity's here, of the belief's in the learner's own cut (:mod:`amd.algorithms.bisection`).
 _MIN_VARIANCE_KEPT = 1e-6
 
 
@@ -122,7 +123,7 @@ class Sites:
         return np.einsum("rij,rj->ri", cov, shift), cov
 
     def refit(self, flip: np.ndarray, passes: int, damping: float,
-              moments: Any) -> tuple[np.ndarray, np.ndarray]:
+              moments: Callable[..., tuple[np.ndarray, ...]]) -> tuple[np.ndarray, np.ndarray]:
         """Run ``passes`` damped parallel EP passes over the unfrozen active sites and return the belief.
 
         Parameters

@@ -66,9 +66,9 @@ LISTENER_BISECTION = RobustBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, reso
                                            widen=5.0, band=AUDIBLE_CUBE_LIMEN)
 #: The noise-aware learner in the cube of Table 1 with noisy comparisons (Chapter 10): it scores 96
 #: candidates, not 24, widens its belief (by 5, not 10, as for a listener) once finer than 0.02 of the
-#: cube, not 0.01, and refits its
-#: belief to every answer so far by three damped passes of expectation propagation after each answer
-#: (:mod:`amd.algorithms.expectation`), so that a lapse the later answers contradict loses its weight.
+#: cube, not 0.01, and refits its belief to every answer so far by three damped passes of expectation
+#: propagation after each answer (:mod:`amd.algorithms.expectation`), so that a lapse the later answers
+#: contradict loses its weight.
 CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, widen=5.0, refit_passes=3)
 #: Gaussian bisection for a person in the audible subspace (Chapter 10). A person's Good is their own
 #: answer ("sounds right" by their bar), not a teacher's error as before convergence in Table 1: given
