@@ -82,8 +82,47 @@ def test_global_fraction_decides_how_far_the_candidates_reach():
     # |z| of a 4-D normal: P(|z| > 6) = 19 exp(-18) < 3e-7 for each of the 200 × 32 candidates.
     assert reach[0.0].max() < 6.0 * local_sd
     assert np.median(reach[1.0]) > 6.0 * local_sd
-    assert PERSON_PBO.global_fraction == 0.0
+    assert PERSON_PBO.global_fraction == 0.0 and PERSON_PBO.good == "threshold"
     assert default_config("pbo-audible", "session").inner == PERSON_PBO
     assert default_config("pbo", "table1") == PBOConfig()
     with pytest.raises(ValueError, match="global_fraction"):
         PBOConfig(global_fraction=1.5)
+
+
+def test_a_threshold_good_beats_the_best_point_answered_outside_the_bar():
+    """``good="threshold"``: a Good is no duel while no point was answered outside the bar (the start
+    was never answered), then beats the best point answered No reward or Bad — not a Good incumbent."""
+    lrn = PreferenceBO(2, 1, PBOConfig(good="threshold"), rng=0, start=[0.5, 0.5])
+    lrn.propose()
+    lrn.learn([1])
+    assert lrn.duel_count[0] == 0 and lrn.count[0] == 2 and not lrn.outside[0, :2].any()
+    lrn.propose()
+    lrn.learn([-1])  # Bad: the incumbent beats point 2, which is outside the bar
+    assert lrn.outside[0, 2] and tuple(lrn.duels[0, 0]) == (lrn.incumbent[0], 2)
+    lrn.propose()
+    lrn.learn([0])  # No reward: point 3 beats the incumbent, and is outside the bar
+    assert tuple(lrn.duels[0, 1])[0] == 3 and lrn.outside[0, 3] and lrn.incumbent[0] == 3
+    lrn.propose()
+    lrn.learn([1])  # Good: point 4 beats the best point answered outside, 3
+    assert tuple(lrn.duels[0, 2]) == (4, 3) and not lrn.outside[0, 4]
+    win = PreferenceBO(2, 1, rng=0, start=[0.5, 0.5])
+    win.propose()
+    win.learn([1])
+    assert win.duel_count[0] == 1 and tuple(win.duels[0, 0]) == (1, 0)
+    with pytest.raises(ValueError, match="good"):
+        PBOConfig(good="sounds right")
+
+
+def test_a_loaded_state_is_checked_and_an_older_state_still_loads():
+    lrn = PreferenceBO(2, 2, PBOConfig(good="threshold"), rng=5)
+    for r in ([0, 1], [-1, 1], [1, 0]):
+        lrn.propose()
+        lrn.learn(r)
+    state = lrn.state()
+    older = {k: v for k, v in state.items() if k != "outside"}
+    assert not PreferenceBO.from_state(older).outside.any()
+    for field, value, message in (("incumbent", [0, 9], "incumbent"), ("count", [0, 3], "count"),
+                                  ("duels", np.full_like(state["duels"], 7), "duels"),
+                                  ("points", np.full_like(state["points"], 1.5), "points")):
+        with pytest.raises(ValueError, match=message):
+            PreferenceBO.from_state({**state, field: np.asarray(value)})

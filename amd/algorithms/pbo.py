@@ -13,8 +13,12 @@ A utility ``u`` over the action space with a Gaussian-process prior,
 .. math:: P(w \\succ l \\mid u) = \\lambda + (1 - 2\\lambda)\\,\\Phi\\!\\left(\\frac{u_w - u_l}{\\sqrt 2\\,\\sigma}\\right)
 
 (Thurstone–Mosteller's probit with noise σ, and a lapse rate λ that bounds the influence of one
-wrong answer). No reward and Good say the attempt won (closer, the same, or sounding right), Bad
-that the point won. The posterior of ``u`` at the points shown is approximated by Laplace's method
+wrong answer). No reward says the attempt won (closer or the same), Bad that the point won. A Good
+says the attempt won (``good="win"``), or, for a teacher whose Good is a bar of its own
+(``good="threshold"``, a person's session), that the attempt sounds within the bar: it then beats the
+best shown point the teacher answered *outside* the bar (No reward or Bad; a bar that only tightens
+keeps them outside), and without one it is a point with no duel. A Good says nothing against a point
+that was itself Good, nor against the start, which was never answered. The posterior of ``u`` at the points shown is approximated by Laplace's method
 at its mode :math:`\\hat u`, found by Fisher scoring,
 
 .. math:: \\hat u \\leftarrow K (I + W K)^{-1} (W \\hat u + \\nabla \\log p), \\qquad
@@ -46,11 +50,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from amd.core.learner import BatchedLearner
-from amd.core.validation import check_int, check_real
+from amd.core.learner import BatchedLearner, check_state_field
+from amd.core.validation import check_choice, check_int, check_real
 
-__all__ = ["PBOConfig", "PreferenceBO", "rbf_kernel", "expected_improvement"]
+__all__ = ["PBOConfig", "PreferenceBO", "rbf_kernel", "expected_improvement", "GOODS"]
 
+#: What a Good tells the learner: the attempt beat the incumbent, or it is within the teacher's bar.
+GOODS = ("win", "threshold")
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 _JITTER = 1e-8
 
@@ -80,6 +86,9 @@ class PBOConfig:
         Most points kept per run (≥ 4; 32).
     newton : int
         Fisher-scoring iterations per answer (≥ 1; 2).
+    good : {"win", "threshold"}
+        What a Good says (module docstring): the attempt beat the incumbent (``"win"``), or it sounds
+        within the teacher's bar and beats the best point answered outside it (``"threshold"``).
     """
 
     length_scale: float = 0.2
@@ -91,6 +100,7 @@ class PBOConfig:
     global_fraction: float = 0.5
     memory: int = 32
     newton: int = 2
+    good: str = "win"
 
     def __post_init__(self) -> None:
         check_real("length_scale", self.length_scale, low=0.0, low_open=True)
@@ -102,6 +112,7 @@ class PBOConfig:
         check_real("global_fraction", self.global_fraction, low=0.0, high=1.0)
         check_int("memory", self.memory, low=4)
         check_int("newton", self.newton, low=1)
+        check_choice("good", self.good, GOODS)
 
 
 def rbf_kernel(a: np.ndarray, b: np.ndarray, length_scale: float, amplitude: float) -> np.ndarray:
@@ -141,7 +152,7 @@ class PreferenceBO(BatchedLearner):
     name: ClassVar[str] = "pbo"
     config_class: ClassVar[type] = PBOConfig
     _run_arrays: ClassVar[tuple[str, ...]] = ("points", "count", "duels", "duel_count", "utility",
-                                              "incumbent")
+                                              "incumbent", "outside")
 
     def __init__(self, dim: int, runs: int = 1, config: PBOConfig | None = None,
                  rng: np.random.Generator | int | None = None, start: Any = None) -> None:
@@ -155,10 +166,35 @@ class PreferenceBO(BatchedLearner):
         self.duel_count = np.zeros(self.runs, dtype=np.int64)
         self.utility = np.zeros((self.runs, m))
         self.incumbent = np.zeros(self.runs, dtype=np.int64)
+        #: Whether each shown point was answered outside the teacher's Good bar (No reward or Bad).
+        self.outside = np.zeros((self.runs, m), dtype=bool)
 
     @property
     def point(self) -> np.ndarray:
         return self.points[np.arange(self.runs), self.incumbent].copy()
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> "PreferenceBO":
+        """:meth:`BatchedLearner.from_state`; a state saved before ``outside`` existed (every Good a
+        win) has no point answered outside a bar."""
+        if "outside" not in state and "points" in state:
+            state = {**state, "outside": np.zeros(np.shape(state["points"])[:2], dtype=bool)}
+        return super().from_state(state)  # type: ignore[return-value]
+
+    def _check_state(self) -> None:
+        m = self.config.memory
+        check_state_field("points", self.points, low=0.0, high=1.0)
+        check_state_field("count", self.count, low=1, high=m - 1, integral=True)
+        check_state_field("duel_count", self.duel_count, low=0, high=m - 2, integral=True)
+        check_state_field("incumbent", self.incumbent, low=0, high=m - 2, integral=True)
+        if np.any(self.incumbent >= self.count):
+            raise ValueError("state field 'incumbent' must index a shown point (below 'count')")
+        if np.any(self.duel_count >= self.count):
+            raise ValueError("state field 'duel_count' must be below 'count' (one duel per answer at most)")
+        used = np.arange(m)[None, :] < self.duel_count[:, None]
+        shown = np.where(used[..., None], self.duels, 0)
+        if np.any(shown < 0) or np.any(shown >= self.count[:, None, None]):
+            raise ValueError("state field 'duels' must index shown points (0 to 'count' - 1)")
 
     # -- the Laplace posterior -------------------------------------------------------------------
     def _prior(self, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -249,9 +285,20 @@ class PreferenceBO(BatchedLearner):
         self.points[rows, new] = attempts
         self.count += 1
         won = rewards != -1
-        self.duels[rows, self.duel_count, 0] = np.where(won, new, self.incumbent)
-        self.duels[rows, self.duel_count, 1] = np.where(won, self.incumbent, new)
-        self.duel_count += 1
+        loser = self.incumbent.copy()
+        duel = np.ones(self.runs, dtype=bool)
+        good = rewards == 1
+        if self.config.good == "threshold" and good.any():
+            n = int(self.count.max())
+            valid = (np.arange(n)[None, :] < self.count[:, None] - 1) & self.outside[:, :n]  # not ``new``
+            best = np.argmax(np.where(valid, self.utility[:, :n], -np.inf), axis=1)
+            loser = np.where(good, best, loser)
+            duel = ~good | valid.any(axis=1)
+        self.outside[rows, new] = ~good
+        d = rows[duel]
+        self.duels[d, self.duel_count[d], 0] = np.where(won, new, loser)[d]
+        self.duels[d, self.duel_count[d], 1] = np.where(won, loser, new)[d]
+        self.duel_count[d] += 1
         self.utility[rows, new] = self.utility[rows, self.incumbent]
         self._posterior(self.config.newton)
         n = int(self.count.max())
@@ -275,6 +322,7 @@ class PreferenceBO(BatchedLearner):
         count = int(keep.sum())
         self.points[r, :count] = self.points[r, keep]
         self.utility[r, :count] = self.utility[r, keep]
+        self.outside[r, :count] = self.outside[r, keep]
         self.incumbent[r] = index[self.incumbent[r]]
         self.count[r] = count
         self.duels[r, :len(duels)] = duels
