@@ -293,3 +293,25 @@ def test_a_persons_goods_are_kept_but_do_not_grow_the_confirmed_es_step():
         learner.propose(); learner.learn([1, 1])
     np.testing.assert_array_equal(copy.sigma, lrn.sigma)
     assert lrn.sigma[0] == 0.3 and lrn.sigma[1] > 0.3
+
+
+def test_the_es_step_stops_shrinking_at_its_floor():
+    """Every offspring refused (the margin rule near the vowel) shrinks σ by the 1/5th rule; with
+    ``min_sigma`` it stops there, as a person's confirmed ES does at about one limen (Chapter 10)."""
+    from amd.algorithms.peers import ConfirmedESConfig
+    from amd.algorithms.registry import AUDIBLE_CUBE_LIMEN, PERSON_ES_CONFIRM
+
+    assert PERSON_ES_CONFIRM.min_sigma == AUDIBLE_CUBE_LIMEN
+    sigmas = {}
+    for floor in (ConfirmedESConfig().min_sigma, 0.05):
+        lrn = ConfirmedES(3, 2, ConfirmedESConfig(min_sigma=floor), rng=0, start=np.full(3, 0.5))
+        for _ in range(60):
+            lrn.propose(); lrn.learn([-1, -1])
+            lrn.propose(); lrn.learn([-1, -1])
+        sigmas[floor] = lrn.sigma.copy()
+    # 60 refusals at s = 0 each multiply σ by exp(-0.2 / (2.5 × 0.8)) = exp(-0.1): 0.3 e^{-6} = 7.4e-4.
+    np.testing.assert_allclose(sigmas[ConfirmedESConfig().min_sigma], 0.3 * np.exp(-6.0))
+    np.testing.assert_array_equal(sigmas[0.05], 0.05)
+    for bad in (0.0, 0.5):
+        with pytest.raises(ValueError, match="min_sigma"):
+            ConfirmedESConfig(min_sigma=bad)

@@ -71,9 +71,11 @@ class ESConfig:
     damping: float | None = None
     shows: int = 1
     good_adapts: bool = True
+    min_sigma: float = SIGMA_RANGE[0]
 
     def __post_init__(self) -> None:
         check_real("sigma0", self.sigma0, low=0.0, low_open=True)
+        check_real("min_sigma", self.min_sigma, low=SIGMA_RANGE[0], high=self.sigma0)
         check_real("success_target", self.success_target, low=0.0, high=1.0, low_open=True,
                    high_open=True)
         if self.damping is not None:
@@ -181,7 +183,7 @@ class OnePlusOneES(BatchedLearner):
         adapt = decided if cfg.good_adapts else decided & ~self.only_good
         success = kept[adapt].astype(float)
         step = (success - cfg.success_target) / (self.damping * (1.0 - cfg.success_target))
-        self.sigma[adapt] = np.clip(self.sigma[adapt] * np.exp(step), *SIGMA_RANGE)
+        self.sigma[adapt] = np.clip(self.sigma[adapt] * np.exp(step), cfg.min_sigma, SIGMA_RANGE[1])
         self.times_shown[decided] = 0
         self.refused[decided] = False
         self.only_good[decided] = True
