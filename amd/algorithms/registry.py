@@ -57,8 +57,11 @@ AUDIBLE_CUBE_LIMEN = 0.03
 #: defaults (Table 1) are untouched.
 PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=1.0, max_step_factor=1.0)
 #: The confirmed ES for a person (Chapter 10): an offspring answered only Good ("sounds right") is kept but
-#: does not count for the 1/5th rule, so Goods given early do not blow its σ up.
-PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False)
+#: does not count for the 1/5th rule, so Goods given early do not blow its σ up. Its σ stops shrinking at
+#: about one limen (:data:`AUDIBLE_CUBE_LIMEN`): under the margin rule ("closer by 10 %") a step a person
+#: can barely hear is never 10 % closer, every answer is Bad, the 1/5th rule shrinks σ further and the run
+#: stops for good (23 of 200 runs capped in Chapter 10's robustness table before the floor, none after).
+PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False, min_sigma=AUDIBLE_CUBE_LIMEN)
 #: The noise-aware learner for a listener (Chapter 10): it widens its belief (by 5, not 10) once it is
 #: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
 #: and expects an indifference band of 0.03 before it has estimated one.
@@ -75,14 +78,20 @@ CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, widen=5.0
 #: early, the first answers are all Goods, and counted as errors they drive the learner's error rate to ½
 #: within five answers, after which no cut carries anything. Its error rate is instead the prior guess,
 #: 0.25: a difference of one limen is heard the wrong way round a quarter of the time (the definition of
-#: a difference limen), and the lapses add to it. The brain keeps the plain prior-scaled configuration.
+#: a difference limen), and the lapses add to it. Like the noise-aware learner it widens its belief once
+#: it is finer than one limen (:data:`AUDIBLE_CUBE_LIMEN`), not 0.01 of the cube: a belief that narrow
+#: cannot be cut by a person's comparisons, and inside a region where every attempt is Good (Good given
+#: early) it stayed there to the cap. The brain keeps the plain prior-scaled configuration.
 PERSON_BISECTION = GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, error_source="prior",
-                                           error_prior=0.25)
+                                           error_prior=0.25, resolution=AUDIBLE_CUBE_LIMEN)
 #: Preferential Bayesian optimisation for a person (Chapter 10): every candidate near the incumbent,
 #: none uniform in the cube. Before the utility has learnt anything, expected improvement favours the
 #: attempts it knows least about, the far ones, and each such attempt costs a person's answer like a
-#: near one; Good given early then moves the incumbent to a far point at every Good.
-PERSON_PBO = PBOConfig(global_fraction=0.0)
+#: near one; Good given early then moves the incumbent to a far point at every Good. A person's Good is a
+#: bar of their own ("sounds right", or better than my bar), not "better than your last": it beats only
+#: the points the person heard outside the bar (``good="threshold"``). Read as a win, every Good of a bar
+#: set wide (Good given early) moves the incumbent, in a random direction, and the utility learns that walk.
+PERSON_PBO = PBOConfig(global_fraction=0.0, good="threshold")
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
 AUDIBLE_LIMEN = float(np.log(1.04))
