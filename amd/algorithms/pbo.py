@@ -18,8 +18,9 @@ says the attempt won (``good="win"``), or, for a teacher whose Good is a bar of 
 (``good="threshold"``, a person's session), that the attempt sounds within the bar: it then beats the
 best shown point the teacher answered *outside* the bar (No reward or Bad; a bar that only tightens
 keeps them outside), and without one it is a point with no duel. A Good says nothing against a point
-that was itself Good, nor against the start, which was never answered. The posterior of ``u`` at the points shown is approximated by Laplace's method
-at its mode :math:`\\hat u`, found by Fisher scoring,
+that was itself Good, nor against the start, which was never answered. The posterior of ``u`` at
+the points shown is approximated by Laplace's method at its mode :math:`\\hat u`, found by Fisher
+scoring,
 
 .. math:: \\hat u \\leftarrow K (I + W K)^{-1} (W \\hat u + \\nabla \\log p), \\qquad
           W = \\sum_k I_k (e_{w_k} - e_{l_k})(e_{w_k} - e_{l_k})^\\top,
