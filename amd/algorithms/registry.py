@@ -60,7 +60,7 @@ PERSON_DUDC = DUDCConfig(d0=AUDIBLE_DUDC_D0, min_step_factor=1.0, max_step_facto
 #: does not count for the 1/5th rule, so Goods given early do not blow its σ up. Its σ stops shrinking at
 #: about one limen (:data:`AUDIBLE_CUBE_LIMEN`): under the margin rule ("closer by 10 %") a step a person
 #: can barely hear is never 10 % closer, every answer is Bad, the 1/5th rule shrinks σ further and the run
-#: stops for good (23 of 200 runs capped in Chapter 10's robustness table before the floor, none after).
+#: stops for good (Chapter 10's robustness table).
 PERSON_ES_CONFIRM = ConfirmedESConfig(good_adapts=False, min_sigma=AUDIBLE_CUBE_LIMEN)
 #: The noise-aware learner for a listener (Chapter 10): it widens its belief (by 5, not 10) once it is
 #: finer than 0.03 of the cube — about one difference limen of F1–F3, finer than a person hears —
@@ -84,13 +84,13 @@ CUBE_BISECTION = RobustBisectionConfig(candidates=96, resolution=0.02, widen=5.0
 #: early) it stayed there to the cap. The brain keeps the plain prior-scaled configuration.
 PERSON_BISECTION = GaussianBisectionConfig(prior_scale=AUDIBLE_PRIOR_SCALE, error_source="prior",
                                            error_prior=0.25, resolution=AUDIBLE_CUBE_LIMEN)
-#: Preferential Bayesian optimisation for a person (Chapter 10): every candidate near the incumbent,
-#: none uniform in the cube. Before the utility has learnt anything, expected improvement favours the
+#: Preferential Bayesian optimisation for a person (Chapter 10). Every candidate is near the incumbent,
+#: none uniform in the cube: before the utility has learnt anything, expected improvement favours the
 #: attempts it knows least about, the far ones, and each such attempt costs a person's answer like a
-#: near one; Good given early then moves the incumbent to a far point at every Good. A person's Good is a
-#: bar of their own ("sounds right", or better than my bar), not "better than your last": it beats only
-#: the points the person heard outside the bar (``good="threshold"``). Read as a win, every Good of a bar
-#: set wide (Good given early) moves the incumbent, in a random direction, and the utility learns that walk.
+#: near one. And a Good is read as the person's bar ("sounds right", or better than my bar), not as
+#: "better than your last": it beats only the points the person heard outside the bar
+#: (``good="threshold"``). Read as a win, every Good of a bar set wide (Good given early) moves the
+#: incumbent, in a random direction, and the utility learns that walk.
 PERSON_PBO = PBOConfig(global_fraction=0.0, good="threshold")
 #: One difference limen of an untrained listener (4 % of a formant, ``data/formant_limens.csv``) as a
 #: log-frequency, ``ln 1.04`` (tests check it against :mod:`amd.speech.perception`).
