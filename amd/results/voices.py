@@ -132,23 +132,36 @@ def _person(vowel: str, runs: int, lapse: float, seed: int) -> Listener:
 
 
 def _imitated(robots: list[Robot], tokens: list[np.ndarray], vowel: str, voice: str, turns: int,
-              rng: np.random.Generator, normalise: bool = True) -> np.ndarray:
-    """Every robot hears a token and practises alone; their answers after it."""
+              rng: np.random.Generator, normalise: bool = True) -> tuple[np.ndarray, list[int]]:
+    """Every robot hears a token and practises alone; their answers after it, and the states."""
     sounds = [tokens[int(rng.integers(len(tokens)))] for _ in robots]
     done = imitate_together(robots, sounds, turns, voice=voice, label=vowel, normalise=normalise)
-    return np.array([robot.answer_point(d.state) for robot, d in zip(robots, done)])
+    return np.array([robot.answer_point(d.state) for robot, d in zip(robots, done)]), [d.state for d in done]
 
 
 def _lesson(robots: list[Robot], person: Listener, tokens: list[np.ndarray], vowel: str, voice: str | None,
-            rewards: int, rng: np.random.Generator) -> np.ndarray:
+            rewards: int, rng: np.random.Generator, imitation_turns: int = 0,
+            imitated: Sequence[int] | None = None) -> np.ndarray:
     """The voice teaches ``vowel`` (lockstep) until each robot has kept it or ``rewards`` rewards;
-    whether each attempt sounded right (after a robot has kept the vowel: marked right, not taught)."""
+    whether each attempt sounded right (after a robot has kept the vowel: marked right, not taught).
+    With ``imitation_turns``, a robot hearing a token in a state it has not practised alone and no
+    teacher has rewarded first practises alone toward it (the voice's tokens of one vowel may be
+    heard in more than one state; ``imitated``: the state each robot practised before the lesson)."""
     right = np.ones((len(robots), rewards), dtype=bool)
     active = list(range(len(robots)))
+    practised: list[set[int]] = [set() if imitated is None else {imitated[i]} for i in range(len(robots))]
     for n in range(rewards):
-        attempts, before = [], []
+        attempts, before, heard, fresh = [], [], {}, []
         for i in active:
-            robots[i].hear(tokens[int(rng.integers(len(tokens)))], label=vowel, voice=voice)
+            heard[i] = tokens[int(rng.integers(len(tokens)))]
+            state = robots[i].hear(heard[i], label=vowel, voice=voice).state
+            if imitation_turns and state not in practised[i] and state not in robots[i].log_state:
+                practised[i].add(state)
+                fresh.append(i)
+        if fresh:
+            imitate_together([robots[i] for i in fresh], [heard[i] for i in fresh], imitation_turns, voice=voice,
+                             hear=False)
+        for i in active:
             before.append(robots[i].rest if robots[i].last_attempt is None else robots[i].last_attempt)
             attempts.append(robots[i].respond(speak=False).point)
         a = np.array(attempts)
@@ -263,14 +276,15 @@ def speak_to_it(runs: int = 3, seed: int = 0, rewards: int = VOICE_REWARDS, laps
                         if toks[i][0] != x:
                             robot.answer(toks[i][1], speak=False, voice=voice)
                 lesson_rng = stream(seed, k, 1)
+                states = None
                 if condition != "taught":
-                    points = _imitated(robots, x_tokens, x, voice, imitation_turns, lesson_rng, condition != "raw")
+                    points, states = _imitated(robots, x_tokens, x, voice, imitation_turns, lesson_rng, condition != "raw")
                     alone["normalised" if condition == "imitating" else "raw"] = (
                         judge.limens(points, x), judge.recognised(points))
                 if condition == "raw":
                     continue
                 right = _lesson(robots, _person(x, runs, lapse, seed * 1000 + k), x_tokens, x, voice, rewards,
-                                lesson_rng)
+                                lesson_rng, imitation_turns if condition == "imitating" else 0, states)
                 kept[condition] = _kept(right)
                 out.lessons[(voice, x, condition)] = right
             cell = per_pair.setdefault((voice, x), {})

@@ -1,18 +1,40 @@
-"""Imitation by ear: the robot judges its own attempts against what it heard (Chapter 12, *Speak to it*).
+"""Imitation by ear: the robot finds by its own ear how to say a vowel it heard, and takes that as
+prior evidence of what the person wants (Chapter 12, *Speak to it*).
 
-Hearing a vowel, the robot can practise alone (:meth:`amd.teaching.robot.Robot.imitate`): it says an
-attempt, hears it through its own ear (its own voice is the book's, so nothing is normalised), and
-compares it with what it heard, normalised to its own voice (:mod:`amd.speech.normalise`). It then
-rewards itself by the person's rules of Chapter 11 — **Good** within :data:`SELF_GOOD` limens of
-what it heard; **No reward** closer than the attempt before, or within :data:`SELF_BAND` limens of it
-("the same"); **Bad** worse — and learns from its own reward with its belief's usual likelihood
-(:mod:`amd.algorithms.particles`). Distances are the listener's (Chapter 10): F1–F3 on the Bark scale
-in an untrained listener's difference limens (:func:`amd.speech.perception.jnd_distance`). This is
-goal babbling (Rolf, Steil & Gienger 2010; the auditory targets of DIVA, Guenther 2006): the goal is
-a sound heard, the exploration the robot's own, no teacher needed. It is not Elija's way (Howard &
-Messum 2014), where a caregiver reformulates the infant's sounds and the infant learns the
-correspondence between its voice and the caregiver's from those reformulations: here the
-correspondence comes from the normaliser, and the teacher's rewards correct what it gets wrong.
+Hearing a vowel, the robot can practise alone (:meth:`amd.teaching.robot.Robot.imitate`). It does
+two things, neither of which needs the teacher:
+
+1. **Goal babbling toward the heard vowel** (Rolf, Steil & Gienger 2010; the auditory targets of
+   DIVA, Guenther 2006). The goal is what it heard, normalised to its own voice
+   (:mod:`amd.speech.normalise`): ``(ln f0, ln F1, ln F2, ln F3)``. Each attempt it says, it hears
+   through its own ear (its voice is the book's, so nothing is normalised, :func:`own_features`),
+   and it moves its next attempt by the *auditory error* — what it heard minus what it wanted — as
+   DIVA's auditory feedback controller does (Guenther 2006, Eq. 7: the error mapped back through the
+   inverse of the motor-to-auditory map). The robot's motor coordinates are its mouth's formant
+   frequencies f1–f3 (Chapter 11), so that map is one to one on the log scale and its inverse the
+   identity: ``ln f_{k+1} = ln f_k + (ln F* − ln F_k)``, each formant kept in the mouth's range and
+   :data:`~amd.speech.mouth.MIN_FORMANT_GAP` above the one below. Distances are the listener's
+   (Chapter 10): F1–F3 on the Bark scale in an untrained listener's difference limens
+   (:func:`heard_limens`); the attempt heard nearest the goal is the robot's imitation. A goal
+   outside the mouth's range stays out of reach: its imitation is the nearest the mouth can say
+   (the correspondence problem).
+2. **The imitation as prior evidence.** What the robot heard is evidence of what the person wants,
+   not the person's word: a vowel of another voice, normalised, still lies where that voice says
+   it, about the book voice's vowel with the spread of one vowel across talkers (the men's
+   between-talker SDs of Hillenbrand et al. 1995, :func:`amd.speech.normalise.prior`). So a state
+   no teacher has rewarded yet takes as its belief (:mod:`amd.algorithms.particles`) the imitation
+   with that spread, in the belief's own units (:func:`shape_belief`): its particles a normal
+   sample about the imitation, its guesses of the person's "sounds right" radius untouched (the
+   robot's own ear says nothing of the person's). The person's rewards then only correct it, with
+   the belief's usual likelihood. A state a teacher has rewarded keeps its belief: the person's
+   answers outweigh the robot's own.
+
+This is goal babbling, not Elija's way (Howard & Messum 2014), where a caregiver reformulates the
+infant's sounds and the infant learns the correspondence between its voice and the caregiver's
+from those reformulations: here the correspondence comes from the normaliser, and the teacher's
+rewards correct what it gets wrong. Each attempt is still judged as the person would
+(:func:`self_reward`: **Good** within :data:`SELF_GOOD` limens of the goal; **No reward** closer than
+the attempt before, or within :data:`SELF_BAND` of it; **Bad** worse), for the record only.
 
 Its attempts are heard as :func:`amd.speech.steady.held_sounds` (the mouth's own samples) from
 :data:`OWN_SEGMENT`, measured like every other heard vowel (:func:`amd.speech.normalise.voice_features`).
@@ -25,12 +47,12 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from amd.core.validation import check_array
-from amd.speech.normalise import voice_features
+from amd.speech.normalise import prior, voice_features
 from amd.speech.perception import jnd_distance, limens_bark, relative_limens
 from amd.speech.steady import held_sounds
 
 __all__ = ["SELF_GOOD", "SELF_BAND", "OWN_SEGMENT", "Imitation", "own_features", "heard_limens", "self_reward",
-           "imitate_together"]
+           "corrected", "shape_belief", "imitate_together"]
 
 #: The robot's own "sounds right": within two limens of what it heard (the listener's Good is three;
 #: the robot hears its own sound without the person's noise, and aims a little inside it).
@@ -43,13 +65,16 @@ OWN_SEGMENT = (0.03, 0.15)
 
 class Imitation(NamedTuple):
     """What :meth:`~amd.teaching.robot.Robot.imitate` did: the state practised, the target heard
-    (``(ln f0, ln F1, ln F2, ln F3)``, normalised or not), and per turn the limens of the attempt from
-    the target and the reward the robot gave itself."""
+    (``(ln f0, ln F1, ln F2, ln F3)``, normalised or not), per turn the limens of the attempt from
+    the target and the reward the robot would give it, the attempt heard nearest (a point of
+    ``[0, 1]^10``), and whether the state's belief took it as its prior."""
 
     state: int
     target: np.ndarray
     limens: np.ndarray
     rewards: np.ndarray
+    best: np.ndarray
+    shaped: bool
 
 
 def own_features(points: Any, fs: int) -> np.ndarray:
@@ -70,8 +95,8 @@ def heard_limens(features: Any, target: Any) -> np.ndarray:
 
 
 def self_reward(limens: float, before: float | None, good: float = SELF_GOOD, band: float = SELF_BAND) -> int:
-    """The robot's reward for an attempt ``limens`` from its target, the attempt before ``before``
-    from it (``None``: no attempt before, judged by its Good alone): +1, 0 or −1 (module docstring)."""
+    """The reward the person's rules give an attempt ``limens`` from its target, the attempt before
+    ``before`` from it (``None``: no attempt before, judged by its Good alone): +1, 0 or −1."""
     if limens <= good:
         return 1
     if before is None:
@@ -79,44 +104,100 @@ def self_reward(limens: float, before: float | None, good: float = SELF_GOOD, ba
     return 0 if limens - before < band else -1
 
 
+def corrected(learner: Any, points: Any, heard: Any, target: Any) -> np.ndarray:
+    """The learner's next attempts ``(n, D)`` (cube) after ``points`` ``(n, D)`` were heard as
+    ``heard`` ``(n, 4)`` and ``target`` ``(n, 4)`` was wanted: each log-formant moved by its auditory
+    error (module docstring, step 1; a formant not heard or not wanted stays), kept in the learner's
+    bounds and ``gap`` apart."""
+    error = np.asarray(target, dtype=float)[:, 1:] - np.asarray(heard, dtype=float)[:, 1:]
+    s = learner.to_heard(points) + np.where(np.isfinite(error), error, 0.0) / learner.config.unit
+    q = np.exp(s * learner.config.unit).clip(learner._low, learner._high)
+    gap = learner.config.gap or 0.0
+    for k in range(1, q.shape[1]):
+        q[:, k] = np.maximum(q[:, k], q[:, k - 1] + gap)
+    for k in range(q.shape[1] - 2, -1, -1):  # the top formant at its bound pushes those below down
+        q[:, k] = np.minimum(q[:, k], q[:, k + 1] - gap)
+    return ((q - learner._low) / (learner._high - learner._low)).clip(0.0, 1.0)
+
+
+def shape_belief(learner: Any, point: Any, rng: np.random.Generator) -> None:
+    """Make ``learner``'s belief (a one-run :class:`~amd.algorithms.particles.ParticleBelief` on a log
+    scale) the imitation ``point`` ``(D,)`` with the between-talker spread of a vowel (module
+    docstring, step 2): particles drawn from the normal about it inside the bounds, equal weights;
+    the tolerance guesses and the reference stay."""
+    cfg = learner.config
+    if not cfg.log or learner.runs != 1:
+        raise ValueError("shape_belief needs a belief of one run on a log scale")
+    centre = learner.to_heard(np.asarray(point, dtype=float))
+    sd = prior().within[1:1 + learner.dim] / cfg.unit
+    out = np.repeat(centre[None], cfg.particles, axis=0)
+    todo = np.ones(cfg.particles, dtype=bool)
+    for _ in range(200):
+        draw = rng.normal(centre, sd, (int(todo.sum()), learner.dim))
+        ok = learner._inside(draw)
+        idx = np.flatnonzero(todo)[ok]
+        out[idx] = draw[ok]
+        todo[idx] = False
+        if not todo.any():
+            break
+    learner.particles = out[None]
+    learner.log_weights = np.full((1, cfg.particles), -np.log(cfg.particles))
+    learner.evidence = np.full(1, 1.0 / 3.0)
+    learner.unmoved = np.zeros(1)
+
+
 def imitate_together(robots: Sequence[Any], sounds: Sequence[Any], turns: int, voice: str | None = None,
-                     label: str | None = None, normalise: bool = True) -> list[Imitation]:
+                     label: str | None = None, normalise: bool = True, hear: bool = True) -> list[Imitation]:
     """Each robot hears its sound and practises ``turns`` attempts toward it alone, all in lockstep
-    (one held-sound synthesis per turn for all of them); :meth:`amd.teaching.robot.Robot.imitate` is
-    this for one robot (module docstring)."""
+    (one held-sound synthesis per turn for all of them), and a state no teacher has rewarded takes
+    the imitation as its belief; :meth:`amd.teaching.robot.Robot.imitate` is this for one robot
+    (module docstring). ``hear=False``: each robot has just heard its sound (its ``heard_state``)."""
     if len(robots) != len(sounds):
         raise ValueError(f"sounds must give one sound per robot ({len(robots)}), got {len(sounds)}")
     if not robots:
         return []
     fs = robots[0].ear.config.fs
+    dims = list(robots[0].robot_dims)
     states, targets, learners = [], [], []
     for robot, sound in zip(robots, sounds):
-        heard = robot.hear(sound, label=label, voice=voice)
-        states.append(heard.state)
+        if hear:
+            state = robot.hear(sound, label=label, voice=voice).state
+        elif robot.heard_state is None:
+            raise RuntimeError("the robot has heard nothing yet: hear=False needs the sound just heard")
+        else:
+            state = robot.heard_state
+        states.append(state)
         targets.append(robot.features_of(sound) if voice is None or not normalise
                        else robot.normalised(sound, voice, False))
-        learners.append(robot.learner(heard.state))
-    dims = list(robots[0].robot_dims)
-    before: list[float | None] = [None] * len(robots)
+        learners.append(robot.learner(state))
+    n = len(robots)
+    before: list[float | None] = [None] * n
     had = [i for i, r in enumerate(robots) if r.last_attempt is not None]
     if had:
         heard_before = own_features(np.array([robots[i].last_attempt for i in had]), fs)
         for j, i in enumerate(had):
             before[i] = float(heard_limens(heard_before[j], targets[i])[0])
-    limens = np.zeros((len(robots), turns))
-    rewards = np.zeros((len(robots), turns), dtype=np.int64)
+    limens = np.zeros((n, turns))
+    rewards = np.zeros((n, turns), dtype=np.int64)
+    best = [robot.answer_point(s) for robot, s in zip(robots, states)]
+    best_limens = np.full(n, np.inf)
+    u = np.array([b[dims] for b in best])
     for k in range(turns):
-        points = []
-        for robot, learner in zip(robots, learners):
-            if robot.last_attempt is not None:
-                learner.set_reference(robot.last_attempt[dims])
-            points.append(robot.embed(learner.propose()[0]))
+        points = [robot.embed(u[i]) for i, robot in enumerate(robots)]
         heard = own_features(np.array(points), fs)
-        for i, (robot, learner) in enumerate(zip(robots, learners)):
+        for i, robot in enumerate(robots):
             limens[i, k] = heard_limens(heard[i], targets[i])[0]
             rewards[i, k] = self_reward(limens[i, k], before[i])
-            learner.learn(rewards[i, k:k + 1])
+            if limens[i, k] < best_limens[i]:
+                best[i], best_limens[i] = points[i], limens[i, k]
             robot.last_attempt, robot.last_number, before[i] = points[i], robot.attempts, limens[i, k]
             robot.attempts += 1
             robot.imitations += 1
-    return [Imitation(s, t, limens[i], rewards[i]) for i, (s, t) in enumerate(zip(states, targets))]
+        u = np.stack([corrected(learners[i], u[i:i + 1], heard[i:i + 1], targets[i][None])[0] for i in range(n)])
+    out = []
+    for i, robot in enumerate(robots):
+        shaped = bool(turns) and states[i] not in set(robot.log_state)
+        if shaped:
+            shape_belief(learners[i], best[i][dims], robot.rng)
+        out.append(Imitation(states[i], targets[i], limens[i], rewards[i], best[i], shaped))
+    return out

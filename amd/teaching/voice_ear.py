@@ -6,8 +6,11 @@ Per state the robot remembers the mean features (``ln f0, ln F1, ln F2, ln F3``,
 Per other voice it keeps that voice's features so far (:class:`amd.speech.normalise.VoiceNormaliser`)
 and from them and the references the voice's offset. A vowel of another voice, minus the offset, is
 heard as the state whose reference it lies nearest — in the normaliser's metric (each formant's
-log-frequency over its between-talker SD) and within :data:`SAME_VOWEL` of it; a vowel farther from
-every reference is one the robot has not heard from the book's voice, and the robot hears it in its
+log-frequency over its between-talker SD) and within :data:`SAME_VOWEL` of it — unless it lies
+nearer still to a vowel of the language that none of the references is (:func:`other_vowels`: the
+men's means of Hillenbrand et al. 1995's twelve American English vowels, each reference standing
+for the one nearest it). A vowel farther from every reference, or nearer such another vowel, is
+one the robot has not heard from the book's voice, and the robot hears it in its
 own voice: its mouth says the normalised vowel (:func:`amd.speech.normalise.own_posture`) and its ear
 makes the context of that, which goes through the memory like any context (a new state, or one met
 before). Why not always the memory: IHDR's retrieval descends its tree by the nearest node centres
@@ -19,6 +22,7 @@ The robot file keeps the references and each voice's features, never a sound.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections import OrderedDict
 from typing import Any
@@ -26,9 +30,11 @@ from typing import Any
 import numpy as np
 
 from amd.speech.normalise import MAX_VOICE_TOKENS, VoiceNormaliser, own_posture, prior, voice_features
+from amd.speech.vowels import vowel_table
 from amd.teaching.brain import HEARD_CACHE
 
-__all__ = ["VoiceEar", "cached", "SAME_VOWEL", "OWN_VOICE_SECONDS", "MAX_VOICES"]
+__all__ = ["VoiceEar", "cached", "SAME_VOWEL", "OWN_VOICE_SECONDS", "MAX_VOICES", "language_vowels",
+           "other_vowels"]
 
 #: A normalised vowel within this squared distance (in between-talker SDs, F1–F3) of a reference is
 #: that state's vowel: the 99 % point of the χ² distribution with three degrees of freedom.
@@ -44,6 +50,28 @@ MAX_VOICES = 64
 SHARED_CACHE = 4096
 _FEATURES: OrderedDict[bytes, np.ndarray] = OrderedDict()
 _OWN: OrderedDict[bytes, np.ndarray] = OrderedDict()
+
+
+@functools.lru_cache(maxsize=1)
+def language_vowels() -> np.ndarray:
+    """``ln F1, ln F2, ln F3`` of the men's means of every vowel of Hillenbrand et al. (1995,
+    ``data/vowels_hillenbrand_men.csv``: twelve American English vowels), ``(12, 3)``."""
+    rows = list(vowel_table("hillenbrand_men").values())
+    out = np.log(np.array([[r["f1"], r["f2"], r["f3"]] for r in rows], dtype=float))
+    out.flags.writeable = False
+    return out
+
+
+def other_vowels(references: Any) -> np.ndarray:
+    """The vowels of :func:`language_vowels` that none of ``references`` (``(k, 4)``, log f0, F1–F3)
+    stands for, each reference standing for the vowel nearest it (the normaliser's metric)."""
+    lang = language_vowels()
+    refs = np.asarray(references, dtype=float).reshape(-1, 4)[:, 1:]
+    scale = prior().within[1:]
+    d2 = np.sum(((refs[:, None, :] - lang[None]) / scale) ** 2, axis=-1)
+    taken = np.zeros(len(lang), dtype=bool)
+    taken[np.argmin(d2, axis=1)] = True
+    return lang[~taken]
 
 
 def cached(cache: OrderedDict[bytes, np.ndarray], sound: Any, compute: Any, size: int = HEARD_CACHE,
@@ -120,13 +148,17 @@ class VoiceEar:
 
     def same_vowel(self, features: Any) -> tuple[int | None, float]:
         """The state whose reference normalised ``features`` lie nearest, if within :data:`SAME_VOWEL`
-        (else ``None``), and the squared distance."""
+        and no nearer one of :func:`other_vowels` (else ``None``), and the squared distance."""
         refs, f = self.references, np.asarray(features, dtype=float)
         if not len(refs) or not np.all(np.isfinite(f[1:])):
             return None, float("inf")
-        d2 = np.sum(((f[None, 1:] - refs[:, 1:]) / prior().within[1:]) ** 2, axis=1)
+        scale = prior().within[1:]
+        d2 = np.sum(((f[None, 1:] - refs[:, 1:]) / scale) ** 2, axis=1)
         best = int(np.argmin(d2))
-        return (int(self.reference_states[best]) if d2[best] <= SAME_VOWEL else None), float(d2[best])
+        others = other_vowels(refs)
+        nearer = len(others) and np.min(np.sum(((f[None, 1:] - others) / scale) ** 2, axis=1)) < d2[best]
+        known = d2[best] <= SAME_VOWEL and not nearer
+        return (int(self.reference_states[best]) if known else None), float(d2[best])
 
     def _voice_context(self, sound: Any, voice: str | None, adapt: bool) -> tuple[np.ndarray, int | None]:
         """The context of a sound (``None`` voice: the book's) and the state it is heard as, if known

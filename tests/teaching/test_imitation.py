@@ -72,3 +72,27 @@ def test_a_robot_file_saved_before_voices_still_loads(tmp_path):
         Robot.from_state({**meta, "voices": ["x", "x"]}, arrays)
     with pytest.raises(ValueError, match="references"):
         Robot.from_state(meta, {**arrays, "reference.sum": np.full((1, 4), np.nan)})
+
+
+def test_imitation_becomes_the_untaught_states_prior_and_leaves_a_taught_one():
+    robot = Robot(seed=5)
+    sound = voices.load("klatt_men_o_1.wav")[0]  # within the mouth's reach: the prior is not cut by its bounds
+    done = robot.imitate(sound, 8)
+    assert done.shaped and robot.turns == 0
+    learner = robot.learners[done.state]
+    # the belief is the imitation with the between-talker spread of a vowel (Hillenbrand et al. 1995)
+    from amd.speech.normalise import prior
+    centre = learner.to_heard(done.best[list(robot.robot_dims)])
+    sd = prior().within[1:] / learner.config.unit
+    assert np.allclose(learner.particles[0].mean(axis=0), centre, atol=0.5 * sd.max())
+    assert np.all(np.abs(learner.particles[0].std(axis=0) / sd - 1) < 0.3)
+    from amd.teaching.imitation import heard_limens, own_features
+    assert done.limens.min() == heard_limens(own_features(done.best, 16000), done.target)[0]
+    # once the teacher has rewarded the state, imitating again leaves its belief as it is
+    robot.hear(sound)
+    robot.respond(speak=False)
+    robot.reward(1)
+    before = learner.particles.copy()
+    again = robot.imitate(sound, 4)
+    assert again.state == done.state and not again.shaped
+    assert np.array_equal(robot.learners[done.state].particles, before)
