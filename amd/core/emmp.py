@@ -21,7 +21,8 @@ from numpy.typing import ArrayLike
 from amd.core.validation import check_real
 from amd.core.vectors import row_norms
 
-__all__ = ["TAU", "maturity", "perturb", "perturb_checked", "random_unit_vectors", "angle_between", "perturbation_angles"]
+__all__ = ["TAU", "maturity", "perturb", "perturb_checked", "unit_rows", "random_unit_vectors", "angle_between",
+           "perturbation_angles"]
 
 #: The paper's maturation constant τ [JW03, Eq. 2].
 TAU = 40.0
@@ -69,25 +70,39 @@ def perturb(c: np.ndarray, t: ArrayLike, rng: np.random.Generator, tau: float = 
 
 
 def perturb_checked(c: np.ndarray, kappa: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """:func:`perturb` on checked arguments: ``c`` float ``(runs, D)``, maturity ``kappa`` ``(runs,)``."""
-    # e ~ U(-1, 1) as Generator.uniform draws it (-1 + 2u, the same doubles), without its overhead
-    v = (-1.0 + 2.0 * rng.random(c.shape)) + kappa[:, None] * c
+    """:func:`perturb` on checked arguments: ``c`` float ``(runs, D)``, maturity ``kappa`` ``(runs,)``.
+
+    Every operation writes into the one array of draws (the run loop calls this once per step, on
+    arrays small enough that each NumPy call costs more than its arithmetic).
+    """
+    # e ~ U(-1, 1) as Generator.uniform draws it, -1 + 2u: the same doubles, without its overhead
+    v = rng.random(c.shape)
+    v *= 2.0
+    v -= 1.0
+    v += kappa[:, None] * c  # V = e + κ C (Eq. 4)
     norm = row_norms(v, keepdims=True)
-    positive = norm > 0
-    if positive.all():
-        return v / norm
+    if np.count_nonzero(norm) == len(norm):  # norms are ≥ 0 (c and κ finite)
+        v /= norm  # C' = V / ‖V‖ (Eq. 5)
+        return v
     # ‖V‖ = 0 has probability zero; guard it so a unit vector is always returned.
+    positive = norm > 0
     return np.where(positive, v / np.where(positive, norm, 1.0), c)
+
+
+def unit_rows(v: np.ndarray) -> np.ndarray:
+    """Divide each row of the float array ``v`` by its norm, in place, and return it; a row of zeros
+    (probability zero for normal draws) becomes ``(1, …, 1)/√D``, so every row is a unit vector."""
+    norm = row_norms(v, keepdims=True)
+    if np.count_nonzero(norm) < len(norm):
+        v[norm[:, 0] == 0] = 1.0
+        norm = row_norms(v, keepdims=True)
+    v /= norm
+    return v
 
 
 def random_unit_vectors(rng: np.random.Generator, runs: int, dim: int) -> np.ndarray:
     """``runs`` independent uniformly distributed unit vectors in ``R^dim`` (normalised normal draws)."""
-    v = rng.standard_normal((runs, dim))
-    norm = row_norms(v, keepdims=True)
-    if (norm > 0).all():
-        return v / norm
-    v[norm[:, 0] == 0] = 1.0  # probability zero; keeps the result a unit vector
-    return v / row_norms(v, keepdims=True)
+    return unit_rows(rng.standard_normal((runs, dim)))
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

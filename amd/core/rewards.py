@@ -102,14 +102,26 @@ def corrupt_rewards(rewards: np.ndarray, error_rate: float | np.ndarray, rng: np
     return flip_rewards(np.asarray(rewards, dtype=np.int64), p, rng, model)
 
 
-def flip_rewards(rewards: np.ndarray, p: np.ndarray, rng: np.random.Generator, model: str) -> np.ndarray:
-    """:func:`corrupt_rewards` on arguments already checked (int64 rewards, ``p`` in [0, 1])."""
-    wrong = rng.random(rewards.shape) < p
-    shift = rng.integers(1, 3, size=rewards.shape)
-    if not wrong.any():  # both draws are made all the same: the stream does not depend on the answers
+def flip_rewards(rewards: np.ndarray, p: np.ndarray | None, rng: np.random.Generator, model: str) -> np.ndarray:
+    """:func:`corrupt_rewards` on arguments already checked (int64 rewards, ``p`` in [0, 1]; ``None``
+    when every ``p`` is 0, which spares the comparison: the draws are made all the same).
+
+    The two draws: ``u ~ U[0, 1)`` (wrong when ``u < p``) and the shift ``s ∈ {1, 2}`` of a uniform
+    error (``r → (r + 1 + s) mod 3 − 1``), the numbers ``rng.integers(1, 3, size)`` returns. Those are
+    read from ``rng.random(size, dtype=float32)``: both take one 32-bit word of the bit generator per
+    value, in the same order, and with two values Lemire's method is the word's top bit, which the
+    single-precision double keeps (``s = 1 + [w ≥ 0.5]``). The same numbers and the same stream, at a
+    fifth of the call's cost, which the run loop pays every step.
+    """
+    u = rng.random(rewards.shape)
+    words = rng.random(rewards.shape, dtype=np.float32)
+    if p is None:  # both draws are made all the same: the stream does not depend on the answers
+        return rewards
+    wrong = u < p
+    if not np.count_nonzero(wrong):
         return rewards
     if model == "uniform":
-        flipped = (rewards + 1 + shift) % 3 - 1
+        flipped = (rewards + 2 + (words >= 0.5)) % 3 - 1
     else:
         flipped = np.where(rewards == 1, 1, -1 - rewards)
     return np.where(wrong, flipped, rewards)

@@ -51,9 +51,6 @@ NOISE_SCALES = ("relative", "absolute")
 COMPARISONS = ("band", "margin")
 
 
-_GOOD, _NONE, _BAD = np.int64(1), np.int64(0), np.int64(-1)
-
-
 def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: np.ndarray,
                            not_better_is_bad: bool = True) -> np.ndarray:
     """The reward rule of Sec. 3.4 on distances, whatever space they are measured in.
@@ -64,7 +61,8 @@ def rewards_from_distances(d_attempt: np.ndarray, d_point: np.ndarray, radius: n
     """
     good = d_attempt <= radius
     worse = d_attempt >= d_point if not_better_is_bad else d_attempt > d_point
-    return np.where(good, _GOOD, np.where(worse, _BAD, _NONE))
+    # Bad is "worse and not Good", i.e. worse > good on booleans; r = good − bad in int64
+    return np.subtract(good, worse > good, dtype=np.int64)
 
 
 class Judgement(NamedTuple):
@@ -125,6 +123,16 @@ class DistanceTeacher:
         self.fixed_good_radius = (None if good_radius is None
                                   else check_array("good_radius", good_radius, low=0.0))
 
+    @property
+    def error_rate(self) -> np.ndarray:
+        """Probability of a wrong reward (a scalar or one per run, checked)."""
+        return self._error_rate
+
+    @error_rate.setter
+    def error_rate(self, p: np.ndarray) -> None:
+        self._error_rate = p
+        self._errs = bool(np.any(p > 0))  # else corrupt() draws and spares the comparison
+
     # -- the distance ----------------------------------------------------------------------------
     def distance(self, points: Any) -> np.ndarray:
         """Distance of each row of ``points`` to its run's target, shape ``(runs,)``."""
@@ -143,7 +151,8 @@ class DistanceTeacher:
         if self.fixed_good_radius is not None:
             return self.fixed_good_radius
         if step_length is not None:
-            return self.beta * np.asarray(step_length, dtype=float)
+            step_length = np.asarray(step_length, dtype=float)
+            return step_length if self.beta == 1.0 else self.beta * step_length  # 1·d is d, bit for bit
         if self.fallback_radius is not None:
             return self.fallback_radius
         raise ValueError(self.no_radius_message)
@@ -174,7 +183,8 @@ class DistanceTeacher:
 
     def corrupt(self, rewards: np.ndarray) -> np.ndarray:
         """Apply this teacher's error model to true rewards."""
-        return flip_rewards(np.asarray(rewards, dtype=np.int64), self.error_rate, self.rng, self.error_model)
+        return flip_rewards(np.asarray(rewards, dtype=np.int64), self._error_rate if self._errs else None,
+                            self.rng, self.error_model)
 
     def keep(self, mask: np.ndarray) -> None:
         """Keep only the runs where ``mask`` is true (mirrors ``BatchedLearner.keep``)."""

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from amd.core.rewards import Reward, corrupt_rewards, parse_reward
+from amd.core.rewards import Reward, corrupt_rewards, flip_rewards, parse_reward
 
 
 @pytest.mark.parametrize("value, expected", [
@@ -51,3 +51,29 @@ def test_swap_bad_none_keeps_good():
 def test_bad_error_rate(p):
     with pytest.raises(ValueError, match="error_rate"):
         corrupt_rewards(np.zeros(3), p, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("bit_generator", [np.random.PCG64, np.random.MT19937, np.random.Philox])
+def test_error_draws_are_those_of_integers_one_to_three(bit_generator):
+    """flip_rewards reads the uniform error's shift from random(dtype=float32): the numbers and the
+    stream of rng.integers(1, 3, size), the specification, for any batch size (odd sizes leave half a
+    word in the generator's buffer) between other draws."""
+    ours, spec = np.random.Generator(bit_generator(5)), np.random.Generator(bit_generator(5))
+    sizes = np.random.default_rng(0).integers(1, 40, 200)
+    for n in sizes:
+        rewards = np.resize(np.array([1, 0, -1]), n)
+        got = flip_rewards(rewards, np.full(n, 0.5), ours, "uniform")
+        wrong = spec.random(n) < 0.5
+        want = np.where(wrong, (rewards + 1 + spec.integers(1, 3, size=n)) % 3 - 1, rewards)
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(ours.standard_normal(3), spec.standard_normal(3))
+    for draw in (lambda g: g.integers(0, 7, size=5), lambda g: g.bit_generator.random_raw(5)):  # the same state
+        np.testing.assert_array_equal(draw(ours), draw(spec))
+
+
+def test_without_errors_the_draws_are_made_all_the_same():
+    ours, spec = np.random.default_rng(2), np.random.default_rng(2)
+    rewards = np.array([1, 0, -1, 0, 1])
+    assert flip_rewards(rewards, None, ours, "uniform") is rewards
+    spec.random(5), spec.integers(1, 3, size=5)
+    assert ours.bit_generator.state == spec.bit_generator.state
