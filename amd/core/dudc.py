@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from amd.core.emmp import TAU, perturb_checked, random_unit_vectors
+from amd.core.emmp import TAU, perturb_checked, random_unit_vectors, unit_rows
 from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.validation import check_choice, check_int, check_real
 from amd.core.vectors import row_norms
@@ -199,19 +199,14 @@ class DUDC(BatchedLearner):
     def _propose(self) -> np.ndarray:
         # t ≥ 0 by construction: the maturity κ(t) = ln(1 + t/τ) needs no check here (Eq. 2)
         self._c_prime = perturb_checked(self.c, np.log1p(self.t / self.config.tau), self.rng)
-        return np.minimum(np.maximum(self.position + self.d[:, None] * self._c_prime, 0.0), 1.0)  # clip
+        # clip(p + d C', 0, 1) in one array (products and sums commute: the same doubles)
+        attempt = self._c_prime * self.d[:, None]
+        attempt += self.position
+        np.maximum(attempt, 0.0, out=attempt)
+        return np.minimum(attempt, 1.0, out=attempt)
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         cfg = self.config
-        r = rewards.astype(float)[:, None]
-        c = self.c + cfg.learning_rate * r * (self._c_prime - self.c)  # Eq. 1
-        if cfg.renormalize:
-            norm = row_norms(c, keepdims=True)
-            degenerate = norm[:, 0] == 0
-            if degenerate.any():  # C' = 2C can cancel C exactly only with probability zero
-                c[degenerate] = random_unit_vectors(self.rng, int(degenerate.sum()), self.dim)
-                norm[degenerate] = 1.0
-            c = c / norm
         good = rewards == 1
         bad = rewards == -1
         moves = ~bad if cfg.return_after_bad else np.ones_like(bad)
@@ -219,24 +214,74 @@ class DUDC(BatchedLearner):
         self.moved_to_attempt = moves
         self.t += moves if cfg.t_count == "moves" else 1.0
         self.bad_count += bad
-        any_good = good.any()
-        if any_good and cfg.bad_counter_reset == "good":
-            self.bad_count[good] = 0
-        low, high = cfg.step_bounds
-        if any_good:
-            self.d = np.where(good, np.maximum(self.d * cfg.shrink, low), self.d)
-        # A reward is Good or Bad, never both: growth only ever follows Bad.
-        grow = bad & (self.bad_count > cfg.bad_threshold) if cfg.reversible else None
-        if grow is not None and grow.any():
-            self.d = np.where(grow, np.minimum(self.d * cfg.grow_factor, high), self.d)
+        n_good = np.count_nonzero(good)
+        if n_good:  # Good: d shrinks (Sec. 3.3)
+            if cfg.bad_counter_reset == "good":
+                self.bad_count[good] = 0
+            self.d = np.where(good, np.maximum(self.d * cfg.shrink, cfg.step_bounds[0]), self.d)
+        # A reward is Good or Bad, never both: growth only ever follows Bad (and a count past T).
+        grow = self.bad_count > cfg.bad_threshold if cfg.reversible else None
+        n_grow = 0
+        if grow is not None:
+            grow &= bad
+            n_grow = np.count_nonzero(grow)
+        if n_grow:
+            self.d = np.where(grow, np.minimum(self.d * cfg.grow_factor, cfg.step_bounds[1]), self.d)
             if cfg.bad_counter_reset != "never":
                 self.bad_count[grow] = 0
             restart = grow | good if cfg.restart_on_good else grow
+            n_restart = np.count_nonzero(restart)
         else:
-            restart = good if cfg.restart_on_good else None
-        if restart is not None and restart.any():
-            if cfg.t_count != "run":
-                self.t[restart] = 0.0
-            if cfg.c_init != "keep":
-                c[restart] = random_unit_vectors(self.rng, int(restart.sum()), self.dim)
-        self.c = c
+            restart, n_restart = (good, n_good) if cfg.restart_on_good else (None, 0)
+        if n_restart and cfg.t_count != "run":
+            self.t[restart] = 0.0
+        fresh = restart if n_restart and cfg.c_init != "keep" else None
+        self._directions(rewards, fresh, n_restart if fresh is not None else 0)
+
+    def _directions(self, rewards: np.ndarray, fresh: np.ndarray | None, k: int) -> None:
+        """Eq. 1, ``C ← C + a r (C' − C)``, renormalised, and new random directions for the ``k``
+        runs ``fresh`` (an EMMP restart, Sec. 3.3); ``C`` is updated in place.
+
+        The draws are those of the specification: a new direction for each run whose update cancelled
+        exactly (``‖C‖ = 0``, probability zero, but the stream must not depend on it), then one per
+        restarted run. A restarted run's update cannot cancel unless ``a = ½`` (r = −1: ``‖(1 + a)C −
+        aC'‖ ≥ 1``; r = +1: ``‖(1 − a)C + aC'‖ ≥ |1 − 2a|``, for the unit vectors ``C`` and ``C'``), so
+        otherwise its new direction is drawn into ``C`` before the norms are taken and every row is
+        divided by its norm at once (a row's norm is the same in any array).
+        """
+        cfg = self.config
+        c = self.c
+        delta = self._c_prime - c
+        delta *= (cfg.learning_rate * rewards)[:, None]
+        c += delta  # Eq. 1
+        if not cfg.renormalize:
+            if k:
+                c[fresh] = random_unit_vectors(self.rng, k, self.dim)
+            return
+        if k and abs(cfg.learning_rate - 0.5) < 1e-6:  # a restarted run's update may cancel
+            self._renormalise(c, None, 0)
+            c[fresh] = random_unit_vectors(self.rng, k, self.dim)
+            return
+        if k:
+            c[fresh] = self.rng.standard_normal((k, self.dim))
+        self._renormalise(c, fresh, k)
+
+    def _renormalise(self, c: np.ndarray, fresh: np.ndarray | None, k: int) -> None:
+        """Divide each row of ``c`` by its norm in place; the ``k`` rows ``fresh`` hold normal draws
+        (new directions). A row of ``c`` that cancelled (norm 0) takes a new direction, drawn before
+        the ``fresh`` rows' in the specification: they come first in the stream, the rest follows."""
+        norm = row_norms(c, keepdims=True)
+        if np.count_nonzero(norm) == len(norm):
+            c /= norm
+            return
+        zero = norm[:, 0] == 0
+        cancelled = zero if fresh is None else zero & ~fresh
+        n_cancelled = int(np.count_nonzero(cancelled))
+        draws = c[fresh] if k else np.empty((0, self.dim))
+        if n_cancelled:
+            draws = np.concatenate([draws, self.rng.standard_normal((n_cancelled, self.dim))])
+        norm[zero] = 1.0
+        c /= norm
+        c[cancelled] = unit_rows(draws[:n_cancelled])
+        if k:
+            c[fresh] = unit_rows(draws[n_cancelled:])

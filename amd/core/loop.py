@@ -105,13 +105,13 @@ def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int,
     point_distance = None
     for n in range(1, cap + 1):
         s = step(learner, teacher, point_distance)
-        point_distance = _next_point_distance(learner, s)
         done = s.attempt_distance <= goal if reached is None else reached(learner, teacher, s)
-        if done.any():
+        point_distance = _next_point_distance(learner, s, point_distance)
+        if np.count_nonzero(done):
             steps[active[done]] = n
             capped[active[done]] = False
             keep = ~done
-            if not keep.any():
+            if not np.count_nonzero(keep):
                 break
             active, goal = active[keep], goal[keep]
             learner.keep(keep)
@@ -121,11 +121,20 @@ def converge(learner: BatchedLearner, teacher: Teacher, goal: Any, cap: int,
     return Convergence(steps, capped)
 
 
-def _next_point_distance(learner: BatchedLearner, s: StepResult) -> np.ndarray | None:
+def _next_point_distance(learner: BatchedLearner, s: StepResult,
+                         own: np.ndarray | None) -> np.ndarray | None:
     """The teacher's distance of the learner's new point, if it follows from this step's distances:
-    runs that moved to their attempt are as far as the attempt, the others as far as before."""
+    runs that moved to their attempt are as far as the attempt, the others as far as before.
+
+    ``own`` is the array the loop passed to this step: when the teacher judged against it, it is
+    updated in place (so the step is read before this is called)."""
     moved = learner.moved_to_attempt
-    return None if moved is None else np.where(moved, s.attempt_distance, s.point_distance)
+    if moved is None:
+        return None
+    if own is None or s.point_distance is not own:
+        return np.where(moved, s.attempt_distance, s.point_distance)
+    np.copyto(own, s.attempt_distance, where=moved)
+    return own
 
 
 class Trace:

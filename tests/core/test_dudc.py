@@ -219,3 +219,59 @@ def test_a_persons_answers_leave_the_step_at_d0():
         np.testing.assert_allclose(steps["person", answer], AUDIBLE_DUDC_D0)
     assert np.all(steps["paper", 1] < 0.01 * AUDIBLE_DUDC_D0)  # 200 Goods: 0.95^200
     assert np.all(steps["paper", -1] > steps["paper", 1])  # the Bads grew it again
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def test_an_update_that_cancels_takes_the_first_new_direction_then_the_restarts_theirs():
+    """Eq. 1 can cancel C exactly (probability zero; forced here through C'): the specification draws
+    that run's new direction first, then one per restarted run, whatever order DUDC computes them in."""
+    cfg = DUDCConfig(d0=0.01, restart_on_good=False, bad_threshold=1)
+    lrn = DUDC(3, 2, cfg, rng=4, start=np.full(3, 0.5))
+    lrn.propose(); lrn.learn([0, -1])  # run 1: one Bad, the next one grows d and restarts EMMP
+    lrn.propose()
+    lrn.c[0], lrn._c_prime[0] = [1.0, 0.0, 0.0], [-9.0, 0.0, 0.0]  # C + 0.1 (C' - C) = 0 on Good, exactly
+    draws = np.random.Generator(np.random.PCG64())
+    draws.bit_generator.state = lrn.rng.bit_generator.state
+    lrn.learn([1, -1])
+    np.testing.assert_array_equal(lrn.c[0], _unit(draws.standard_normal(3)))  # the cancelled run first
+    np.testing.assert_array_equal(lrn.c[1], _unit(draws.standard_normal(3)))  # then the restart
+    assert lrn.t[1] == 0 and lrn.d[1] == pytest.approx(0.01 / 0.95)
+    assert lrn.rng.bit_generator.state == draws.bit_generator.state
+
+
+def test_with_a_half_a_restarted_run_may_cancel_and_draws_twice():
+    cfg = DUDCConfig(d0=0.01, learning_rate=0.5)
+    lrn = DUDC(3, 2, cfg, rng=6, start=np.full(3, 0.5))
+    lrn.propose()
+    lrn._c_prime[0] = -lrn.c[0]  # C + 0.5 (C' - C) = 0 on Good, which restarts EMMP
+    c1 = lrn.c[1].copy()
+    draws = np.random.Generator(np.random.PCG64())
+    draws.bit_generator.state = lrn.rng.bit_generator.state
+    lrn.learn([1, 0])
+    draws.standard_normal(3)  # the cancelled update's direction, replaced by the restart's
+    np.testing.assert_array_equal(lrn.c[0], _unit(draws.standard_normal(3)))
+    np.testing.assert_array_equal(lrn.c[1], c1 / np.linalg.norm(c1))
+    assert lrn.rng.bit_generator.state == draws.bit_generator.state
+
+
+def test_a_zero_draw_restarts_on_the_diagonal():
+    class Zeros:
+        """A generator whose normal draws are all zero (probability zero for a real one)."""
+
+        def __init__(self, rng):
+            self.rng = rng
+
+        def random(self, *args, **kwargs):
+            return self.rng.random(*args, **kwargs)
+
+        def standard_normal(self, size):
+            return np.zeros(size)
+
+    lrn = DUDC(4, 2, DUDCConfig(d0=0.01), rng=1, start=np.full(4, 0.5))
+    lrn.rng = Zeros(lrn.rng)
+    lrn.propose(); lrn.learn([1, 0])
+    np.testing.assert_array_equal(lrn.c[0], np.full(4, 0.5))  # (1, 1, 1, 1) / 2
+    assert np.linalg.norm(lrn.c[1]) == pytest.approx(1.0)
