@@ -1,19 +1,25 @@
 """Benchmark: one Table 1 cell and the whole table, today's code path against the baseline, side by side.
 
-The baseline is the code path before the speed-up of the run loop, kept verbatim in
-``benchmarks/table1_baseline.py`` (DUDC's propose and learn, the loop's step and converge, and
-``run_cells``). Both run in this one process, alternating, so that load on the machine hits both
-alike; the table gives the median of ``--repeats`` timings and checks that both count the same steps.
+The baseline is the code path of commit ``335d27f`` (when issue 27 was filed, before the speed-ups
+``4b77bd5`` and ``3139771``), frozen in ``benchmarks/table1_baseline.py``: every function the cell runs
+per step (DUDC, the learner protocol, EMMP, the teacher, the reward and error rule, the loop,
+``run_cells``) is a verbatim copy, so later changes to the package do not speed the baseline up; it
+takes from the package only what runs once per call (tasks, streams, validation, constants). Both
+paths run in this one process, alternating, so that load on the machine hits both alike; the table
+gives the median of ``--repeats`` timings, in CPU time of the process (``time.process_time``, the
+steadier on a shared machine, and the one the targets are judged on) and in wall time beside it,
+with the load average before and after, and checks that both paths count the same steps.
 
 Targets (the issue's): the cell D = 10, centre target, 0 % errors, 100 runs at least 2× faster than
 the baseline, without slowing the whole table (18 cells × 100 runs).
 
-Usage: ``python benchmarks/bench_table1_cell.py [--repeats 7]``
+Usage: ``python benchmarks/bench_table1_cell.py [--repeats 7] [--runs 100]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -31,10 +37,18 @@ CELL = [Task(dim=10, target="center", error_rate=0.0)]
 TABLE = [[Task(dim=d, target=t, error_rate=p) for p in (0.0, 0.25) for t in TARGETS] for d in (2, 5, 10)]
 
 
-def _timed(func) -> tuple[float, list]:
-    start = time.perf_counter()
+def _timed(func) -> tuple[float, float, list]:
+    """CPU time of this process and wall time of ``func()``, and its result."""
+    cpu, wall = time.process_time(), time.perf_counter()
     out = func()
-    return time.perf_counter() - start, out
+    return time.process_time() - cpu, time.perf_counter() - wall, out
+
+
+def _load() -> str:
+    try:
+        return "/".join(f"{x:.1f}" for x in os.getloadavg()) + f" (1/5/15 min) on {os.cpu_count()} cores"
+    except OSError:
+        return "unknown"
 
 
 def _steps(results: list) -> list[list[int]]:
@@ -48,26 +62,32 @@ def main() -> int:
     args = parser.parse_args()
     paths = {"baseline": lambda tasks: baseline_run_cells(tasks, args.runs, 0),
              "today": lambda tasks: run_cells("dudc", tasks, args.runs, 0)}
-    times: dict[tuple[str, str], list[float]] = {}
+    times: dict[tuple[str, str, str], list[float]] = {}
     steps: dict[tuple[str, str], list] = {}
+    load_before = _load()
     for _ in range(args.repeats):
         for name, run in paths.items():  # alternate
-            t, out = _timed(lambda: run(CELL))
-            times.setdefault(("cell", name), []).append(t)
-            steps[("cell", name)] = _steps(out)
-            t, out = _timed(lambda: [r for tasks in TABLE for r in run(tasks)])
-            times.setdefault(("table", name), []).append(t)
-            steps[("table", name)] = _steps(out)
+            for key, job in (("cell", lambda: run(CELL)),
+                             ("table", lambda: [r for tasks in TABLE for r in run(tasks)])):
+                cpu, wall, out = _timed(job)
+                times.setdefault((key, name, "cpu"), []).append(cpu)
+                times.setdefault((key, name, "wall"), []).append(wall)
+                steps[(key, name)] = _steps(out)
     same = all(steps[(k, "baseline")] == steps[(k, "today")] for k in ("cell", "table"))
-    print(f"Table 1, baseline (benchmarks/table1_baseline.py) against today, median of {args.repeats} "
-          f"alternating runs in one process")
-    print(f"{'measurement':<40}{'baseline (s)':>14}{'today (s)':>12}{'speed-up':>10}{'target':>12}")
+    print(f"Table 1, baseline (benchmarks/table1_baseline.py, frozen at 335d27f) against today, median of "
+          f"{args.repeats} alternating runs in one process")
+    print(f"load average: {load_before} before, {_load()} after")
+    print(f"{'measurement':<34}{'clock':>6}{'baseline (s)':>14}{'today (s)':>11}{'speed-up':>10}{'target':>8}")
     ok = same
     for key, label, target in (("cell", f"D = 10 centre 0 %, {args.runs} runs", 2.0),
                                ("table", f"18 cells x {args.runs} runs", 1.0)):
-        b, a = float(np.median(times[(key, "baseline")])), float(np.median(times[(key, "today")]))
-        ok &= b / a >= target
-        print(f"{label:<40}{b:>14.3f}{a:>12.3f}{b / a:>9.2f}x{'>= ' + format(target, 'g') + 'x':>12}")
+        for clock in ("cpu", "wall"):
+            b = float(np.median(times[(key, "baseline", clock)]))
+            a = float(np.median(times[(key, "today", clock)]))
+            if clock == "cpu":  # the targets are judged on CPU time; wall time is shown beside it
+                ok &= b / a >= target
+            mark = ">= " + format(target, "g") + "x" if clock == "cpu" else ""
+            print(f"{label if clock == 'cpu' else '':<34}{clock:>6}{b:>14.3f}{a:>11.3f}{b / a:>9.2f}x{mark:>8}")
     print(f"same steps in every run of both paths: {'yes' if same else 'NO'}")
     if not ok:
         print("targets missed (machines are noisy: rerun on a quiet machine before concluding)")
