@@ -13,7 +13,9 @@ notebook's code cells; every module of the ``amd`` package it imports, followed 
 through the package's own imports (static analysis of the notebook's code cells and of the modules,
 see :func:`amd_dependencies`; imports inside functions count too, so the set errs on the large
 side); every file of ``data/`` whose name appears in the notebook or in one of those modules; and
-``requirements.txt`` (the pinned environment). A chapter is executed again when one of these
+``requirements.txt`` (the pinned environment). What the analysis finds in a module's text is kept
+by the text's SHA-256 in ``_build/source-analysis.json``, so that an unchanged rebuild (and
+``scripts/readme_results.py`` after it) parses no module again. A chapter is executed again when one of these
 changed, appeared or disappeared, or when its executed copy is missing; the build says which
 chapters it executed and why. A chapter whose only change is its prose (markdown cells) is not
 executed: its new markdown is put into the executed copy (:func:`refresh_prose`).
@@ -150,11 +152,22 @@ def _quiet_parse(text: str) -> ast.AST:
         return ast.parse(text)
 
 
+def _statements(tree: ast.AST) -> Iterable[ast.AST]:
+    """Every statement of ``tree``, at any depth (an import is a statement: the walk need not enter
+    expressions, which are most of a module's nodes)."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        for name in ("body", "orelse", "finalbody", "handlers", "cases"):
+            todo.extend(getattr(node, name, None) or ())
+
+
 def _imported_names(tree: ast.AST, module: str | None = None, is_package: bool = False) -> set[str]:
     """Dotted names an AST imports: ``import a.b`` gives ``a.b``; ``from a import b`` gives ``a`` and
     ``a.b`` (``b`` may be a submodule). Relative imports are resolved against ``module``."""
     names: set[str] = set()
-    for node in ast.walk(tree):
+    for node in _statements(tree):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -184,6 +197,18 @@ def module_file(name: str) -> Path | None:
     return None
 
 
+def _package_modules() -> dict[str, Path]:
+    """:func:`module_file` of every module of the package, by name (one listing of its folder
+    instead of a few file checks per name imported)."""
+    found: dict[str, Path] = {}
+    for path in sorted((ROOT / PACKAGE).rglob("*.py")):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        if all(p.isidentifier() for p in name.split(".")) and module_file(name) == path:
+            found[name] = path
+    return found
+
+
 def amd_dependencies(sources: Iterable[str]) -> set[Path]:
     """The package's source files that code ``sources`` imports, transitively (with the
     ``__init__.py`` of every package on the way, which Python runs on import)."""
@@ -194,6 +219,7 @@ def amd_dependencies(sources: Iterable[str]) -> set[Path]:
             todo += sorted(_imported_names(tree))
     files: set[Path] = set()
     seen: set[str] = set()
+    modules = _package_modules()
     while todo:
         name = todo.pop()
         if name in seen:
@@ -201,7 +227,7 @@ def amd_dependencies(sources: Iterable[str]) -> set[Path]:
         seen.add(name)
         parts = name.split(".")
         todo += [".".join(parts[:i]) for i in range(1, len(parts))]  # parent packages
-        path = module_file(name)
+        path = modules.get(name)
         if path is None or path in files:
             continue
         files.add(path)
@@ -212,9 +238,63 @@ def amd_dependencies(sources: Iterable[str]) -> set[Path]:
 @functools.lru_cache(maxsize=4096)
 def _module_imports(text: str, name: str, is_package: bool) -> list[str]:
     """:func:`_imported_names` of a module's source, parsed once per text (every chapter imports
-    most of the same modules: an unchanged rebuild then parses each once)."""
-    tree = _parse(text)
-    return [] if tree is None else sorted(_imported_names(tree, name, is_package))
+    most of the same modules) and kept in the :func:`_analysis` cache (an unchanged rebuild parses
+    none)."""
+    key = f"imports\0{name}\0{is_package}\0{hashlib.sha256(text.encode()).hexdigest()}"
+    cache = _analysis()
+    if key not in cache:
+        tree = _parse(text)
+        _remember(key, [] if tree is None else sorted(_imported_names(tree, name, is_package)))
+    return list(cache[key])
+
+
+#: Of :func:`_analysis`: where the cache of this root is, and its entries (per root: tests build
+#: other trees).
+_ANALYSES: dict[Path, dict[str, Any]] = {}
+_DIRTY: set[Path] = set()
+
+
+def _analysis_file() -> Path:
+    return FULL_BUILD / "source-analysis.json"
+
+
+@functools.cache
+def _analysis_version() -> str:
+    """The analysis cache belongs to this script: any change to it starts the cache afresh."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+def _analysis() -> dict[str, Any]:
+    """What the static analysis found per module text (its imports, its syntax digest), by the
+    text's SHA-256, in ``_build/source-analysis.json``: the same text gives the same answer, so the
+    cache is never stale, only incomplete. (Parsing the package's modules is most of an unchanged
+    rebuild's time, and ``scripts/readme_results.py`` needs them again.)"""
+    path = _analysis_file()
+    if path not in _ANALYSES:
+        entries: dict[str, Any] = {}
+        try:
+            stored = json.loads(path.read_text(encoding="utf-8"))
+            if stored.get("version") == _analysis_version():
+                entries = dict(stored["entries"])
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass
+        _ANALYSES[path] = entries
+    return _ANALYSES[path]
+
+
+def _remember(key: str, value: Any) -> None:
+    _analysis()[key] = value
+    _DIRTY.add(_analysis_file())
+
+
+def save_analysis() -> None:
+    """Write the analysis cache of this root if it grew (atomically: several builds' children may
+    write it at once; each writes a correct cache)."""
+    path = _analysis_file()
+    if path in _DIRTY and path.parent.is_dir():
+        write_atomic(path, json.dumps({"version": _analysis_version(), "entries": _ANALYSES[path]},
+                                      sort_keys=True) + "\n")
+    _DIRTY.discard(path)
 
 
 def data_dependencies(texts: Iterable[str]) -> set[Path]:
@@ -231,6 +311,7 @@ def chapter_inputs(name: str) -> dict[str, str]:
     texts = [notebook.read_text(encoding="utf-8")] + [m.read_text(encoding="utf-8") for m in modules]
     files = {notebook, *modules, *data_dependencies(texts)}
     files |= {ROOT / f for f in ENVIRONMENT_FILES if (ROOT / f).is_file()}
+    save_analysis()
     return {rel(f): notebook_code_sha(f) if f == notebook else sha256(f) for f in sorted(files)}
 
 
@@ -246,7 +327,16 @@ def _code_text(path: Path) -> str:
 
 @functools.lru_cache(maxsize=4096)
 def _syntax_digest(text: str) -> str:
-    """SHA-256 of a module's syntax tree without docstrings (once per text)."""
+    """SHA-256 of a module's syntax tree without docstrings (once per text; kept in the
+    :func:`_analysis` cache)."""
+    key = f"syntax\0{hashlib.sha256(text.encode()).hexdigest()}"
+    cache = _analysis()
+    if key not in cache:
+        _remember(key, _syntax_tree_digest(text))
+    return cache[key]
+
+
+def _syntax_tree_digest(text: str) -> str:
     tree = _quiet_parse(text)
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
@@ -265,6 +355,7 @@ def code_digest(inputs: Iterable[str]) -> str:
     for name in sorted(inputs):
         path = ROOT / name
         h.update(f"{name}\0{_code_text(path) if path.is_file() else 'missing'}\0".encode())
+    save_analysis()
     return h.hexdigest()[:16]
 
 

@@ -236,6 +236,45 @@ def test_the_code_digest_ignores_comments_and_docstrings_not_code(tree: Path) ->
     assert bb.code_digest(inputs) != before
 
 
+def _forget_analyses() -> None:
+    """This process's memory of the static analysis (what a new build process starts without)."""
+    bb._module_imports.cache_clear()
+    bb._syntax_digest.cache_clear()
+    bb._ANALYSES.clear()
+
+
+def test_the_stored_source_analysis_is_a_shortcut_that_changes_no_answer(tree: Path, monkeypatch: pytest.MonkeyPatch
+                                                                         ) -> None:
+    """A build keeps what the static analysis found per module text (imports, syntax digest) in
+    ``_build/source-analysis.json`` by the text's SHA-256: the next build process analyses no
+    unchanged module again and gets the same inputs and digests; an edited module is analysed anew;
+    a cache of another version of the script or an unreadable one is ignored."""
+    (tree / "_build").mkdir()
+    _forget_analyses()
+    fresh = {n: bb.chapter_inputs(n) for n in ("one", "two")}
+    digests = {n: bb.code_digest(list(i)) for n, i in fresh.items()}
+    assert json.loads((tree / "_build" / "source-analysis.json").read_text())["entries"]
+    _forget_analyses()
+    parsed: list[str] = []
+    parse = bb._parse
+    with monkeypatch.context() as m:
+        m.setattr(bb, "_syntax_tree_digest", lambda text: pytest.fail("an unchanged module was analysed again"))
+        m.setattr(bb, "_parse", lambda source: parsed.append(source) or parse(source))
+        assert {n: bb.chapter_inputs(n) for n in fresh} == fresh
+        assert {n: bb.code_digest(list(i)) for n, i in fresh.items()} == digests
+    modules = {p.read_text() for p in (tree / "amd").rglob("*.py")}
+    assert parsed and not modules & set(parsed)  # only the notebooks' cells were parsed
+    (tree / "amd/b.py").write_text("import amd.other\n\ndef helper():\n    return 2\n")
+    assert "amd/other.py" in bb.chapter_inputs("one") and bb.code_digest(list(fresh["one"])) != digests["one"]
+    (tree / "amd/b.py").write_text("def helper():\n    return 1\n")
+    for stored in ("{truncated", json.dumps({"version": "another", "entries": {k: "x" for k in json.loads(
+            (tree / "_build" / "source-analysis.json").read_text())["entries"]}})):
+        (tree / "_build" / "source-analysis.json").write_text(stored)
+        _forget_analyses()
+        assert {n: bb.chapter_inputs(n) for n in fresh} == fresh
+        assert {n: bb.code_digest(list(i)) for n, i in fresh.items()} == digests
+
+
 def _import_cell(path: Path) -> str:
     cells = json.loads(path.read_text(encoding="utf-8"))["cells"]
     for i, cell in enumerate(cells):
