@@ -37,6 +37,11 @@ averaged over the last answers (weight ``surprise_rate``); when the average fall
 — answers the belief explains only as lapses, again and again — half the particles are drawn
 afresh from the prior, and the belief searches again.
 
+**Heard coordinates.** With a ``hearing`` map (an attribute, supplied by whoever makes the learner),
+the distances ``d_a``, ``d_x`` are taken between the points as the teacher hears them,
+``‖h(s_i) − h(a)‖``: where several settings sound alike, the belief spreads over all of them instead
+of mistaking the teacher's region for a ball. The particles, attempts and answer stay settings.
+
 **Physical coordinates.** The learner's points are the unit cube ``[0, 1]^D`` (the protocol of
 :mod:`amd.core.learner`); ``bounds`` maps them linearly onto physical quantities ``q`` (e.g. the
 formant frequencies of the mouth), ``log`` says the teacher hears them on a log scale, ``unit`` is
@@ -239,6 +244,10 @@ class ParticleBelief(BatchedLearner):
         self.answers = np.zeros(self.runs)
         #: How often each run's belief searched again (surprise).
         self.renewals = np.zeros(self.runs)
+        #: How the teacher hears a point given in the teacher's units: a map ``(..., D)`` → ``(..., D)``
+        #: in the same units (``None``: as it is set). Not part of the state: whoever makes the
+        #: learner supplies it (the robot, its own voice's map, Chapter 11).
+        self.hearing: Any = None
         #: Answers since the particles last moved: the drift they have not yet been given.
         self.unmoved = np.zeros(self.runs)
 
@@ -325,8 +334,11 @@ class ParticleBelief(BatchedLearner):
         cfg = self.config
         a = self.to_heard(attempts)[:, None, :]
         x = self.to_heard(self.reference)[:, None, :]
-        d_a = np.sqrt(np.sum((self.particles - a) ** 2, axis=-1))
-        d_x = np.sqrt(np.sum((self.particles - x) ** 2, axis=-1))
+        s = self.particles
+        if self.hearing is not None:  # distances between the sounds as heard, not as set
+            s, a, x = self.hearing(s), self.hearing(a), self.hearing(x)
+        d_a = np.sqrt(np.sum((s - a) ** 2, axis=-1))
+        d_x = np.sqrt(np.sum((s - x) ** 2, axis=-1))
         like = answer_likelihood(d_a, d_x, np.exp(self.log_tolerance), rewards, self.has_reference,
                                  cfg.noise, cfg.band, cfg.lapse)
         w = self.weights

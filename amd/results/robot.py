@@ -23,6 +23,7 @@ from amd.core.validation import check_choice, check_int
 from amd.results.base import RUNS, SEED, Mapper, Option, Result, serial_map
 from amd.speech.vowels import VOWELS
 from amd.teaching.classroom import AFTER_KEPT, KEPT_WINDOW, Classroom, kept_at
+from amd.teaching.listener import PROTOCOLS
 
 __all__ = ["ROBOT_COLUMNS", "CONFUSION_COLUMNS", "FIG9_ROBOT_COLUMNS", "fig9_robot", "LAPSES", "VARIANTS", "CHANGE", "ROBOT_REWARDS",
            "AFTER_KEPT", "Raised", "raise_robots", "robot", "robot_confusion", "RESULTS"]
@@ -139,13 +140,18 @@ def robot_confusion(runs: int = 10, seed: int = 0, lapse: float = 0.25, variant:
             for i, a in enumerate(VOWELS) for j in range(len(names))]
 
 
-FIG9_ROBOT_COLUMNS = ("teacher", "lapse", "vowel", "iteration", "perceptual_distance", "recognised", "runs")
+FIG9_ROBOT_COLUMNS = ("teacher", "protocol", "lapse", "vowel", "iteration", "perceptual_distance", "recognised",
+                      "runs")
+#: The persons of Fig. 9 with the robot: Chapter 10's listener of Fig. 9 by ear, whose bar tightens
+#: as the answers improve (``"shaping"``), and the raising lessons' person, Good within the fixed
+#: tolerance (``"fixed"``), who cannot ask for more than the tolerance.
+FIG9_PROTOCOLS = ("shaping", "fixed")
 
 
 def _fig9_lapse(iterations: int, runs: int, seed: int, lapse: float, vowels: Sequence[str],
-                every: int) -> list[dict[str, Any]]:
+                every: int, protocol: str = "shaping") -> list[dict[str, Any]]:
     per_robot = [v for v in vowels for _ in range(runs)]
-    room = Classroom(len(per_robot), seed, lapse=lapse)
+    room = Classroom(len(per_robot), seed, lapse=lapse, protocol=protocol)
     lesson = room.lesson(per_robot, rewards=iterations, every=every)
     index = np.array([room.person(v).recogniser.index(v) for v in per_robot])
     rows = []
@@ -153,7 +159,8 @@ def _fig9_lapse(iterations: int, runs: int, seed: int, lapse: float, vowels: Seq
         distance, _, recognised = room.heard_as(lesson.answers[:, j], per_robot)
         for k, v in enumerate(vowels):
             sel = slice(k * runs, (k + 1) * runs)
-            rows.append({"teacher": f"robot, {lapse:.0%} lapses", "lapse": float(lapse), "vowel": v,
+            rows.append({"teacher": f"robot, {protocol} person, {lapse:.0%} lapses", "protocol": protocol,
+                         "lapse": float(lapse), "vowel": v,
                          "iteration": int(n), "perceptual_distance": float(distance[sel].mean()),
                          "recognised": float(np.mean(recognised[sel] == index[sel])), "runs": runs})
     rows.sort(key=lambda r: (list(vowels).index(r["vowel"]), r["iteration"]))
@@ -161,21 +168,25 @@ def _fig9_lapse(iterations: int, runs: int, seed: int, lapse: float, vowels: Seq
 
 
 def fig9_robot(iterations: int = 600, runs: int = 4, seed: int = 0, lapses: Sequence[float] = LAPSES,
-               vowels: Sequence[str] = VOWELS, every: int = 10, mapper: Mapper | None = None) -> list[dict[str, Any]]:
+               vowels: Sequence[str] = VOWELS, every: int = 10, protocols: Sequence[str] = FIG9_PROTOCOLS,
+               mapper: Mapper | None = None) -> list[dict[str, Any]]:
     """Fig. 9 [JW03, Sec. 5.5] by ear with the robot: a fresh robot per run and vowel is taught that
-    vowel for ``iterations`` rewards by the scripted person at each lapse rate (all of a lapse rate's
-    robots side by side, in one classroom, one call of ``mapper``); every ``every`` rewards its
-    answer is heard (noise-free): its distance in limens and whether it is recognised.
+    vowel for ``iterations`` rewards by the scripted person at each lapse rate and of each protocol
+    (:data:`FIG9_PROTOCOLS`; all of a cell's robots side by side, in one classroom, one call of
+    ``mapper``); every ``every`` rewards its answer is heard (noise-free): its distance in limens and
+    whether it is recognised.
 
     Returns
     -------
     list of dict
         Rows :data:`FIG9_ROBOT_COLUMNS`, means over the runs (``recognised``: the fraction); the
-        ``teacher`` column names the lapse rate, so that
+        ``teacher`` column names the protocol and the lapse rate, so that
         :func:`amd.results.listening.fig9_by_ear_summary` summarises them.
     """
+    protocols = tuple(check_choice("protocol", p, PROTOCOLS) for p in protocols)
     calls = [dict(iterations=check_int("iterations", iterations, low=1), runs=check_int("runs", runs, low=1),
-                  seed=seed, lapse=float(lapse), vowels=tuple(vowels), every=every) for lapse in lapses]
+                  seed=seed, lapse=float(lapse), vowels=tuple(vowels), every=every, protocol=protocol)
+             for protocol in protocols for lapse in lapses]
     return [row for rows in (mapper or serial_map)(_fig9_lapse, calls) for row in rows]
 
 
@@ -186,7 +197,8 @@ RESULTS: tuple[Result, ...] = (
            "A person raises the robot through /a e i o u/, then /o/ -> /e/: rewards to first hit and to kept",
            (Option("runs", default=10, help="robots per teacher"), SEED, _REWARDS), distributed=True),
     Result("fig9-robot", _CHAPTER, fig9_robot, FIG9_ROBOT_COLUMNS,
-           "Fig. 9 by ear with the robot at 0, 10 and 25 % lapses: each vowel's answer, heard, along 600 rewards",
+           "Fig. 9 by ear with the robot at 0, 10 and 25 % lapses, a person who grows stricter and one who "
+           "does not: each vowel's answer, heard, along 600 rewards",
            (Option("iterations", default=600, help="rewards per robot (paper: 600)"), RUNS, SEED),
            distributed=True),
     Result("robot-confusion", _CHAPTER, robot_confusion, CONFUSION_COLUMNS,

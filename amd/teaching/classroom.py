@@ -22,10 +22,10 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from amd.core.streams import stream, streams
-from amd.core.validation import check_int, check_real
+from amd.core.validation import check_choice, check_int, check_real
 from amd.speech.perception import jnd_distance, limens_bark, relative_limens
 from amd.speech.vowels import VOWELS
-from amd.teaching.listener import DEFAULT_TOLERANCE, Listener, template_points
+from amd.teaching.listener import DEFAULT_TOLERANCE, PROTOCOLS, Listener, template_points
 from amd.teaching.robot import Robot
 from amd.teaching.vowel_teacher import VowelTeacher
 
@@ -90,6 +90,9 @@ class Classroom:
         Limens within which an attempt sounds right (> 0; the listener's default, 3).
     noise : float
         The person's hearing noise in units of the listener's (≥ 0; 1).
+    protocol : {"fixed", "shaping"}
+        How the person decides Good (:data:`amd.teaching.listener.PROTOCOLS`): within ``tolerance``,
+        or within a bar that tightens as the robot improves (Chapter 10's Fig. 9 by ear).
     voice : {"male", "female"}
         The teachers' voice (the tokens they speak; the person's template is the robot's voice).
     robot_options : dict, optional
@@ -97,13 +100,14 @@ class Classroom:
     """
 
     def __init__(self, runs: int = 10, seed: int = 0, *, lapse: float = 0.25,
-                 tolerance: float = DEFAULT_TOLERANCE, noise: float = 1.0, voice: str = "male",
-                 robot_options: dict[str, Any] | None = None) -> None:
+                 tolerance: float = DEFAULT_TOLERANCE, noise: float = 1.0, protocol: str = "fixed",
+                 voice: str = "male", robot_options: dict[str, Any] | None = None) -> None:
         self.runs = check_int("runs", runs, low=1)
         self.seed = check_int("seed", seed, low=0)
         self.lapse = check_real("lapse", lapse, low=0.0, high=1.0, high_open=True)
         self.tolerance = check_real("tolerance", tolerance, low=0.0, low_open=True)
         self.noise = check_real("noise", noise, low=0.0)
+        self.protocol = check_choice("protocol", protocol, PROTOCOLS)
         self.robots = [Robot(seed=self.seed * 10_000 + r, **dict(robot_options or {})) for r in range(self.runs)]
         self.teachers = [VowelTeacher(voice=voice, rng=rng) for rng in streams(self.runs, self.seed, 11, 1)]
         self.person_rng = stream(self.seed, 11, 2)
@@ -121,7 +125,8 @@ class Classroom:
         key = self._per_run(wanted, "wanted")
         if key not in self._listeners:
             self._listeners[key] = Listener(template_points(list(key)), labels=list(key), lapse=self.lapse,
-                                            noise=self.noise, tolerance=self.tolerance, rng=self.person_rng)
+                                            noise=self.noise, tolerance=self.tolerance, protocol=self.protocol,
+                                                 rng=self.person_rng)
         return self._listeners[key]
 
     def lesson(self, heard: str | Sequence[str], wanted: str | Sequence[str] | None = None, rewards: int = 300,

@@ -17,7 +17,10 @@ of :class:`Robot` is exactly that:
 3. :meth:`Robot.reward` — Good / No reward / Bad for that attempt, read as a person means it:
    **Good**, it sounds right; **No reward**, closer than *the attempt before* (or the same);
    **Bad**, worse than the attempt before. The attempt before is whatever the robot last said in
-   practice, for any vowel: what the person heard last.
+   practice, for any vowel: what the person heard last. The belief weighs these answers by the
+   distances between the sounds *as heard* — the robot's map of its own voice
+   (:mod:`amd.speech.own_hearing`): below /i/'s and /u/'s F1 a long stretch of settings sounds the
+   same (a harmonic pulls the heard F1), where the settings alone would suggest a ball.
 
 :meth:`Robot.answer` says what it has learnt for a heard sound without exploring and without
 learning: the belief's mean of the state the memory retrieves. Each state has its own belief, so
@@ -63,6 +66,7 @@ from amd.memory.snapshot import memory_from_state, memory_state
 from amd.speech.context import SOMATIC_DIM, Context, load_context_stats
 from amd.speech.ear import LISTENING_EAR, Ear
 from amd.speech.mouth import HL_BOUNDS, MIN_FORMANT_GAP, Mouth
+from amd.speech.own_hearing import own_hearing
 from amd.teaching.brain import BRAIN_IHDR_PARAMS, NOVELTY_RADIUS
 from amd.teaching.imitation import Imitation, imitate_together
 from amd.teaching.voice_ear import VoiceEar, cached
@@ -268,6 +272,7 @@ class Robot(VoiceEar):
         if self.learners[state] is None:
             learner = ParticleBelief(len(ROBOT_DIMS), 1, self.learner_config, rng=self.rng,
                                      start=self.rest[list(ROBOT_DIMS)])
+            learner.hearing = own_hearing()
             parent = self.parents[state]
             while parent >= 0 and self.learners[parent] is None:
                 parent = self.parents[parent]
@@ -464,6 +469,7 @@ class Robot(VoiceEar):
                 st["_pending"] = np.asarray(arrays["pending.point"], dtype=float)[list(ROBOT_DIMS)][None, :]
             learner = ParticleBelief.from_state(st)
             learner.rng = robot.rng  # one generator for the whole robot
+            learner.hearing = own_hearing()
             robot.learners[s] = learner
         pairs = meta.get("state_of")
         if not isinstance(pairs, list) or len(pairs) != len(robot.memory):

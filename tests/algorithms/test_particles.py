@@ -113,3 +113,36 @@ def test_bad_configurations_and_states_are_refused():
     st["particles"] = st["particles"] * 0 + 100.0  # far outside the formant ranges
     with pytest.raises(ValueError, match="particles"):
         ParticleBelief.from_state(st)
+
+
+def _taught(hearing, answers=150, seed=0):
+    """A belief taught by a teacher who hears only f2 and f3 (Good within 3 units of the target)."""
+    lrn = ParticleBelief(3, 8, config(), rng=seed)
+    lrn.hearing = hearing
+    target = lrn.to_heard(np.array([0.5, 0.5, 0.5]))
+    rng = np.random.default_rng(seed)
+    before = None
+    for _ in range(answers):
+        a = lrn.propose()
+        s = lrn.to_heard(a)
+        d = np.linalg.norm((s - target)[:, 1:], axis=1)
+        d_before = d if before is None else before
+        r = np.where(d <= 3.0, 1, np.where(d < d_before, 0, -1))
+        r = np.where(rng.random(8) < 0.05, rng.integers(-1, 2, 8), r)
+        lrn.learn(r)
+        before = d
+    w = lrn.weights
+    mean = np.einsum("rp,rpd->rd", w, lrn.particles)
+    return np.sqrt(np.einsum("rp,rpd->rd", w, (lrn.particles - mean[:, None]) ** 2))
+
+
+def test_a_hearing_map_makes_the_belief_indifferent_where_the_teacher_hears_nothing():
+    deaf_to_f1 = lambda s: np.concatenate([np.zeros_like(s[..., :1]), s[..., 1:]], axis=-1)  # noqa: E731
+    with_map = _taught(deaf_to_f1)
+    without = _taught(None)
+    # f1, unheard: the belief stays spread (the prior's f1 spans about 39 units) when it knows the
+    # teacher cannot hear it; read as set, Goods and Bads about f1 that carry no information make it
+    # confident somewhere
+    assert np.median(with_map[:, 0]) > 2 * np.median(without[:, 0]), (with_map[:, 0], without[:, 0])
+    # f2 and f3, heard: learnt either way
+    assert np.median(with_map[:, 1:]) < 3.0
