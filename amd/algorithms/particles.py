@@ -410,6 +410,29 @@ class ParticleBelief(BatchedLearner):
     def _inside(self, s: np.ndarray) -> np.ndarray:
         return np.all((s >= self._s_low) & (s <= self._s_high), axis=-1) & self._ordered(s)
 
+    def inside(self, s: Any) -> np.ndarray:
+        """Whether points ``(..., D)`` in the teacher's units lie within the bounds, ordered."""
+        return self._inside(np.asarray(s, dtype=float))
+
+    @property
+    def physical_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The physical ``(low, high)`` of each coordinate (copies)."""
+        return self._low.copy(), self._high.copy()
+
+    def set_particles(self, particles: Any) -> None:
+        """Replace every run's particles ``(runs, P, D)`` (teacher's units, each :meth:`inside`), with
+        equal weights and a fresh evidence: a belief given from elsewhere (e.g. imitation by ear,
+        Chapter 12). The guesses of the Good radius and the reference stay."""
+        s = np.array(particles, dtype=float)
+        if s.shape != self.particles.shape:
+            raise ValueError(f"particles must have shape {self.particles.shape}, got {s.shape}")
+        if not np.all(self._inside(s)):
+            raise ValueError("particles must lie within the bounds, ordered")
+        self.particles = s
+        self.log_weights = np.full(s.shape[:2], -np.log(s.shape[1]))
+        self.evidence = np.full(self.runs, 1.0 / 3.0)
+        self.unmoved = np.zeros(self.runs)
+
     # -- state ----------------------------------------------------------------------------------
     def _check_state(self) -> None:
         cfg = self.config

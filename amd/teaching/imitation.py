@@ -111,13 +111,14 @@ def corrected(learner: Any, points: Any, heard: Any, target: Any) -> np.ndarray:
     bounds and ``gap`` apart."""
     error = np.asarray(target, dtype=float)[:, 1:] - np.asarray(heard, dtype=float)[:, 1:]
     s = learner.to_heard(points) + np.where(np.isfinite(error), error, 0.0) / learner.config.unit
-    q = np.exp(s * learner.config.unit).clip(learner._low, learner._high)
+    low, high = learner.physical_bounds
+    q = np.exp(s * learner.config.unit).clip(low, high)
     gap = learner.config.gap or 0.0
     for k in range(1, q.shape[1]):
         q[:, k] = np.maximum(q[:, k], q[:, k - 1] + gap)
     for k in range(q.shape[1] - 2, -1, -1):  # the top formant at its bound pushes those below down
         q[:, k] = np.minimum(q[:, k], q[:, k + 1] - gap)
-    return ((q - learner._low) / (learner._high - learner._low)).clip(0.0, 1.0)
+    return ((q - low) / (high - low)).clip(0.0, 1.0)
 
 
 def shape_belief(learner: Any, point: Any, rng: np.random.Generator) -> None:
@@ -134,16 +135,13 @@ def shape_belief(learner: Any, point: Any, rng: np.random.Generator) -> None:
     todo = np.ones(cfg.particles, dtype=bool)
     for _ in range(200):
         draw = rng.normal(centre, sd, (int(todo.sum()), learner.dim))
-        ok = learner._inside(draw)
+        ok = learner.inside(draw)
         idx = np.flatnonzero(todo)[ok]
         out[idx] = draw[ok]
         todo[idx] = False
         if not todo.any():
             break
-    learner.particles = out[None]
-    learner.log_weights = np.full((1, cfg.particles), -np.log(cfg.particles))
-    learner.evidence = np.full(1, 1.0 / 3.0)
-    learner.unmoved = np.zeros(1)
+    learner.set_particles(out[None])
 
 
 def imitate_together(robots: Sequence[Any], sounds: Sequence[Any], turns: int, voice: str | None = None,
