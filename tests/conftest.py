@@ -9,16 +9,19 @@ sets the example count only of the properties that do not fix their own (``@sett
 invariants of ``tests/teaching/test_invariants.py``, the ``slow`` tests. So ``make test`` runs the unit tests,
 the notebooks and the slow properties in one run (``--hypothesis-profile=slow -n auto``).
 
-On several processes (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``) the long tests go
-first — the slow properties, then the chapters and the modules that share one expensive fixture
-(:data:`GROUPED`, each kept on one process so that the fixture is made once) — and the short ones
-fill the gaps; the order is the same without xdist.
+On several processes (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``) the longest tests
+go first (:data:`LONG`, :data:`CHAPTERS`: a group by its tests' sum) and the short ones fill the gaps;
+only the tests that use a module fixture of :data:`GROUPED` share a process (so that the fixture is
+made once), the rest of those modules go wherever a process is free. ``-n auto`` starts one process
+more than there are cores (:func:`pytest_xdist_auto_num_workers`): the browser and server tests
+spend most of their time waiting for a page or a kernel. The order is the same without xdist.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -37,27 +40,126 @@ settings.register_profile("explore", max_examples=1000, deadline=None,
 settings.load_profile(os.environ.get("AMD_HYPOTHESIS_PROFILE", "quick"))
 
 
+#: The longest tests, by the start of their node id, and about how long each takes in ``make test``
+#: (seconds, measured on 2 cores; a group's is its tests' sum): under xdist the longest go first, so
+#: that no long test starts last while the other process idles. Any other test counts as
+#: :func:`_default_seconds`. The numbers only order the run; a stale one costs time, never a test.
+LONG = {
+    "tests/results/test_voices_results.py": 180,  # one module fixture: Chapter 12's experiment, small
+    "tests/results/test_fit.py::test_the_fit_is_a_declared_result": 55,
+    "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 105,
+    "tests/app/test_browser_trust.py::test_a_third_tab": 115,
+    "tests/results/test_fit.py::test_killed_fit_resumes": 40,
+    "tests/app/test_server.py::test_a_full_app": 55,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 165,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 100,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 52,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 37,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 40,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 35,
+    "tests/app/test_browser_trust.py::test_a_session_in_a_read_only_folder": 37,
+    "tests/app/test_browser.py::test_reload_continues": 33,
+    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[robot]": 32,
+    "tests/results/test_fit.py::test_reproduce_table1": 29,
+    "tests/app/test_robot_app.py::test_the_same_person_through_the_panel": 28,
+    "tests/app/test_robot_voice.py": 30,
+    "tests/app/test_browser.py::test_two_tabs": 21,
+    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[session]": 18,
+    "tests/book/test_readme.py::test_write_takes_only": 18,
+    "tests/book/test_build_book.py::test_static_inputs": 17,
+    "tests/app/test_server.py::test_shutdown_beacon": 17,
+    "tests/app/test_browser.py::test_click_good": 16,
+    "tests/results/test_fit.py::test_tiny_fit": 30,
+}
+#: A chapter executed by papermill (FAST), by name: its time in ``make test``.
+CHAPTERS = {"04": 44, "11": 42, "05": 39, "10": 39, "06": 30, "12": 25, "08": 22, "07": 16, "02": 16,
+            "09": 14, "03": 12, "01": 7}
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: a process per core and one more, which runs while the others wait (the trust
+    test of ``tests/app/test_browser_trust.py`` takes about 110 s for 20 s of processor time)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return cores + 1
+
+
+def _default_seconds(item: pytest.Item) -> float:
+    if "test_notebook_executes_fast[" in item.nodeid:
+        return CHAPTERS.get(item.nodeid.split("[", 1)[1][:2], 30)
+    return 20 if item.get_closest_marker("slow") else 1
+
+
+def _seconds(item: pytest.Item) -> float:
+    hits = [s for key, s in LONG.items() if item.nodeid.startswith(key)]
+    return max(hits) if hits else _default_seconds(item)
+
+
+def _shared_fixtures(item: pytest.Item) -> set[str]:
+    """The module-scoped (or broader) fixtures of the item's own module that it uses."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return set()
+    module = item.nodeid.split("::", 1)[0]
+    return {name for name, defs in info.name2fixturedefs.items()
+            if defs and defs[-1].scope in ("module", "package", "session") and defs[-1].baseid == module}
+
+
 #: Modules whose module-scoped fixture is a running service (a LocalCluster, the Voila server, the
 #: teaching app in Chromium) or a costly one-off (a fresh interpreter loading every learner's
-#: session): under xdist each stays on one process, so the fixture is made once.
-GROUPED = ("test_fit.py", "test_server.py", "test_browser.py", "test_registry.py", "test_browser_trust.py")
+#: session): under xdist the tests that use it stay on one process, so that it is made once.
+GROUPED = ("test_fit.py", "test_server.py", "test_browser.py", "test_registry.py")
 
 
-def _rank(item: pytest.Item) -> int:
-    """0: a slow property; 1: a chapter or a grouped module; 2: the rest (short tests)."""
-    if item.get_closest_marker("slow"):
-        return 0
-    if item.get_closest_marker("notebook") or item.path.name in GROUPED:
-        return 1
-    return 2
+def _groups(items: list[pytest.Item]) -> dict[pytest.Item, str]:
+    """The ``xdist_group`` of the tests of :data:`GROUPED` that use one of its module's fixtures
+    (tests whose fixtures overlap share a group: the fixtures' connected components); the module's
+    other tests go wherever a process is free (``test_fit.py``'s in-process fit need not wait for
+    the tests of its LocalCluster)."""
+    parent: dict[tuple[str, str], tuple[str, str]] = {}
+
+    def find(x: tuple[str, str]) -> tuple[str, str]:
+        while parent.setdefault(x, x) != x:
+            x = parent[x]
+        return x
+
+    used = {}
+    for item in items:
+        if item.path.name not in GROUPED:
+            continue
+        module = item.nodeid.split("::", 1)[0]
+        names = sorted(_shared_fixtures(item))
+        used[item] = [(module, n) for n in names]
+        for other in used[item][1:]:
+            parent[find(other)] = find(used[item][0])
+    groups = {}
+    for item, nodes in used.items():
+        if nodes:
+            module, name = find(nodes[0])
+            groups[item] = f"{Path(module).stem}-{name}"
+    return groups
+
+
+def _group_of(item: pytest.Item) -> str | None:
+    marker = item.get_closest_marker("xdist_group")
+    if marker is None:
+        return None
+    return marker.args[0] if marker.args else marker.kwargs.get("name")
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item, group in _groups(items).items():
+        if _group_of(item) is None:
+            item.add_marker(pytest.mark.xdist_group(group))
+    # Longest first (a group by its tests' sum, its tests together); otherwise the collection order.
+    unit = {item: _group_of(item) or item.nodeid for item in items}
+    total: dict[str, float] = {}
     for item in items:
-        if item.path.name in GROUPED:
-            item.add_marker(pytest.mark.xdist_group(item.path.stem))
-    items.sort(key=_rank)  # stable: the collection order within each rank
+        total[unit[item]] = total.get(unit[item], 0.0) + _seconds(item)
+    first = {}
+    for i, item in enumerate(items):
+        first.setdefault(unit[item], i)
+    items.sort(key=lambda it: (-total[unit[it]], first[unit[it]]))
 
 
 def pytest_runtest_logreport(report: pytest.TestReport) -> None:

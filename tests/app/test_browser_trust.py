@@ -31,7 +31,7 @@ from amd.app.server import app_url, free_port, new_token, start, stop, wait_for_
 from amd.teaching.session import Session
 from test_browser import _require_chromium  # the app tests' one check
 
-pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("test_browser_trust")]
+pytestmark = pytest.mark.browser
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
