@@ -76,6 +76,7 @@ CHAPTERS = {"04": 44, "11": 42, "05": 39, "10": 39, "06": 30, "12": 25, "08": 22
             "09": 14, "03": 12, "01": 7}
 
 
+@pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, which may be absent
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
     """``-n auto``: a process per core and one more, which runs while the others wait (the trust
     test of ``tests/app/test_browser_trust.py`` takes about 110 s for 20 s of processor time)."""
