@@ -248,6 +248,8 @@ class ParticleBelief(BatchedLearner):
         #: in the same units (``None``: as it is set). Not part of the state: whoever makes the
         #: learner supplies it (the robot, its own voice's map, Chapter 11).
         self.hearing: Any = None
+        self._heard_particles: np.ndarray | None = None
+        self._heard_of: np.ndarray | None = None
         #: Answers since the particles last moved: the drift they have not yet been given.
         self.unmoved = np.zeros(self.runs)
 
@@ -336,7 +338,10 @@ class ParticleBelief(BatchedLearner):
         x = self.to_heard(self.reference)[:, None, :]
         s = self.particles
         if self.hearing is not None:  # distances between the sounds as heard, not as set
-            s, a, x = self.hearing(s), self.hearing(a), self.hearing(x)
+            if self._heard_of is not s:  # the particles moved since they were last heard
+                self._heard_particles, self._heard_of = self.hearing(s), s
+            s = self._heard_particles
+            a, x = np.split(self.hearing(np.concatenate([a, x], axis=1)), 2, axis=1)
         d_a = np.sqrt(np.sum((s - a) ** 2, axis=-1))
         d_x = np.sqrt(np.sum((s - x) ** 2, axis=-1))
         like = answer_likelihood(d_a, d_x, np.exp(self.log_tolerance), rewards, self.has_reference,

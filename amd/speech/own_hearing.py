@@ -71,6 +71,11 @@ class OwnHearing:
         with np.errstate(divide="ignore"):
             heard = np.log(heard_hz) / self.unit
         self.values = np.where(heard_hz > 0.0, heard, set_as)
+        self._flat = self.values.reshape(-1, 3)
+        self._strides = np.array([self.shape[1] * self.shape[2], self.shape[2], 1], dtype=np.intp)
+        self._corners = np.array([a * self._strides[0] + b * self._strides[1] + c
+                                  for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.intp)
+        self._top = np.array(self.shape, dtype=float) - 1.000001
 
     @classmethod
     def measure(cls, step: float = OWN_HEARING_STEP, fs: int = DEFAULT_FS) -> "OwnHearing":
@@ -102,15 +107,15 @@ class OwnHearing:
     def __call__(self, s: np.ndarray) -> np.ndarray:
         """What settings ``s`` (``(..., 3)``, log-limens) sound like, in the same units (trilinear)."""
         s = np.asarray(s, dtype=float)
-        u = ((s - self.origin) / self.step).clip(0.0, np.array(self.shape) - 1.000001)
-        i = np.floor(u).astype(np.intp)
+        u = ((s - self.origin) / self.step).clip(0.0, self._top)
+        i = u.astype(np.intp)  # u >= 0: truncation is the floor
         f = u - i
-        out = np.zeros(s.shape)
-        for corner in range(8):
-            bits = [(corner >> k) & 1 for k in range(3)]
-            w = np.prod([f[..., k] if b else 1.0 - f[..., k] for k, b in enumerate(bits)], axis=0)
-            out += w[..., None] * self.values[i[..., 0] + bits[0], i[..., 1] + bits[1], i[..., 2] + bits[2]]
-        return out
+        flat = (i @ self._strides)[..., None] + self._corners  # (..., 8) flat indices of the corners
+        g = 1.0 - f
+        w = (np.stack([g[..., 0], f[..., 0]], axis=-1)[..., :, None, None]
+             * np.stack([g[..., 1], f[..., 1]], axis=-1)[..., None, :, None]
+             * np.stack([g[..., 2], f[..., 2]], axis=-1)[..., None, None, :]).reshape(s.shape[:-1] + (8,))
+        return np.einsum("...c,...cd->...d", w, self._flat[flat])
 
     # -- the stored map --------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str] = OWN_HEARING_FILE) -> None:
