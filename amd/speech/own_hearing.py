@@ -28,7 +28,7 @@ import numpy as np
 from amd.core.tables import DATA_DIR
 from amd.core.validation import check_real
 from amd.speech.audible import AUDIBLE_LIMEN, NEUTRAL_VOWEL
-from amd.speech.mouth import DEFAULT_FS, HL_BOUNDS, HL_NAMES, MIN_FORMANT_GAP
+from amd.speech.mouth import DEFAULT_FS, HL_BOUNDS, HL_NAMES, MIN_FORMANT_GAP, from_normalized, to_normalized
 from amd.speech.perception import HEARING_SEGMENT, heard_formants
 from amd.speech.steady import held_sounds
 
@@ -82,8 +82,7 @@ class OwnHearing:
         """Speak every grid posture (the neutral vowel with its f1–f3) and hear it (about 35 000
         postures at the default step: seconds)."""
         step = check_real("step", step, low=0.0, low_open=True)
-        low, high = _bounds()
-        shape = tuple(int(np.ceil((h - lo) / step)) + 1 for lo, h in zip(low, high))
+        low, shape = _origin(), _shape(step)
         grid = _grid(low, step, shape).reshape(-1, 3)
         hz = np.exp(grid * AUDIBLE_LIMEN)
         for k, n in enumerate(HEARD_FORMANTS):
@@ -91,7 +90,10 @@ class OwnHearing:
         heard = np.zeros_like(hz)
         ordered = np.flatnonzero(np.all(np.diff(hz, axis=1) >= MIN_FORMANT_GAP, axis=1))
         points = np.broadcast_to(np.array(NEUTRAL_VOWEL), (len(ordered), len(NEUTRAL_VOWEL))).copy()
-        points[:, [HL_NAMES.index(n) for n in HEARD_FORMANTS]] = _normalized(hz[ordered])
+        dims = [HL_NAMES.index(n) for n in HEARD_FORMANTS]
+        hl = from_normalized(points)
+        hl[:, dims] = hz[ordered]
+        points[:, dims] = to_normalized(hl)[:, dims]
         samples = int(np.ceil(HEARING_SEGMENT[1] * fs)) + 1
         for start in range(0, len(ordered), 4096):  # a batch of sounds at a time (memory)
             rows = slice(start, start + 4096)
@@ -133,30 +135,26 @@ class OwnHearing:
             if set(doc.files) != {"origin", "step", "heard_hz"}:
                 raise ValueError(f"{Path(path).name} must hold origin, step and heard_hz, got {sorted(doc.files)}")
             origin, step = doc["origin"], float(doc["step"])
-            low, high = _bounds()
-            shape = tuple(int(np.ceil((h - lo) / step)) + 1 for lo, h in zip(low, high))
-            if doc["heard_hz"].shape != shape + (3,) or not np.allclose(origin, low, rtol=0, atol=1e-9):
+            if doc["heard_hz"].shape != _shape(step) + (3,) or not np.allclose(origin, _origin(), rtol=0, atol=1e-9):
                 raise ValueError(f"{Path(path).name} is not the map of the mouth's bounds at step {step:g}: "
                                  "run scripts/make_own_hearing.py")
             return cls(origin, step, doc["heard_hz"].astype(float))
 
 
-def _bounds() -> tuple[np.ndarray, np.ndarray]:
-    low = np.log([HL_BOUNDS[n][0] for n in HEARD_FORMANTS]) / AUDIBLE_LIMEN
+def _origin() -> np.ndarray:
+    """The grid's first point: the mouth's lower bounds of f1–f3 in log-limens."""
+    return np.log([HL_BOUNDS[n][0] for n in HEARD_FORMANTS]) / AUDIBLE_LIMEN
+
+
+def _shape(step: float) -> tuple[int, ...]:
+    """Grid points per formant from the lower to (at least) the upper bound at ``step``."""
     high = np.log([HL_BOUNDS[n][1] for n in HEARD_FORMANTS]) / AUDIBLE_LIMEN
-    return low, high
+    return tuple(int(np.ceil((h - lo) / step)) + 1 for lo, h in zip(_origin(), high))
 
 
 def _grid(origin: np.ndarray, step: float, shape: tuple[int, ...]) -> np.ndarray:
     axes = [lo + step * np.arange(n) for lo, n in zip(origin, shape)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-
-
-def _normalized(hz: np.ndarray) -> np.ndarray:
-    """f1–f3 in Hz ``(n, 3)`` as coordinates of the unit cube."""
-    low = np.array([HL_BOUNDS[n][0] for n in HEARD_FORMANTS])
-    high = np.array([HL_BOUNDS[n][1] for n in HEARD_FORMANTS])
-    return (hz - low) / (high - low)
 
 
 @lru_cache(maxsize=1)

@@ -126,7 +126,7 @@ class Classroom:
         if key not in self._listeners:
             self._listeners[key] = Listener(template_points(list(key)), labels=list(key), lapse=self.lapse,
                                             noise=self.noise, tolerance=self.tolerance, protocol=self.protocol,
-                                                 rng=self.person_rng)
+                                            rng=self.person_rng)
         return self._listeners[key]
 
     def lesson(self, heard: str | Sequence[str], wanted: str | Sequence[str] | None = None, rewards: int = 300,

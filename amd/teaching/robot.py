@@ -74,7 +74,8 @@ from amd.teaching.listener import THURSTONE_SD
 from amd.teaching.robot_file import RobotFileError, read_robot_file, write_robot_file
 
 __all__ = ["Robot", "Heard", "Attempt", "ROBOT_DIMS", "ROBOT_LEARNER", "ROBOT_MEMORIES", "INHERIT_FACTOR",
-           "INHERIT_OPEN", "MAX_TURNS", "DEFAULT_DURATION", "MAX_IMITATION", "robot_learner_config", "embed"]
+           "INHERIT_OPEN", "MAX_TURNS", "DEFAULT_DURATION", "MAX_IMITATION", "robot_learner_config", "hearing_for",
+           "embed"]
 
 #: The coordinates of the HL vector the robot's learners move: the formant frequencies f1–f3
 #: (``amd.speech.mouth.HL_NAMES``); f0 and the rest stay at the neutral vowel.
@@ -120,6 +121,15 @@ def robot_learner_config(particles: int = 256) -> ParticleConfig:
 
 #: The default learner configuration of every state.
 ROBOT_LEARNER = robot_learner_config()
+
+
+def hearing_for(config: ParticleConfig):
+    """The map of the robot's own voice (:func:`amd.speech.own_hearing.own_hearing`) for beliefs of
+    ``config``, or ``None`` (distances as set) when ``config`` does not measure f1–f3 as that map
+    does: on the log scale in :data:`~amd.speech.audible.AUDIBLE_LIMEN`, within the mouth's bounds."""
+    bounds = tuple(HL_BOUNDS[f"f{k}"] for k in ROBOT_DIMS)
+    same = config.log and config.unit == AUDIBLE_LIMEN and config.bounds == bounds
+    return own_hearing() if same else None
 
 
 def embed(u: Any) -> np.ndarray:
@@ -272,7 +282,7 @@ class Robot(VoiceEar):
         if self.learners[state] is None:
             learner = ParticleBelief(len(ROBOT_DIMS), 1, self.learner_config, rng=self.rng,
                                      start=self.rest[list(ROBOT_DIMS)])
-            learner.hearing = own_hearing()
+            learner.hearing = hearing_for(self.learner_config)
             parent = self.parents[state]
             while parent >= 0 and self.learners[parent] is None:
                 parent = self.parents[parent]
@@ -469,7 +479,7 @@ class Robot(VoiceEar):
                 st["_pending"] = np.asarray(arrays["pending.point"], dtype=float)[list(ROBOT_DIMS)][None, :]
             learner = ParticleBelief.from_state(st)
             learner.rng = robot.rng  # one generator for the whole robot
-            learner.hearing = own_hearing()
+            learner.hearing = hearing_for(robot.learner_config)
             robot.learners[s] = learner
         pairs = meta.get("state_of")
         if not isinstance(pairs, list) or len(pairs) != len(robot.memory):

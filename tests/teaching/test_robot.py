@@ -145,3 +145,25 @@ def test_the_teacher_who_changes_their_mind_is_followed_and_relearnt():
     assert np.all(kept_at(changed.right) >= 0), "every robot relearns /e/ for /o/"
     _, ok, _ = room.heard_as(room.answers("o"), "e")
     assert ok.mean() >= 2 / 3
+
+
+def test_every_belief_hears_through_the_robots_own_voice_also_after_a_reload(tmp_path):
+    import dataclasses
+
+    from amd.speech.own_hearing import own_hearing
+    from amd.teaching.robot import ROBOT_LEARNER, hearing_for
+
+    robot = Robot(seed=5)
+    teacher = VowelTeacher(rng=np.random.default_rng(0))
+    for v in ("a", "i"):
+        robot.hear(teacher.speak(v)[0], label=v)
+        robot.respond(speak=False)
+        robot.reward(0)
+    learnt = [lrn for lrn in robot.learners if lrn is not None]
+    assert learnt and all(lrn.hearing is own_hearing() for lrn in learnt)
+    path = tmp_path / "r.npz"
+    robot.save(path)
+    again = Robot.load(path)
+    assert all(lrn.hearing is own_hearing() for lrn in again.learners if lrn is not None)
+    # a belief measured in other units than the map's hears as set
+    assert hearing_for(dataclasses.replace(ROBOT_LEARNER, unit=2 * ROBOT_LEARNER.unit)) is None
