@@ -80,6 +80,11 @@ class Spoken:
     features: dict[str, np.ndarray] = field(default_factory=dict)
     vowels: dict[str, list[str]] = field(default_factory=dict)
     offsets: dict[str, np.ndarray] = field(default_factory=dict)
+    #: Per voice, the size of its vowel space against the book voice's (the log-scales ``β`` of F1–F3,
+    #: :func:`amd.speech.normalise.estimate_map`), and its tokens' features heard in the book's voice
+    #: (``(n, 4)``), both averaged over the robots.
+    sizes: dict[str, np.ndarray] = field(default_factory=dict)
+    normalised: dict[str, np.ndarray] = field(default_factory=dict)
     #: The book voice's references (features per vowel, averaged over the robots).
     references: dict[str, np.ndarray] = field(default_factory=dict)
     #: Per (voice, vowel): whether each attempt of each run sounded right, taught and imitating.
@@ -250,6 +255,10 @@ def speak_to_it(runs: int = 3, seed: int = 0, rewards: int = VOICE_REWARDS, laps
                     cell = per_pair.setdefault((voice, v), {})
                     cell.setdefault(ear, []).extend((answered[spoken == j] == j).tolist())
             out.offsets.setdefault(voice, []).extend(r.offset(voice) for r in full)
+            maps = [r.voice_map(voice) for r in full]
+            out.sizes.setdefault(voice, []).extend(m.size for m in maps)
+            feats = np.array([full[0].features_of(sound) for _, sound in toks])
+            out.normalised.setdefault(voice, []).extend(m.apply(feats) for m in maps)
             # the normaliser after n of the voice's vowels
             for n in HEARD_VOWELS:
                 heard = [VOWELS[(k + i) % len(VOWELS)] for i in range(n)]
@@ -296,6 +305,8 @@ def speak_to_it(runs: int = 3, seed: int = 0, rewards: int = VOICE_REWARDS, laps
         out.features[voice] = np.array([voice_features(s, stored.SAMPLE_RATE) for _, s in tokens[voice]])
         out.vowels[voice] = [v for v, _ in tokens[voice]]
         out.offsets[voice] = np.mean(out.offsets[voice], axis=0)
+        out.sizes[voice] = np.mean(out.sizes[voice], axis=0)
+        out.normalised[voice] = np.mean(out.normalised[voice], axis=0)
         for v in last:
             c = per_pair[(voice, v)]
             out.rows.append({

@@ -41,6 +41,20 @@ the prior); the one of least cost is kept. With all five vowels heard and assign
 Nearey's log-mean difference, shrunk by the prior. The scales come from ``data/`` (:func:`prior`):
 ``W^{-1/2}`` the men's between-talker SDs of each formant (Hillenbrand et al. 1995), ``σ_u`` their
 mean, ``σ_e`` the least of them (F3's); f0's prior SD is the children's mean log ratio to the men.
+
+**The vowel space's size** (:func:`estimate_map`). An offset shifts a voice's vowels; it does not
+make its vowel space larger or smaller. A voice whose vowels spread further apart than the book
+voice's — VocalTractLab's JD3 says /i/ with an F1 of about 220 Hz and /ɑ/ with 770 Hz, the book's
+voice 340 and 770 — keeps, after any one offset, a part of its vowels beyond the book voice's. So
+each formant also has a log-scale ``β`` about the book voice's centre ``c`` (the mean of the
+references): the voice says state ``s`` as ``δ + c + (1 + β) ⊙ (r_s − c)``, and a token is heard
+as ``c + (y − δ − c) / (1 + β)`` — Lobanov's (1971) z-scores, whose divisor is the speaker's own
+spread, read on the log scale and estimated against the book voice's vowels, as the offset is.
+``β ∼ N(0, σ_β² I)`` with ``σ_β`` how much the five vowels' log vowel space of the Hillenbrand women and
+children differs in size from the men's (the root mean square over their formants of the slope
+of their means on the men's, less one); with one vowel heard the offset and the scale cannot be
+told apart and the prior, tighter on the scale, keeps it near 0. From :func:`estimate_offset`'s offset, hard expectation–maximisation over the
+assignments and ``(δ, β)`` (a weighted least-squares step with both priors).
 """
 
 from __future__ import annotations
@@ -58,7 +72,7 @@ from amd.speech.recording import FRAME_SECONDS, HOP_SECONDS, RecordingError, res
 from amd.speech.vowels import VOWEL_ALIASES, VOWELS, vowel_table
 
 __all__ = ["FEATURES", "ANALYSIS_RATE", "ANALYSIS_ORDER", "OFFSET_GRID", "MILLER_EXPONENT", "Prior", "prior", "voice_features", "estimate_offset", "own_posture", "UNIFORM_GRID",
-           "EM_ITERATIONS", "MAX_VOICE_TOKENS", "VoiceNormaliser"]
+           "EM_ITERATIONS", "MAX_VOICE_TOKENS", "VoiceMap", "estimate_map", "VoiceNormaliser"]
 
 #: The features of a heard vowel: the natural logarithms of these (Hz).
 FEATURES = ("f0", "F1", "F2", "F3")
@@ -84,14 +98,16 @@ MAX_VOICE_TOKENS = 64
 
 
 class Prior(NamedTuple):
-    """The scales of :func:`estimate_offset` (log units): the within-vowel SD of f0 and F1–F3, the
-    prior SD of a uniform formant scale about Miller's prediction, of each formant's own deviation
-    from it, and of f0's offset."""
+    """The scales of :func:`estimate_offset` and :func:`estimate_map` (log units): the within-vowel SD
+    of f0 and F1–F3, the prior SD of a uniform formant scale about Miller's prediction, of each
+    formant's own deviation from it, of f0's offset, and of each formant's vowel-space log-scale
+    ``β`` (0: the offset alone)."""
 
     within: np.ndarray
     uniform: float
     each: float
     f0: float
+    size: float = 0.0
 
 
 @functools.lru_cache(maxsize=1)
@@ -105,7 +121,19 @@ def prior() -> Prior:
     rows = [men[VOWEL_ALIASES[v]] for v in VOWELS]
     within = np.array([np.mean([r[f"{k}_sd"] / r[k] for r in rows]) for k in ("f0", "f1", "f2", "f3")])
     f0_ratio = np.mean([np.log(children[VOWEL_ALIASES[v]]["f0"] / men[VOWEL_ALIASES[v]]["f0"]) for v in VOWELS])
-    return Prior(within, float(within[1:].mean()), float(within[1:].min()), float(f0_ratio))
+    return Prior(within, float(within[1:].mean()), float(within[1:].min()), float(f0_ratio),
+                 _size_spread(men, (vowel_table("hillenbrand_women"), children)))
+
+
+def _size_spread(men: dict[str, Any], others: tuple[dict[str, Any], ...]) -> float:
+    """``σ_β`` (the module docstring): the root mean square over the groups ``others`` and F1–F3 of
+    the least-squares slope of their five vowels' centred log means on the men's, less one."""
+    def logs(table: dict[str, Any]) -> np.ndarray:
+        a = np.log(np.array([[table[VOWEL_ALIASES[v]][k] for k in ("f1", "f2", "f3")] for v in VOWELS], dtype=float))
+        return a - a.mean(axis=0)
+    m = logs(men)
+    slopes = [np.sum(m * g, axis=0) / np.sum(m * m, axis=0) for g in map(logs, others)]
+    return float(np.sqrt(np.mean((np.array(slopes) - 1.0) ** 2)))
 
 
 def _children() -> list[dict[str, Any]]:
@@ -219,6 +247,67 @@ def estimate_offset(tokens: Any, references: Any, scales: Prior | None = None) -
     return best
 
 
+class VoiceMap(NamedTuple):
+    """A voice's map onto the book's (:func:`estimate_map`): its offset ``δ`` (f0, F1–F3), each
+    formant's vowel-space log-scale ``β`` and the book voice's centre ``c`` (F1–F3), log units."""
+
+    offset: np.ndarray
+    size: np.ndarray
+    centre: np.ndarray
+
+    def apply(self, features: Any) -> np.ndarray:
+        """Features ``(..., 4)`` heard in the book's voice: ``f0 − δ₀`` and ``c + (y − δ − c) / (1 + β)``."""
+        y = np.asarray(features, dtype=float)
+        out = np.empty(np.broadcast_shapes(y.shape, (4,)))
+        out[..., 0] = y[..., 0] - self.offset[0]
+        out[..., 1:] = self.centre + (y[..., 1:] - self.offset[1:] - self.centre) / (1.0 + self.size)
+        return out
+
+
+def estimate_map(tokens: Any, references: Any, scales: Prior | None = None) -> VoiceMap:
+    """The voice's :class:`VoiceMap` from its tokens and the book voice's references (the module
+    docstring: the offset of :func:`estimate_offset`, then the offset and the vowel space's log-scale
+    together).
+
+    Parameters are those of :func:`estimate_offset`. With a prior ``size`` of 0, or tokens of fewer
+    than two references, the scale is 0 and the offset :func:`estimate_offset`'s.
+    """
+    p = prior() if scales is None else scales
+    y = np.asarray(tokens, dtype=float).reshape(-1, 4)
+    refs = np.asarray(references, dtype=float).reshape(-1, 4)
+    y, refs = y[np.all(np.isfinite(y), axis=1)], refs[np.all(np.isfinite(refs), axis=1)]
+    delta = estimate_offset(y, refs, p)
+    centre = refs[:, 1:].mean(axis=0) if len(refs) else np.zeros(3)
+    size = np.zeros(3)
+    if p.size <= 0 or not len(y) or len(refs) < 2:
+        return VoiceMap(delta, size, centre)
+    w = 1.0 / p.within[1:] ** 2
+    mean = np.concatenate([np.full(3, MILLER_EXPONENT * delta[0]), np.zeros(3)])
+    precision = np.zeros((6, 6))
+    precision[:3, :3] = np.linalg.inv(p.uniform ** 2 * np.ones((3, 3)) + p.each ** 2 * np.eye(3))
+    precision[3:, 3:] = np.eye(3) / p.size ** 2
+    theta = np.concatenate([delta[1:], size])
+    assigned = None
+    for _ in range(EM_ITERATIONS):
+        said = theta[:3] + centre + (1.0 + theta[3:]) * (refs[:, 1:] - centre)
+        a = np.argmin((((y[:, None, 1:] - said[None]) ** 2) * w).sum(axis=-1), axis=1)
+        if assigned is not None and np.array_equal(a, assigned):
+            break
+        assigned = a
+        x = refs[a, 1:] - centre  # the assigned vowels about the centre
+        r = y[:, 1:] - centre - x  # what the offset and the scale must explain
+        lhs, rhs = precision.copy(), precision @ mean
+        idx = np.arange(3)
+        lhs[idx, idx] += w * len(y)
+        lhs[idx, idx + 3] += w * x.sum(axis=0)
+        lhs[idx + 3, idx] += w * x.sum(axis=0)
+        lhs[idx + 3, idx + 3] += w * (x ** 2).sum(axis=0)
+        rhs[:3] += w * r.sum(axis=0)
+        rhs[3:] += w * (x * r).sum(axis=0)
+        theta = np.linalg.solve(lhs, rhs)
+    return VoiceMap(np.concatenate([[delta[0]], theta[:3]]), theta[3:], centre)
+
+
 def own_posture(features: Any, rest: Any) -> np.ndarray:
     """The point of ``[0, 1]^10`` at which the robot's mouth says normalised features
     ``(ln f0, ln F1, ln F2, ln F3)``: ``rest`` with f0–f3 replaced, clipped into the mouth's bounds and
@@ -255,7 +344,7 @@ class VoiceNormaliser:
         if not np.all(np.isfinite(t) | np.isnan(t)) or np.any(np.abs(t[np.isfinite(t)]) > 20):
             raise ValueError("a voice's tokens must be log-frequencies")
         self.tokens = t[-MAX_VOICE_TOKENS:].copy()
-        self._offset: tuple[bytes, np.ndarray] | None = None
+        self._offset: tuple[bytes, VoiceMap] | None = None
 
     def add(self, features: Any) -> None:
         """Remember one token's features (the voice said it); the same recording heard again (equal
@@ -266,11 +355,19 @@ class VoiceNormaliser:
         self.tokens = np.concatenate([self.tokens, f])[-MAX_VOICE_TOKENS:]
         self._offset = None
 
-    def offset(self, references: Any) -> np.ndarray:
-        """:func:`estimate_offset` of the tokens so far against ``references`` (remembered until
-        either changes)."""
+    def map(self, references: Any) -> VoiceMap:
+        """:func:`estimate_map` of the tokens so far against ``references`` (remembered until either
+        changes)."""
         refs = np.asarray(references, dtype=float).reshape(-1, 4)
         key = refs.tobytes() + self.tokens.tobytes()
         if self._offset is None or self._offset[0] != key:
-            self._offset = (key, estimate_offset(self.tokens, refs))
-        return self._offset[1].copy()
+            self._offset = (key, estimate_map(self.tokens, refs))
+        return self._offset[1]
+
+    def offset(self, references: Any) -> np.ndarray:
+        """The offset ``δ`` of :meth:`map` (the shift of the book voice's centre)."""
+        return self.map(references).offset.copy()
+
+    def normalise(self, features: Any, references: Any) -> np.ndarray:
+        """Features ``(..., 4)`` of this voice heard in the book's voice (:meth:`VoiceMap.apply`)."""
+        return self.map(references).apply(features)

@@ -4,8 +4,9 @@
 Per state the robot remembers the mean features (``ln f0, ln F1, ln F2, ln F3``,
 :func:`amd.speech.normalise.voice_features`) of what the book's voice said there: the *references*.
 Per other voice it keeps that voice's features so far (:class:`amd.speech.normalise.VoiceNormaliser`)
-and from them and the references the voice's offset. A vowel of another voice, minus the offset, is
-heard as the state whose reference it lies nearest — in the normaliser's metric (each formant's
+and from them and the references the voice's map onto the book's (its offset and the size of its
+vowel space, :func:`amd.speech.normalise.estimate_map`). A vowel of another voice, mapped, is heard
+as the state whose reference it lies nearest — in the normaliser's metric (each formant's
 log-frequency over its between-talker SD) and within :data:`SAME_VOWEL` of it — unless it lies
 nearer still to a vowel of the language that none of the references is (:func:`other_vowels`: the
 men's means of Hillenbrand et al. 1995's twelve American English vowels, each reference standing
@@ -29,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from amd.speech.normalise import MAX_VOICE_TOKENS, VoiceNormaliser, own_posture, prior, voice_features
+from amd.speech.normalise import MAX_VOICE_TOKENS, VoiceMap, VoiceNormaliser, own_posture, prior, voice_features
 from amd.speech.vowels import vowel_table
 from amd.teaching.brain import HEARD_CACHE
 
@@ -131,20 +132,29 @@ class VoiceEar:
         return self.reference_sum[s] / self.reference_count[s, None]
 
     def offset(self, voice: str) -> np.ndarray:
-        """Voice ``voice``'s offset from the book's voice (4 log units; zero for a voice not heard)."""
+        """Voice ``voice``'s offset from the book's voice (4 log units; zero for a voice not heard): the
+        shift of :meth:`voice_map`."""
+        return self.voice_map(voice).offset.copy()
+
+    def voice_map(self, voice: str) -> VoiceMap:
+        """Voice ``voice``'s map onto the book's voice (:func:`amd.speech.normalise.estimate_map`; for a
+        voice not heard, none: no offset, no scale)."""
         known = self.voices.get(str(voice)[:40])
-        return np.zeros(4) if known is None else known.offset(self.references)
+        refs = self.references
+        if known is None:
+            return VoiceMap(np.zeros(4), np.zeros(3), refs[:, 1:].mean(axis=0) if len(refs) else np.zeros(3))
+        return known.map(refs)
 
     def normalised(self, sound: Any, voice: str, adapt: bool = True) -> np.ndarray:
-        """The features of ``sound`` said by ``voice`` minus the voice's offset; ``adapt`` first adds
-        them to what the voice has said (the voice is heard)."""
+        """The features of ``sound`` said by ``voice`` heard in the book's voice (the voice's
+        :meth:`voice_map`); ``adapt`` first adds them to what the voice has said (the voice is heard)."""
         name = str(voice)[:40]
         f = self.features_of(sound)
         if adapt:
             if name not in self.voices and len(self.voices) >= MAX_VOICES:
                 raise ValueError(f"the robot knows {MAX_VOICES} voices, the most its file holds")
             self.voices.setdefault(name, VoiceNormaliser()).add(f)
-        return f - self.offset(name)
+        return self.voice_map(name).apply(f)
 
     def same_vowel(self, features: Any) -> tuple[int | None, float]:
         """The state whose reference normalised ``features`` lie nearest, if within :data:`SAME_VOWEL`

@@ -48,7 +48,7 @@ def test_three_vowels_normalise_a_new_voice_nearly_as_well_as_five(spoken):
 
 
 @pytest.mark.xfail(strict=True, reason="goal not met: imitation by ear should cut the median rewards until "
-                                       "kept to at most a third of those without (measured 26.5 / 60.5 = 0.44 "
+                                       "kept to at most a third of those without (measured 30.5 / 59.5 = 0.51 "
                                        "here; the rest: tokens of a new vowel heard in a state a teacher "
                                        "rewarded, and targets the normaliser puts beyond the person's vowel)")
 def test_imitating_by_ear_needs_a_third_of_the_rewards(spoken):

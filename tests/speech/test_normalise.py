@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from amd.speech import voices
-from amd.speech.normalise import (MILLER_EXPONENT, Prior, VoiceNormaliser, estimate_offset, own_posture, prior,
-                                  voice_features)
+from amd.speech.normalise import (MILLER_EXPONENT, Prior, VoiceNormaliser, estimate_map, estimate_offset, own_posture,
+                                  prior, voice_features)
 from amd.speech.vowels import VOWEL_ALIASES, VOWELS, vowel_table
 from amd.speech.mouth import from_normalized
 from amd.speech.audible import NEUTRAL_VOWEL
@@ -61,6 +61,46 @@ def test_the_prior_comes_from_the_tables():
     assert 0.4 < p.f0 < 0.8  # children's f0 lies ~ 0.58 (log) above the men's
 
 
+def test_a_voice_with_a_larger_vowel_space_is_mapped_exactly_with_a_flat_prior():
+    # the men's vowels spread (1 + beta) times as far about their centre, then shifted: the map
+    # recovers the shift and the scale, and maps every token onto the man's same vowel
+    flat = FLAT._replace(size=1e3)
+    centre = MEN[:, 1:].mean(axis=0)
+    beta, shift = np.array([0.5, -0.1, 0.2]), np.array([0.3, -0.05, 0.1, 0.02])
+    voice = MEN.copy()
+    voice[:, 1:] = centre + (1 + beta) * (MEN[:, 1:] - centre)
+    voice += shift
+    m = estimate_map(voice, MEN, flat)
+    assert m.size == pytest.approx(beta, abs=1e-6) and m.offset[1:] == pytest.approx(shift[1:], abs=1e-6)
+    assert m.apply(voice)[:, 1:] == pytest.approx(MEN[:, 1:], abs=1e-6)
+    # an offset alone leaves the space as large as it was: the closed vowels fall outside the men's
+    alone = voice[:, 1:] - estimate_offset(voice, MEN, FLAT)[1:]
+    assert np.max(np.abs(alone - MEN[:, 1:])) > 0.1
+
+
+def test_without_a_prior_on_the_scale_the_map_is_the_offset():
+    m = estimate_map(WOMEN[:3], MEN, prior()._replace(size=0.0))
+    assert np.array_equal(m.offset, estimate_offset(WOMEN[:3], MEN)) and np.array_equal(m.size, np.zeros(3))
+    assert np.array_equal(m.apply(WOMEN)[:, 1:], WOMEN[:, 1:] - m.offset[1:])
+
+
+def test_the_scales_prior_is_how_much_the_women_and_children_spread_unlike_the_men():
+    # sigma_beta: RMS over groups and formants of (slope of the group's centred log means on the men's) - 1
+    from amd.core.tables import read_csv
+    children = {r["vowel"]: r for r in read_csv("vowels_hillenbrand_children.csv")}
+    child = np.log(np.array([[children[VOWEL_ALIASES[v]][k] for k in ("f1", "f2", "f3")] for v in VOWELS], dtype=float))
+    slopes = []
+    for g in (WOMEN[:, 1:], child):
+        x, y = MEN[:, 1:] - MEN[:, 1:].mean(0), g - g.mean(0)
+        slopes.extend(np.polyfit(x[:, j], y[:, j], 1)[0] for j in range(3))
+    assert prior().size == pytest.approx(np.sqrt(np.mean((np.array(slopes) - 1) ** 2)))
+    # the women's map stays near Nearey's offset: their space is nearly the men's size
+    m = estimate_map(WOMEN, MEN)
+    assert np.all(np.abs(m.size) < 0.1)
+    d = (((m.apply(WOMEN)[:, None, 1:] - MEN[None, :, 1:]) / prior().within[1:]) ** 2).sum(-1)
+    assert np.array_equal(np.argmin(d, axis=1), np.arange(len(VOWELS)))
+
+
 def test_without_tokens_or_references_the_offset_is_zero():
     assert np.array_equal(estimate_offset(np.zeros((0, 4)), MEN), np.zeros(4))
     assert np.array_equal(estimate_offset(WOMEN, np.zeros((0, 4))), np.zeros(4))
@@ -73,7 +113,7 @@ def test_the_same_recording_twice_adds_nothing():
     v.add(WOMEN[0])
     v.add(WOMEN[1])
     assert len(v.tokens) == 2
-    assert np.array_equal(v.offset(MEN), estimate_offset(WOMEN[:2], MEN))
+    assert np.array_equal(v.offset(MEN), estimate_map(WOMEN[:2], MEN).offset)
     with pytest.raises(ValueError):
         VoiceNormaliser(np.full((2, 4), 1e9))
 
