@@ -54,6 +54,9 @@ def test_a_voice_is_heard_and_adapted_only_when_it_speaks():
     again = Robot.from_state(*robot.state())
     assert np.array_equal(again.voices["child"].tokens, robot.voices["child"].tokens)
     assert np.array_equal(again.offset("child"), robot.offset("child"))
+    mine, theirs = again.voice_map("child"), robot.voice_map("child")  # the map from the tokens alone
+    assert all(np.array_equal(a, b) for a, b in zip(mine, theirs))
+    assert np.array_equal(again.normalised(sound, "child", adapt=False), robot.normalised(sound, "child", adapt=False))
     assert json.dumps(again.state()[0], sort_keys=True) == json.dumps(robot.state()[0], sort_keys=True)
 
 
