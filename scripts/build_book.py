@@ -500,6 +500,7 @@ def execute_changed(names: list[str], jobs: int | None = None, scheduler: str | 
     wall = time.time() - t0
     manifest["last_build"] = {"jobs": jobs, "scheduler": scheduler, "wall_seconds": round(wall, 1),
                               "executed": sorted(c.name for c in ok), "chapters": len(names),
+                              "seconds_total": round(sum(c.result["end"] - c.result["start"] for c in ok), 1),
                               "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     write_atomic(MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     total = sum(c.result["end"] - c.result["start"] for c in ok)

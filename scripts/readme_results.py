@@ -164,9 +164,23 @@ def render_timings(results: Mapping[str, Any], names: Mapping[int, str]) -> str:
         return ("No full build has recorded its chapter times here yet: `make book` writes them (each "
                 "chapter's time and which chapters ran at the same time).\n")
     where = f"on the Dask cluster at `{build['scheduler']}`" if build.get("scheduler") else "on this machine"
+    # A chapter executed again since that build (alone, after a change) shows its own later time.
+    finished = build.get("finished_at", "")
+    again = [n for n, c in timed if names[n] in build["executed"] and c.get("executed_at", "") > finished]
+    if "seconds_total" in build:
+        total = f"their times added up to {_clock(build['seconds_total'])}"
+    elif again:
+        kept = [c for n, c in timed if names[n] in build["executed"] and n not in again]
+        one = len(kept) == 1
+        total = (f"the {len(kept)} chapter{'' if one else 's'} not executed since add{'s' if one else ''} up to "
+                 f"{_clock(sum(c['seconds'] for c in kept))}")
+    else:
+        total = f"their times add up to {_clock(sum(c['seconds'] for n, c in timed if names[n] in build['executed']))}"
+    since = (f" Executed again since, alone: chapter{'s' if len(again) > 1 else ''} "
+             f"{', '.join(str(n) for n in again)} (the table gives the later time)." if again else "")
     lines = [f"The last build from scratch (`make book`) executed its {len(build['executed'])} chapters in "
              f"{_clock(build['wall_seconds'])} (minutes:seconds), {build['jobs']} at a time {where}; "
-             f"their times add up to {_clock(sum(c['seconds'] for n, c in timed if names[n] in build['executed']))}.",
+             f"{total}.{since}",
              "", "| chapter | time | executed | at the same time as |", "|---|---|---|---|"]
     for n, c in timed:
         beside = ", ".join(str(int(b[:2])) for b in c.get("beside", [])) or "—"

@@ -120,3 +120,20 @@ def test_the_fast_build_glues_every_key_the_readme_uses_in_its_rows_chapter() ->
     assert not wrong, f"the README uses glue keys its rows' chapters do not glue: {wrong}"
     # The FAST values fill the same table (types and formats fit), although the numbers differ.
     rr.render(glue["values"])
+
+
+def test_the_build_times_say_which_chapters_were_executed_again_since_the_build() -> None:
+    names = {1: "01_a", 2: "02_b"}
+    chapters = {"01_a": {"seconds": 60.0, "executed_at": "2026-01-01T10:00:00+0000", "beside": ["02_b"]},
+                "02_b": {"seconds": 30.0, "executed_at": "2026-01-01T10:01:00+0000", "beside": ["01_a"]}}
+    build = {"jobs": 2, "scheduler": None, "wall_seconds": 75.0, "executed": ["01_a", "02_b"],
+             "finished_at": "2026-01-01T10:02:00+0000"}
+    text = rr.render_timings({"chapters": chapters, "build_times": build}, names)
+    assert "in 1:15" in text and "their times add up to 1:30." in text and "again" not in text
+    chapters["02_b"] = {"seconds": 20.0, "executed_at": "2026-01-01T11:00:00+0000"}
+    text = rr.render_timings({"chapters": chapters, "build_times": build}, names)
+    assert "the 1 chapter not executed since adds up to 1:00" in text and "alone: chapter 2 " in text
+    assert "| 2 | 0:20 | 2026-01-01 | — |" in text
+    # a build that recorded its own total keeps it, whatever was executed since
+    text = rr.render_timings({"chapters": chapters, "build_times": {**build, "seconds_total": 90.0}}, names)
+    assert "their times added up to 1:30." in text
