@@ -53,8 +53,9 @@ spread, read on the log scale and estimated against the book voice's vowels, as 
 ``β ∼ N(0, σ_β² I)`` with ``σ_β`` how much the five vowels' log vowel space of the Hillenbrand women and
 children differs in size from the men's (the root mean square over their formants of the slope
 of their means on the men's, less one); with one vowel heard the offset and the scale cannot be
-told apart and the prior, tighter on the scale, keeps it near 0. From :func:`estimate_offset`'s offset, hard expectation–maximisation over the
-assignments and ``(δ, β)`` (a weighted least-squares step with both priors).
+told apart and the prior, tighter on the scale, keeps it near 0. From :func:`estimate_offset`'s
+offset, hard expectation–maximisation over the assignments and ``(δ, β)`` (a weighted least-squares
+step with both priors).
 """
 
 from __future__ import annotations
@@ -197,6 +198,13 @@ def _grid_best(residual: np.ndarray, deltas: np.ndarray, mean: np.ndarray, preci
     return best
 
 
+def _offset_prior(p: Prior, f0_offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """The prior of ``δ₁..₃`` (the module docstring): Miller's mean for a voice whose f0 lies
+    ``f0_offset`` from the book voice's, and the precision of ``σ_u² 11ᵀ + σ_e² I``."""
+    return (np.full(3, MILLER_EXPONENT * f0_offset),
+            np.linalg.inv(p.uniform ** 2 * np.ones((3, 3)) + p.each ** 2 * np.eye(3)))
+
+
 def estimate_offset(tokens: Any, references: Any, scales: Prior | None = None) -> np.ndarray:
     """The voice's offset ``δ`` (4 log units: f0, F1–F3) from its tokens and the book voice's
     references (the module docstring).
@@ -225,8 +233,7 @@ def estimate_offset(tokens: Any, references: Any, scales: Prior | None = None) -
     n = len(y)
     w0 = 1.0 / p.within[0] ** 2
     delta[0] = w0 * np.sum(y[:, 0] - refs[:, 0].mean()) / (n * w0 + 1.0 / p.f0 ** 2)
-    mean = np.full(3, MILLER_EXPONENT * delta[0])
-    precision = np.linalg.inv(p.uniform ** 2 * np.ones((3, 3)) + p.each ** 2 * np.eye(3))
+    mean, precision = _offset_prior(p, delta[0])
     residual = y[:, None, 1:] - refs[None, :, 1:]
     starts = [_grid_best(residual, np.repeat(UNIFORM_GRID[:, None], 3, axis=1), mean, precision, p.within[1:]),
               _grid_best(residual, OFFSET_GRID, mean, precision, p.within[1:])]
@@ -282,9 +289,10 @@ def estimate_map(tokens: Any, references: Any, scales: Prior | None = None) -> V
     if p.size <= 0 or not len(y) or len(refs) < 2:
         return VoiceMap(delta, size, centre)
     w = 1.0 / p.within[1:] ** 2
-    mean = np.concatenate([np.full(3, MILLER_EXPONENT * delta[0]), np.zeros(3)])
+    offset_mean, offset_precision = _offset_prior(p, delta[0])
+    mean = np.concatenate([offset_mean, np.zeros(3)])
     precision = np.zeros((6, 6))
-    precision[:3, :3] = np.linalg.inv(p.uniform ** 2 * np.ones((3, 3)) + p.each ** 2 * np.eye(3))
+    precision[:3, :3] = offset_precision
     precision[3:, 3:] = np.eye(3) / p.size ** 2
     theta = np.concatenate([delta[1:], size])
     assigned = None
@@ -344,7 +352,7 @@ class VoiceNormaliser:
         if not np.all(np.isfinite(t) | np.isnan(t)) or np.any(np.abs(t[np.isfinite(t)]) > 20):
             raise ValueError("a voice's tokens must be log-frequencies")
         self.tokens = t[-MAX_VOICE_TOKENS:].copy()
-        self._offset: tuple[bytes, VoiceMap] | None = None
+        self._map: tuple[bytes, VoiceMap] | None = None
 
     def add(self, features: Any) -> None:
         """Remember one token's features (the voice said it); the same recording heard again (equal
@@ -353,16 +361,16 @@ class VoiceNormaliser:
         if len(self.tokens) and np.any(np.all((self.tokens == f) | (np.isnan(self.tokens) & np.isnan(f)), axis=1)):
             return
         self.tokens = np.concatenate([self.tokens, f])[-MAX_VOICE_TOKENS:]
-        self._offset = None
+        self._map = None
 
     def map(self, references: Any) -> VoiceMap:
         """:func:`estimate_map` of the tokens so far against ``references`` (remembered until either
         changes)."""
         refs = np.asarray(references, dtype=float).reshape(-1, 4)
         key = refs.tobytes() + self.tokens.tobytes()
-        if self._offset is None or self._offset[0] != key:
-            self._offset = (key, estimate_map(self.tokens, refs))
-        return self._offset[1]
+        if self._map is None or self._map[0] != key:
+            self._map = (key, estimate_map(self.tokens, refs))
+        return self._map[1]
 
     def offset(self, references: Any) -> np.ndarray:
         """The offset ``δ`` of :meth:`map` (the shift of the book voice's centre)."""

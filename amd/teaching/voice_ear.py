@@ -30,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from amd.speech.normalise import MAX_VOICE_TOKENS, VoiceMap, VoiceNormaliser, own_posture, prior, voice_features
+from amd.speech.normalise import (MAX_VOICE_TOKENS, VoiceMap, VoiceNormaliser, estimate_map, own_posture, prior,
+                                  voice_features)
 from amd.speech.vowels import vowel_table
 from amd.teaching.brain import HEARD_CACHE
 
@@ -140,10 +141,7 @@ class VoiceEar:
         """Voice ``voice``'s map onto the book's voice (:func:`amd.speech.normalise.estimate_map`; for a
         voice not heard, none: no offset, no scale)."""
         known = self.voices.get(str(voice)[:40])
-        refs = self.references
-        if known is None:
-            return VoiceMap(np.zeros(4), np.zeros(3), refs[:, 1:].mean(axis=0) if len(refs) else np.zeros(3))
-        return known.map(refs)
+        return estimate_map(np.zeros((0, 4)), self.references) if known is None else known.map(self.references)
 
     def normalised(self, sound: Any, voice: str, adapt: bool = True) -> np.ndarray:
         """The features of ``sound`` said by ``voice`` heard in the book's voice (the voice's
