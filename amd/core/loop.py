@@ -23,7 +23,8 @@ import numpy as np
 from amd.core.learner import BatchedLearner
 from amd.core.validation import check_array, check_int
 
-__all__ = ["Teacher", "StepResult", "Convergence", "Trace", "step", "converge", "trace"]
+__all__ = ["Teacher", "Proposal", "StepResult", "Convergence", "Trace", "step", "propose", "answer", "converge",
+           "trace"]
 
 
 class Teacher(Protocol):
@@ -56,15 +57,35 @@ class Convergence(NamedTuple):
     capped: np.ndarray
 
 
+class Proposal(NamedTuple):
+    """The first half of a step: the reference point, the attempt and the step length to judge by."""
+
+    point: np.ndarray
+    step_length: np.ndarray | None
+    attempt: np.ndarray
+
+
 def step(learner: BatchedLearner, teacher: Teacher, point_distance: np.ndarray | None = None) -> StepResult:
     """One propose → judge → learn step of every run of ``learner``.
 
     ``point_distance`` is the teacher's distance of the learner's current point if the caller
-    measured it already (after the previous step).
+    measured it already (after the previous step). The step is :func:`propose` then :func:`answer`,
+    which a caller stepping many learners in lockstep calls apart (Chapter 10's Fig. 9 by ear).
     """
+    return answer(learner, teacher, propose(learner), point_distance)
+
+
+def propose(learner: BatchedLearner) -> Proposal:
+    """The propose half of :func:`step`: the learner's point, its attempt (pending) and step length."""
     point = learner.point
     attempt = learner.propose(copy=False)
-    step_length = learner.step_length
+    return Proposal(point, learner.step_length, attempt)
+
+
+def answer(learner: BatchedLearner, teacher: Teacher, proposal: Proposal,
+           point_distance: np.ndarray | None = None) -> StepResult:
+    """The judge → learn half of :func:`step` for a :func:`propose` of ``learner``."""
+    point, step_length, attempt = proposal
     j = teacher.judge(point, attempt, step_length, point_distance)
     learner.apply(j.reward)
     return StepResult(point, step_length, attempt, j.true_reward, j.reward, j.attempt_distance,

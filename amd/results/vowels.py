@@ -23,7 +23,7 @@ from amd.speech.lpc import lpc_formants
 from amd.speech.mouth import Mouth
 from amd.speech.vowels import VOWELS, vowel_targets, vowel_tokens
 from amd.teaching.acoustic import AcousticTeacher
-from amd.teaching.brain import Brain
+from amd.teaching.brain import Brain, tick_together
 from amd.teaching.vowel_teacher import REST_POSTURE, VowelTeacher
 from amd.results.base import ITERATIONS, Option, Result, RUNS, SEED
 
@@ -106,30 +106,34 @@ def fig9_points(iterations: int = 600, runs: int = 10, seed: int = 0, context: s
     iterations = check_int("iterations", iterations, low=1)
     runs = check_int("runs", runs, low=1)
     seed = check_int("seed", seed, low=0)
-    out: dict[str, Any] = {"vowels": tuple(vowels)}
+    record = tuple(record)
+    brains, teachers = [], []
     for vi, vowel in enumerate(vowels):
-        points = np.empty((runs, iterations + 1, SOMATIC_DIM))
-        n_states = np.empty(runs, dtype=np.int64)
-        sounds = []
         for r in range(runs):
             rng = stream(seed, 9, vi, r)
-            teacher = VowelTeacher({vowel: vowel}, voice=voice, token_sd=token_sd, judge=judge, rng=rng,
-                                   listener=listener)
-            brain = Brain(context=context, learner=learner, learner_config=learner_config,
-                          memory=memory, rng=rng)
-            points[r, 0] = brain.rest_posture
-            for n in range(1, iterations + 1):
-                speak = r == 0 and n in record
-                tick = brain.tick(teacher, vowel, speak=speak)
-                points[r, n] = brain.learner(tick.state).point[0]
-                if speak:
-                    sounds.append(tick.sound)
-            n_states[r] = brain.n_states
-        out[vowel] = points
-        out[f"{vowel}/target"] = teacher.target(vowel)
-        out[f"{vowel}/states"] = n_states
+            teachers.append(VowelTeacher({vowel: vowel}, voice=voice, token_sd=token_sd, judge=judge, rng=rng,
+                                         listener=listener))
+            brains.append(Brain(context=context, learner=learner, learner_config=learner_config,
+                                memory=memory, rng=rng))
+    heard = [v for v in vowels for _ in range(runs)]
+    first = np.arange(len(brains)) % runs == 0  # run 0 of each vowel: its attempts are recorded
+    points = np.empty((len(brains), iterations + 1, SOMATIC_DIM))
+    points[:, 0] = [b.rest_posture for b in brains]
+    sounds: list[list[np.ndarray]] = [[] for _ in vowels]
+    for n in range(1, iterations + 1):
+        speak = first & (n in record)
+        ticks = tick_together(brains, teachers, heard, speak)
+        for k, (brain, tick) in enumerate(zip(brains, ticks)):
+            points[k, n] = brain.learner(tick.state).point[0]
+            if speak[k]:
+                sounds[k // runs].append(tick.sound)
+    out: dict[str, Any] = {"vowels": tuple(vowels)}
+    for vi, vowel in enumerate(vowels):
+        out[vowel] = points[vi * runs:(vi + 1) * runs]
+        out[f"{vowel}/target"] = teachers[vi * runs].target(vowel)
+        out[f"{vowel}/states"] = np.array([b.n_states for b in brains[vi * runs:(vi + 1) * runs]], dtype=np.int64)
         if record:
-            out[f"{vowel}/sounds"] = np.array(sounds)
+            out[f"{vowel}/sounds"] = np.array(sounds[vi])
     return out
 
 

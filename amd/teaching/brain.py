@@ -8,7 +8,8 @@ before or creates a new state with a fresh learner; that state's learner propose
 ``[0, 1]^10`` (the HL parameters), the mouth speaks it and the teacher rewards it
 (:func:`amd.core.loop.step`). Nothing task-specific is programmed [JW03, Sec. 5.2]: the brain never
 sees a target. The choices the paper leaves open are parameters of :class:`Brain`; Chapter 6
-measures them.
+measures them. :func:`tick_together` ticks many brains in lockstep, their listeners hearing all the
+brains' attempts in one batch (Fig. 9, Chapters 6 and 10).
 """
 
 from __future__ import annotations
@@ -16,24 +17,26 @@ from __future__ import annotations
 import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from amd.algorithms.registry import learner_names
 from amd.core.learner import BatchedLearner
-from amd.core.loop import step
+from amd.core.loop import Proposal, answer, propose
+from amd.core.teacher import DistanceTeacher
 from amd.core.streams import generator
 from amd.core.validation import check_array, check_choice, check_int, check_real
 from amd.memory import IHDR, BruteForceMemory
 from amd.speech.context import SOMATIC_DIM, Context, load_context_stats
 from amd.speech.ear import LISTENING_EAR, Ear
 from amd.speech.mouth import Mouth
+from amd.teaching.listener import Listener, hear_together
 from amd.teaching.person import default_config, make_learner
 from amd.teaching.vowel_teacher import REST_POSTURE, VowelTeacher
 
 __all__ = ["CONTEXT_MODES", "MEMORIES", "BRAIN_MEMORY", "BRAIN_IHDR_PARAMS", "NOVELTY_RADIUS", "HEARD_CACHE",
-           "Tick", "Brain"]
+           "Tick", "Turn", "Brain", "tick_together"]
 
 #: How the brain forms its context: the full ear + somatic context, or the heard vowel's HL
 #: parameters (the paper's Fig. 9 used "the direct internal sensory information").
@@ -84,6 +87,30 @@ class Tick:
     attempt: np.ndarray
     sound: np.ndarray | None
     reward: int
+
+
+@dataclass
+class Turn:
+    """A tick under way (:meth:`Brain.begin`): heard, its state retrieved, the attempt proposed.
+
+    Attributes
+    ----------
+    state, created, context :
+        As in :class:`Tick`.
+    judge : amd.core.teacher.DistanceTeacher
+        Who judges the attempt (the vowel teacher's teacher for the heard vowel).
+    duration : float
+        Seconds the mouth says the attempt if it is spoken.
+    proposal : amd.core.loop.Proposal
+        The learner's point, step length and pending attempt.
+    """
+
+    state: int
+    created: bool
+    context: np.ndarray
+    judge: DistanceTeacher
+    duration: float
+    proposal: Proposal
 
 
 class Brain:
@@ -235,12 +262,49 @@ class Brain:
         return self.learners[self.state_of[near]].point[0]
 
     def tick(self, teacher: VowelTeacher, vowel: str, speak: bool = False) -> Tick:
-        """One tick of the loop (steps 1–7) with the teacher speaking ``vowel``."""
+        """One tick of the loop (steps 1–7) with the teacher speaking ``vowel``: :meth:`begin`, then
+        :meth:`finish`."""
+        return self.finish(self.begin(teacher, vowel), speak)
+
+    def begin(self, teacher: VowelTeacher, vowel: str) -> Turn:
+        """Steps 1–5 of a tick: the teacher speaks ``vowel``, the brain hears it, retrieves the state
+        and its learner proposes the attempt, which :meth:`finish` has judged."""
         sound, heard_hl = teacher.speak(vowel)
         x = self.sense(sound, heard_hl)
         state, created = self.state_for(x)
-        s = step(self.learners[state], teacher.teacher_for(vowel))
-        utterance = self.mouth.speak_normalized(s.attempt[0], duration=teacher.duration) if speak else None
+        return Turn(state, created, x, teacher.teacher_for(vowel), teacher.duration,
+                    propose(self.learners[state]))
+
+    def finish(self, turn: Turn, speak: bool = False) -> Tick:
+        """Steps 6–7 of the tick :meth:`begin` started: the teacher judges the attempt, the state's
+        learner learns; ``speak``: the mouth says the attempt (:attr:`Tick.sound`)."""
+        s = answer(self.learners[turn.state], turn.judge, turn.proposal)
+        utterance = self.mouth.speak_normalized(s.attempt[0], duration=turn.duration) if speak else None
         self.ticks += 1
-        return Tick(state, created, x, s.point[0], None if s.step_length is None else float(s.step_length[0]),
-                    s.attempt[0], utterance, int(s.reward[0]))
+        return Tick(turn.state, turn.created, turn.context, s.point[0],
+                    None if s.step_length is None else float(s.step_length[0]), s.attempt[0], utterance,
+                    int(s.reward[0]))
+
+
+def tick_together(brains: Sequence[Brain], teachers: Sequence[VowelTeacher], vowels: Sequence[str],
+                  speak: Sequence[bool] | None = None) -> list[Tick]:
+    """One tick of many brains in lockstep, each with its own teacher and vowel [JW03, Sec. 2, Fig. 7].
+
+    Every brain begins its tick (:meth:`Brain.begin`: hearing, memory, proposal, in its own order of
+    draws from its own generator); the listeners among the judges then hear all the attempts and
+    reference points they have not heard yet in one batch (:func:`amd.teaching.listener.hear_together`,
+    the same numbers as one by one); then every brain finishes its tick (:meth:`Brain.finish`). The
+    ticks are those of ``brain.tick(teacher, vowel)`` for each brain in turn, bit for bit: no brain
+    draws from or writes to another's state (Chapter 10's Fig. 9 by ear, Chapter 6's Fig. 9).
+    """
+    if not len(brains) == len(teachers) == len(vowels):
+        raise ValueError("brains, teachers and vowels must have the same length")
+    speak = [False] * len(brains) if speak is None else list(speak)
+    if len(speak) != len(brains):
+        raise ValueError(f"speak must have one entry per brain ({len(brains)}), got {len(speak)}")
+    turns = [b.begin(t, v) for b, t, v in zip(brains, teachers, vowels)]
+    heard = [(t.judge, np.concatenate([t.proposal.attempt, t.proposal.point])) for t in turns
+             if isinstance(t.judge, Listener)]
+    if heard:
+        hear_together(*zip(*heard))
+    return [b.finish(t, s) for b, t, s in zip(brains, turns, speak)]

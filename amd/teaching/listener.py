@@ -44,7 +44,7 @@ from amd.speech.perception import (FORMANTS_HEARD, HEARING_SEGMENT, LIMEN_Z, LIS
 from amd.speech.steady import held_sounds
 from amd.speech.vowels import vowel_point
 
-__all__ = ["Listener", "PROTOCOLS", "THURSTONE_SD", "UNHEARD", "QUIET_DB", "DEFAULT_TOLERANCE",
+__all__ = ["Listener", "hear_together", "PROTOCOLS", "THURSTONE_SD", "UNHEARD", "QUIET_DB", "DEFAULT_TOLERANCE",
            "SHAPING_RATE", "SHAPING_FLOOR", "RECOGNISED", "template_points"]
 
 #: How the listener decides Good: a fixed tolerance, or a bar of its own that tightens (shaping).
@@ -171,23 +171,19 @@ class Listener(NoisyTeacher):
         """F1–F3 (Hz) and level (dB) of the mouth's utterance of each point, remembered once heard
         (a point given in several rows — e.g. the same template for many runs — is heard once)."""
         pts = self._check_points(points)
-        keys = [row.tobytes() for row in pts]
-        missing: dict[bytes, int] = {}  # each point not heard yet, once (its first row)
-        for i, k in enumerate(keys):
-            if k not in self._cache and k not in missing:
-                missing[k] = i
-        if missing:
-            fresh = heard_formants(held_sounds(pts[list(missing.values())], self.samples, self.fs), self.fs)
-            for j, k in enumerate(missing):
-                self._cache[k] = (fresh.formants[j], float(fresh.level_db[j]))
+        keys = _hear_missing([(self, pts)])[0]
         formants = np.empty((len(pts), FORMANTS_HEARD))
         level = np.empty(len(pts))
         for i, k in enumerate(keys):
             formants[i], level[i] = self._cache[k]
             self._cache.move_to_end(k)
+        self._forget()
+        return Heard(formants, level)
+
+    def _forget(self) -> None:
+        """Forget the sounds heard longest ago beyond ``cache`` sounds."""
         while len(self._cache) > self.cache_size:
             self._cache.popitem(last=False)
-        return Heard(formants, level)
 
     def _check_points(self, points: Any) -> np.ndarray:
         pts = np.atleast_2d(check_array("points", points, low=0.0, high=1.0))
@@ -250,3 +246,43 @@ class Listener(NoisyTeacher):
         for name in ("templates", "template_level", "limens", "shaping", "bar", "labels"):
             setattr(self, name, getattr(self, name)[mask])
         super().keep(mask)
+
+
+def hear_together(listeners: Sequence[Listener], points: Sequence[Any]) -> None:
+    """Let each listener hear the points of its entry of ``points`` that it has not heard yet, all
+    listeners' in one batch (Chapter 10: the brains of Fig. 9 by ear, ticked in lockstep).
+
+    What each listener then hears (:meth:`Listener.heard`, :meth:`Listener.distance`) is what it would
+    have heard alone, bit for bit: :func:`amd.speech.steady.held_sounds` and
+    :func:`amd.speech.perception.heard_formants` treat every row on its own, so one batch of many
+    listeners' sounds gives each row the numbers of a batch of one (``tests/teaching`` checks it). A
+    point heard by several listeners of one rate is synthesised once.
+    """
+    if len(listeners) != len(points):
+        raise ValueError(f"points must have one entry per listener ({len(listeners)}), got {len(points)}")
+    _hear_missing([(lis, lis._check_points(p)) for lis, p in zip(listeners, points)])
+    for lis in listeners:
+        lis._forget()
+
+
+def _hear_missing(asked: Sequence[tuple[Listener, np.ndarray]]) -> list[list[bytes]]:
+    """Hear, in one batch per rate, the checked points each listener has not remembered, and remember
+    them; the keys of every listener's rows."""
+    keys = [[row.tobytes() for row in pts] for _, pts in asked]
+    batches: dict[tuple[int, int], dict[bytes, np.ndarray]] = {}  # (fs, samples) -> each point once
+    for (lis, pts), rows in zip(asked, keys):
+        batch = batches.setdefault((lis.fs, lis.samples), {})
+        for row, k in zip(pts, rows):
+            if k not in lis._cache and k not in batch:
+                batch[k] = row
+    heard: dict[tuple[int, int, bytes], tuple[np.ndarray, float]] = {}
+    for (fs, samples), batch in batches.items():
+        if batch:
+            fresh = heard_formants(held_sounds(np.stack(list(batch.values())), samples, fs), fs)
+            for j, k in enumerate(batch):
+                heard[fs, samples, k] = (fresh.formants[j], float(fresh.level_db[j]))
+    for (lis, _), rows in zip(asked, keys):
+        for k in rows:
+            if k not in lis._cache:
+                lis._cache[k] = heard[lis.fs, lis.samples, k]
+    return keys
