@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from amd.core.learner import BatchedLearner
-from amd.core.loop import Trace, converge, step, trace
+from amd.core.loop import Trace, answer, converge, propose, step, trace
 from amd.core.teacher import SyntheticTeacher
 
 
@@ -96,6 +96,22 @@ def test_one_step_proposes_judges_by_the_rules_and_applies_the_answer() -> None:
     np.testing.assert_array_equal(learner.rewards[0], [0, 1, -1])  # the learner was told exactly these
     np.testing.assert_array_equal(learner.point[:, 0], [0.3, 0.45, 0.4])  # Bad: it stays
     assert teacher.measured == 6 and learner.pending is None
+
+
+def test_a_step_is_its_two_halves() -> None:
+    """propose (the point, the pending attempt, the step length) then answer (judge, learn) is step: the
+    same answers, the same learner after; between them the attempt is pending, unjudged."""
+    kw = dict(attempts=((0.3,), (0.45,), (0.8,)), step=0.1)
+    whole, halves = (Scripted(3, ScriptConfig(**kw), start=[0.0, 1.0, 0.4]) for _ in range(2))
+    s = step(whole, _teacher(3))
+    p = propose(halves)
+    np.testing.assert_array_equal(halves.pending, p.attempt)
+    assert halves.rewards == []
+    h = answer(halves, _teacher(3), p)
+    for a, b in zip(s, h):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(whole.point, halves.point)
+    assert halves.pending is None
 
 
 def test_a_known_point_distance_is_not_measured_again() -> None:
