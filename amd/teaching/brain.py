@@ -14,7 +14,6 @@ brains' attempts in one batch (Fig. 9, Chapters 6 and 10).
 
 from __future__ import annotations
 
-import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -184,7 +183,7 @@ class Brain:
         self.learners: list[BatchedLearner] = []
         self.state_of: dict[int, int] = {}
         self.ticks = 0
-        self._heard: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._heard: OrderedDict[tuple[tuple[int, ...], bytes], np.ndarray] = OrderedDict()
 
     @property
     def n_states(self) -> int:
@@ -211,7 +210,7 @@ class Brain:
         """The ear's frames of ``sound`` (``Ear.features``), remembered for the teacher's repeated
         tokens (:data:`HEARD_CACHE` sounds, keyed by their samples)."""
         samples = np.ascontiguousarray(sound, dtype=float)
-        key = hashlib.blake2b(samples.tobytes(), digest_size=16).digest() + bytes(str(samples.shape), "ascii")
+        key = (samples.shape, samples.tobytes())  # the samples themselves: no digest to compute, no collision
         if key in self._heard:
             self._heard.move_to_end(key)
             return self._heard[key]
