@@ -102,6 +102,11 @@ def fig9_points(iterations: int = 600, runs: int = 10, seed: int = 0, context: s
     synthetic teacher, ``judge="listener"`` the :class:`amd.teaching.listener.Listener` (with the
     keywords ``listener``; Chapter 10). ``record`` lists iterations at which run 0's attempt is spoken and kept, in
     ``"<vowel>/sounds"`` (``(len(record), samples)``), for listening to the robot learn.
+
+    All brains (every run of every vowel) are ticked in lockstep
+    (:func:`amd.teaching.brain.tick_together`: their listeners hear all attempts in one batch), each
+    drawing from its own stream as if it ran alone: the numbers are those of ticking each brain to
+    the end in turn (``tests/teaching/test_lockstep.py``).
     """
     iterations = check_int("iterations", iterations, low=1)
     runs = check_int("runs", runs, low=1)

@@ -293,11 +293,19 @@ def tick_together(brains: Sequence[Brain], teachers: Sequence[VowelTeacher], vow
     draws from its own generator); the listeners among the judges then hear all the attempts and
     reference points they have not heard yet in one batch (:func:`amd.teaching.listener.hear_together`,
     the same numbers as one by one); then every brain finishes its tick (:meth:`Brain.finish`). The
-    ticks are those of ``brain.tick(teacher, vowel)`` for each brain in turn, bit for bit: no brain
-    draws from or writes to another's state (Chapter 10's Fig. 9 by ear, Chapter 6's Fig. 9).
+    ticks are those of ``brain.tick(teacher, vowel)`` for each brain in turn, bit for bit, as long as
+    no brain shares its teacher, its generator, its ear or its mouth with another (the brains and
+    teachers are checked to be distinct and their generators to be each pair's own) (Chapter 10's
+    Fig. 9 by ear, Chapter 6's Fig. 9).
     """
     if not len(brains) == len(teachers) == len(vowels):
         raise ValueError("brains, teachers and vowels must have the same length")
+    owner: dict[int, int] = {}
+    for k, (b, t) in enumerate(zip(brains, teachers)):
+        for shared in {id(b), id(t), id(b.rng), id(t.rng)}:
+            if owner.setdefault(shared, k) != k:
+                raise ValueError(f"brains {owner[shared]} and {k} share a brain, a teacher or a generator: "
+                                 "in lockstep their draws would interleave")
     speak = [False] * len(brains) if speak is None else list(speak)
     if len(speak) != len(brains):
         raise ValueError(f"speak must have one entry per brain ({len(brains)}), got {len(speak)}")

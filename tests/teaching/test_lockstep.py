@@ -74,6 +74,10 @@ def test_tick_together_checks_its_arguments():
         tick_together(brains, teachers[:2], vowels)
     with pytest.raises(ValueError, match="one entry per brain"):
         tick_together(brains, teachers, vowels, speak=[True])
+    with pytest.raises(ValueError, match="brains 0 and 1 share"):
+        tick_together(brains[:2], [teachers[0], teachers[0]], vowels[:2])
+    with pytest.raises(ValueError, match="brains 0 and 2 share"):
+        tick_together([brains[0], brains[1], Brain(rng=teachers[0].rng)], teachers, vowels)
 
 
 def test_listeners_hearing_together_hear_what_each_hears_alone(monkeypatch):
