@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         met = same and ratio[1] >= target
         ok &= met
         print(f"{name:<26}{base[0]:9.2f}{base[1]:7.2f}{fast[0]:9.2f}{fast[1]:7.2f}{ratio[0]:8.2f}x{ratio[1]:6.2f}x"
-              f"{target:7.1f}x{'yes' if same else 'NO':>6}")
+              f"{target:7.2f}x{'yes' if same else 'NO':>6}")
     print("all targets met" if ok else "target missed")
     return 0 if ok else 1
 
