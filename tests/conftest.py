@@ -20,6 +20,7 @@ spend most of their time waiting for a page or a kernel. The order is the same w
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -27,7 +28,11 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 # Panels autosave; tests (and the notebooks they execute) must never write to the user's data dir.
-os.environ.setdefault("AMD_SESSIONS_DIR", tempfile.mkdtemp(prefix="amd-test-sessions-"))
+# The process that makes the folder removes it when its run ends (:func:`pytest_unconfigure`);
+# pytest-xdist's workers inherit it from the controller (which ends last), so make none of their own.
+_OWN_SESSIONS_DIR: str | None = None
+if "AMD_SESSIONS_DIR" not in os.environ:
+    _OWN_SESSIONS_DIR = os.environ["AMD_SESSIONS_DIR"] = tempfile.mkdtemp(prefix="amd-test-sessions-")
 
 # ``quick`` and ``slow`` are derandomised: every run (CI's included) meets the same examples, so a
 # test that passes passes again. ``explore`` draws new examples each run, to look for new failures.
@@ -180,3 +185,9 @@ def pytest_configure(config: pytest.Config) -> None:
     # Only the process that prints: an xdist worker's reports reach it too.
     if not hasattr(config, "workerinput"):
         pytest_runtest_logreport.reporter = config.pluginmanager.get_plugin("terminalreporter")  # type: ignore[attr-defined]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Remove the sessions folder this process made (a folder given in ``AMD_SESSIONS_DIR`` stays)."""
+    if _OWN_SESSIONS_DIR is not None:
+        shutil.rmtree(_OWN_SESSIONS_DIR, ignore_errors=True)
