@@ -465,24 +465,28 @@ def test_sensitivity_on_the_engine_equals_in_process(cluster):
     assert distributed == sensitivity(**kwargs)
 
 
-def test_the_fit_is_a_declared_result_whose_rows_and_files_are_the_fits(tmp_path):
+def test_the_fit_is_a_declared_result_whose_rows_and_files_are_the_fits(tmp_path, monkeypatch):
     """``fit-table1`` of amd.results.RESULTS (``python -m amd fit table1``): its rows are the ranking of
     :func:`fit_table1` at the same settings, and ``data`` writes the files with the command that
     reproduces them. The result runs the fit once, into a cache of its own; :func:`fit_table1` then
     finds every task it asks for in that cache (none computed: the result ran exactly these tasks)
     and ranks them the same. (Each fit alone takes minutes; that a fit recomputed gives the same
     numbers is :func:`test_tiny_fit_on_two_workers_equals_in_process`'s and the cache's keys are
-    :func:`test_cache_key_covers_payload_and_code`'s.)"""
+    :func:`test_cache_key_covers_payload_and_code`'s.) The settings the command does not take (the cap,
+    the seeds, the reruns) are the tiny fit's (:data:`TINY_FIT`), in the result and here alike."""
+    from amd.results import fit as fit_module
     from amd.results import result
 
     res = result("fit-table1")
     assert (res.command, res.target, res.func) == ("fit", "table1", fit_result)
+    small = {k: v for k, v in TINY_FIT.items() if k not in ("budget", "runs")}
+    monkeypatch.setattr(fit_module, "FitSettings", lambda **kw: FitSettings(**{**small, **kw}))
     choices = {d.name: [d.adopted] for d in DISCRETE}
     cache = tmp_path / "cache"
     rows = res(budget=20, runs=1, scheduler="inprocess", cache=str(cache), no_cv=True, data=str(tmp_path),
                choices=choices)
     with Engine("inprocess", cache=cache) as eng:
-        fit = fit_table1(eng, FitSettings(budget=20, runs=1, choices=choices), cross_validate=False)
+        fit = fit_table1(eng, FitSettings(budget=20, runs=1, choices=choices, **small), cross_validate=False)
     assert eng.computed == 0 and eng.hits > 0
     assert rows == fit_rows(fit) and set(FIT_COLUMNS) <= set(rows[0])
     text = (tmp_path / "fit_table1.csv").read_text(encoding="utf-8")
