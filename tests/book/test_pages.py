@@ -108,6 +108,11 @@ TYPESET_JS = """() => new Promise(resolve => {
     else { done(); }
 })"""
 
+#: Resolves once the page's fonts are loaded and two frames have been laid out since (widgets and
+#: fonts settled): a condition, not a fixed wait.
+SETTLED_JS = """() => document.fonts.ready.then(() => new Promise(resolve =>
+    requestAnimationFrame(() => requestAnimationFrame(() => resolve(true)))))"""
+
 #: What sticks out of the content column or hides content behind a scrollbar.
 OVERFLOW_JS = """(slack) => {
     const article = document.querySelector('.bd-article') || document.querySelector('main');
@@ -193,7 +198,7 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
         tab.goto(server + page, wait_until="load", timeout=LOAD_MS)
         tab.wait_for_load_state("networkidle", timeout=LOAD_MS)
         tab.evaluate(TYPESET_JS)
-        tab.wait_for_timeout(300)  # widgets and fonts settle
+        tab.evaluate(SETTLED_JS)
         layout = tab.evaluate(OVERFLOW_JS, SLACK)
         unlabelled = tab.evaluate(UNLABELLED_AUDIO_JS)
         durations = tab.evaluate(AUDIO_DURATIONS_JS)
