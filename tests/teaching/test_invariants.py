@@ -12,7 +12,7 @@ from typing import Iterator
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from amd.algorithms.dski import dski_flat
@@ -114,15 +114,31 @@ def _stream(folder: Path, learner: str, seed: int) -> tuple[np.ndarray, np.ndarr
     return rewards, np.array(attempts), tuple(saved)
 
 
+#: The examples (learner, stream, save point) that passed in this process.
+_CHECKED: set[tuple[str, int, int]] = set()
+
+
+def _every_save_point(test):
+    """Explicit examples (run at every profile, before the drawn ones): each save point
+    ``k = 0 … BEFORE`` once, on stream ``k mod STREAMS``."""
+    for k in range(BEFORE + 1):
+        test = example(seed=k % STREAMS, k=k)(test)
+    return test
+
+
 @pytest.mark.parametrize("learner", LEARNERS)
-@given(data=st.data())
-def test_save_load_gives_the_same_next_100_attempts(session_dir: Path, learner: str,
-                                                    data: st.DataObject) -> None:
-    """A session saved after any of its first 40 rewards and loaded gives the next 100 attempts the
-    saved session gives when it goes on. Each stream's session runs once (cached), so an example
-    costs the load and the loaded session's 100 rewards."""
-    seed = data.draw(st.integers(0, STREAMS - 1), label="stream")
-    k = data.draw(st.integers(0, BEFORE), label="rewards before the save")
+@given(seed=st.integers(0, STREAMS - 1), k=st.integers(0, BEFORE))
+@_every_save_point
+def test_save_load_gives_the_same_next_100_attempts(session_dir: Path, learner: str, seed: int,
+                                                    k: int) -> None:
+    """A session saved after any of its first 40 rewards (``k``, of the reward stream ``seed``) and
+    loaded gives the next 100 attempts the saved session gives when it goes on. Each stream's
+    session runs once (cached), so an example costs the load and the loaded session's 100 rewards;
+    every save point is met (:func:`_every_save_point`), then the profile's examples are drawn.
+    (Hypothesis draws the explicit examples again: an example already checked is not run twice,
+    being deterministic.)"""
+    if (learner, seed, k) in _CHECKED:
+        return
     rewards, attempts, saved = _stream(session_dir, learner, seed)
     path = session_dir / f"{learner}.npz"
     path.write_bytes(saved[k])
@@ -133,3 +149,4 @@ def test_save_load_gives_the_same_next_100_attempts(session_dir: Path, learner: 
         got.append(loaded.attempt.copy())
     # row i: the attempt after k + i rewards
     np.testing.assert_array_equal(np.array(got), attempts[k:k + AFTER + 1])
+    _CHECKED.add((learner, seed, k))
