@@ -1,9 +1,9 @@
 # Two commands do all set-up on a fresh machine (Python 3.11, the package registries reachable):
 #   make book   - build the whole book at the paper's full size (_build/html/index.html); executes only
 #                 the chapters whose inputs changed, then writes the README's results table
-#   make test   - run every test: unit tests, property tests at 1 000 examples per invariant, every
+#   make test   - run every test: unit tests, property tests at 200 examples per invariant, every
 #                 notebook (papermill, FAST), the strict book build, every built page in Chromium,
-#                 the README's numbers
+#                 the README's numbers (make test-slow: the property tests alone at 1 000)
 # Each creates the virtualenv .venv and installs the pinned requirements when needed (the first time
 # about 1 GB from PyPI; the book's JavaScript comes from the npm registry). Both are quiet when all
 # is well: a line per step, a line per chapter with its time; logs are shown only on failure.
@@ -13,7 +13,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: context-stats book test unit notebooks book-fast pages benchmarks teach lab clean widget-js
+.PHONY: context-stats book test test-slow unit notebooks book-fast pages benchmarks teach lab clean widget-js
 
 $(STAMP): requirements.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 1; }
@@ -40,9 +40,13 @@ book: $(STAMP) widget-js
 
 # One pytest run on every core (pytest-xdist; JOBS=auto: a process per core and one more, which runs
 # while the browser tests wait; JOBS=2: two worker processes, JOBS=0: none): the unit
-# tests, the property tests at 1 000 examples per invariant and every chapter executed once, FAST, by
-# papermill (the long tests first, see tests/conftest.py); then the strict book build from those
-# executed notebooks; then the tests that read the built book.
+# tests, the property tests at 200 examples per invariant (HYPOTHESIS_PROFILE=test; =slow: 1 000) and
+# every chapter executed once, FAST, by papermill (the long tests first, see tests/conftest.py); then
+# the strict book build from those executed notebooks; then the tests that read the built book.
+# The 200 are derandomised (the same every run) and, for the save/load invariant, cover every save
+# point of every learner (tests/teaching/test_invariants.py); `make test-slow` runs the property
+# tests alone at 1 000 examples per invariant (`make test HYPOTHESIS_PROFILE=slow`: all in one run at 1 000).
+HYPOTHESIS_PROFILE ?= test
 JOBS ?= auto
 XDIST = -n $(JOBS) --dist loadgroup --no-loadscope-reorder
 # The modules with tests that read the built book (marked built_book; tests/book/test_build_book.py checks
@@ -50,11 +54,16 @@ XDIST = -n $(JOBS) --dist loadgroup --no-loadscope-reorder
 BOOK_TESTS = tests/book/test_pages.py tests/book/test_readme.py
 
 test: $(STAMP) widget-js
-	@echo "test: unit tests, property tests (1 000 examples per invariant), every chapter executed small (FAST) ..."
-	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book" --hypothesis-profile=slow $(XDIST)
+	@echo "test: unit tests, property tests ($(HYPOTHESIS_PROFILE) profile), every chapter executed small (FAST) ..."
+	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book" --hypothesis-profile=$(HYPOTHESIS_PROFILE) $(XDIST)
 	@$(PY) scripts/build_book.py --fast
 	@echo "test: every page of the FAST book in Chromium; the README's numbers ..."
 	@$(PY) -m pytest $(BOOK_TESTS) -m built_book $(XDIST)
+
+# The property tests alone at 1 000 examples per invariant (make test runs them at 200).
+test-slow: $(STAMP)
+	@echo "test-slow: the property tests at 1 000 examples per invariant ..."
+	@AMD_FAST=1 $(PY) -m pytest tests -m slow --hypothesis-profile=slow $(XDIST)
 
 unit: $(STAMP)
 	$(PY) -m pytest tests -m "not notebook and not browser and not built_book and not server"

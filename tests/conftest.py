@@ -2,12 +2,13 @@
 order and grouping of the tests on several processes, and a progress line per executed chapter (with
 its time, even under ``-q``).
 
-Hypothesis profiles: ``quick`` (default, 50 examples per property) and ``slow`` (1 000 examples), both
-derandomised (the same examples every run), and ``explore`` (1 000 new examples each run):
-``pytest --hypothesis-profile=slow -m slow tests`` or ``AMD_HYPOTHESIS_PROFILE=slow``. The profile
-sets the example count only of the properties that do not fix their own (``@settings``): the
-invariants of ``tests/teaching/test_invariants.py``, the ``slow`` tests. So ``make test`` runs the unit tests,
-the notebooks and the slow properties in one run (``--hypothesis-profile=slow -n auto``).
+Hypothesis profiles: ``quick`` (default, 50 examples per property), ``test`` (200: ``make test``) and
+``slow`` (1 000: ``make test-slow``), all derandomised (the same examples every run), and ``explore``
+(1 000 new examples each run): ``pytest --hypothesis-profile=slow -m slow tests`` or
+``AMD_HYPOTHESIS_PROFILE=slow``. The profile sets the example count only of the properties that do
+not fix their own (``@settings``): the invariants of ``tests/teaching/test_invariants.py``, the
+``slow`` tests. So ``make test`` runs the unit tests, the notebooks and the slow properties in one run
+(``--hypothesis-profile=test -n auto``); ``make test-slow`` runs the slow properties alone at 1 000.
 
 On several processes (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``) the longest tests
 go first (:data:`LONG`, :data:`CHAPTERS`: a group by its tests' sum) and the short ones fill the gaps;
@@ -34,9 +35,11 @@ _OWN_SESSIONS_DIR: str | None = None
 if "AMD_SESSIONS_DIR" not in os.environ:
     _OWN_SESSIONS_DIR = os.environ["AMD_SESSIONS_DIR"] = tempfile.mkdtemp(prefix="amd-test-sessions-")
 
-# ``quick`` and ``slow`` are derandomised: every run (CI's included) meets the same examples, so a
+# ``quick``, ``test`` and ``slow`` are derandomised: every run (CI's included) meets the same examples, so a
 # test that passes passes again. ``explore`` draws new examples each run, to look for new failures.
 settings.register_profile("quick", max_examples=50, deadline=None, derandomize=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("test", max_examples=200, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("slow", max_examples=1000, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
@@ -51,17 +54,17 @@ settings.load_profile(os.environ.get("AMD_HYPOTHESIS_PROFILE", "quick"))
 #: :func:`_default_seconds`. The numbers only order the run; a stale one costs time, never a test.
 LONG = {
     "tests/results/test_voices_results.py": 180,  # one module fixture: Chapter 12's experiment, small
-    "tests/results/test_fit.py::test_the_fit_is_a_declared_result": 55,
+    "tests/results/test_fit.py::test_the_fit_is_a_declared_result": 7,
     "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 105,
     "tests/app/test_browser_trust.py::test_a_third_tab": 115,
     "tests/results/test_fit.py::test_killed_fit_resumes": 40,
     "tests/app/test_server.py::test_a_full_app": 55,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 165,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 100,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 52,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 37,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 40,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 35,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 46,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 27,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 19,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 11,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 15,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 11,
     "tests/app/test_browser_trust.py::test_a_session_in_a_read_only_folder": 37,
     "tests/app/test_browser.py::test_reload_continues": 33,
     "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[robot]": 32,

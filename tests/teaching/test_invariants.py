@@ -1,5 +1,6 @@
-"""Invariants as property tests (issue #12). The quick profile runs 50 examples each; ``make test``
-also runs ``pytest -m slow --hypothesis-profile=slow`` with 1 000 per invariant (tests/conftest.py)."""
+"""Invariants as property tests (issue #12). The quick profile runs 50 examples each, ``make test``
+200 (``--hypothesis-profile=test``) and ``make test-slow`` 1 000 (``pytest -m slow
+--hypothesis-profile=slow``) per invariant (tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -92,7 +93,7 @@ def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 BEFORE, AFTER = 40, 100
 #: The reward streams a session is saved from (the stream of seed ``s`` is
 #: ``default_rng(s).integers(-1, 2, BEFORE + AFTER)``): with 41 save points each, 2 050 distinct
-#: examples to draw 1 000 from.
+#: examples to draw the profile's 200 or 1 000 from (distinct draws: every one a new pair).
 STREAMS = 50
 
 
