@@ -48,19 +48,26 @@ formant frequencies of the mouth), ``log`` says the teacher hears them on a log 
 one unit of the teacher's distance on that scale, and ``gap`` keeps the quantities increasing (the
 formants of a vowel are ordered). None of it names who the teacher is: the teaching layer supplies a
 person's values (Chapter 11).
+
+**Side by side.** :func:`propose_together` and :func:`learn_together` step several beliefs of one
+config at once — a classroom's robots, each with its own belief and generator, in lockstep
+(Chapter 11) — with every belief's numbers exactly those it would have alone: the arithmetic of all
+of them is done on their stacked arrays, and each belief draws from its own generator, in order
+(a single belief's :meth:`~amd.core.learner.BatchedLearner.learn` is the same code with one).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Sequence
 
 import numpy as np
 
 from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.validation import check_int, check_real
 
-__all__ = ["ParticleConfig", "ParticleBelief", "systematic_resample", "answer_likelihood"]
+__all__ = ["ParticleConfig", "ParticleBelief", "systematic_resample", "answer_likelihood", "propose_together",
+           "learn_together"]
 
 _SQRT2 = np.sqrt(2.0)
 _NDTR: list[Any] = []
@@ -321,49 +328,11 @@ class ParticleBelief(BatchedLearner):
         self.has_reference[:] = True
 
     def _propose(self) -> np.ndarray:
-        cum = np.cumsum(self.weights, axis=1)
-        u = self.rng.random(self.runs)
-        idx = np.minimum((cum < u[:, None]).sum(axis=1), cum.shape[1] - 1)
-        drawn = self.particles[np.arange(self.runs), idx]
-        k = self.config.practice_spread
-        if k < 1.0:
-            mean = np.einsum("rp,rpd->rd", self.weights, self.particles)
-            drawn = mean + k * (drawn - mean)
-        return self.to_cube(drawn)
+        return _propose_together([self])
 
     # -- learning -------------------------------------------------------------------------------
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
-        cfg = self.config
-        a = self.to_heard(attempts)[:, None, :]
-        x = self.to_heard(self.reference)[:, None, :]
-        s = self.particles
-        if self.hearing is not None:  # distances between the sounds as heard, not as set
-            if self._heard_of is not s:  # the particles moved since they were last heard
-                self._heard_particles, self._heard_of = self.hearing(s), s
-            s = self._heard_particles
-            a, x = np.split(self.hearing(np.concatenate([a, x], axis=1)), 2, axis=1)
-        d_a = np.sqrt(np.sum((s - a) ** 2, axis=-1))
-        d_x = np.sqrt(np.sum((s - x) ** 2, axis=-1))
-        like = answer_likelihood(d_a, d_x, np.exp(self.log_tolerance), rewards, self.has_reference,
-                                 cfg.noise, cfg.band, cfg.lapse)
-        w = self.weights
-        evidence = np.einsum("rp,rp->r", w, like)
-        self.evidence = (1.0 - cfg.surprise_rate) * self.evidence + cfg.surprise_rate * evidence
-        self.log_weights = self.log_weights + np.log(like)
-        self.log_weights -= self.log_weights.max(axis=1, keepdims=True)
-        self.reference = attempts.copy()
-        self.has_reference[:] = True
-        self.answers += 1.0
-        self.unmoved += 1.0
-        surprised = self.evidence < cfg.surprise
-        w = self.weights
-        ess = 1.0 / np.sum(w**2, axis=1)
-        due = (ess < cfg.resample_below * cfg.particles) | surprised
-        if due.any():
-            self._resample(due, w[due], np.where(surprised[due], 0.5, cfg.renewal))
-        if surprised.any():
-            self.evidence[surprised] = 1.0 / 3.0
-            self.renewals += surprised
+        _learn_together([self], attempts, rewards)
 
     def renew(self, fraction: float) -> None:
         """Resample every run's belief and draw ``fraction`` of its particles afresh from the prior:
@@ -453,3 +422,122 @@ class ParticleBelief(BatchedLearner):
         check_state_field("unmoved", self.unmoved, low=0.0, integral=True)
         if not np.all(self._inside(self.particles)):
             raise ValueError("state field 'particles' must lie within the bounds, ordered")
+
+
+# -- beliefs side by side ---------------------------------------------------------------------------
+def _normalised(log_weights: np.ndarray) -> np.ndarray:
+    """:attr:`ParticleBelief.weights` of log-weights ``(runs, P)``."""
+    w = np.exp(log_weights - log_weights.max(axis=1, keepdims=True))
+    return w / w.sum(axis=1, keepdims=True)
+
+
+def _stacked(learners: Sequence[ParticleBelief], name: str) -> np.ndarray:
+    arrays = [getattr(lrn, name) for lrn in learners]
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
+
+
+def _rows(learners: Sequence[ParticleBelief]) -> list[slice]:
+    ends = np.cumsum([lrn.runs for lrn in learners]).tolist()
+    return [slice(end - lrn.runs, end) for lrn, end in zip(learners, ends)]
+
+
+def _check_together(learners: Sequence[ParticleBelief], pending: bool) -> None:
+    first = learners[0]
+    for lrn in learners:
+        if not isinstance(lrn, ParticleBelief):
+            raise TypeError(f"learners must be ParticleBeliefs, got {type(lrn).__name__}")
+        if lrn.config != first.config or lrn.dim != first.dim or lrn.hearing is not first.hearing:
+            raise ValueError("beliefs side by side must share their config, dimension and hearing")
+        if (lrn._pending is not None) != pending:
+            raise RuntimeError("learn_together needs every belief's pending attempt" if pending else
+                               "propose_together: a belief's attempt awaits its reward")
+
+
+def _propose_together(learners: Sequence[ParticleBelief]) -> np.ndarray:
+    """The practice attempts ``(runs, D)`` of beliefs of one config, stacked (module docstring): each
+    draws its uniform from its own generator, in order."""
+    first = learners[0]
+    w, particles = _normalised(_stacked(learners, "log_weights")), _stacked(learners, "particles")
+    cum = np.cumsum(w, axis=1)
+    u = np.concatenate([lrn.rng.random(lrn.runs) for lrn in learners])
+    idx = np.minimum((cum < u[:, None]).sum(axis=1), cum.shape[1] - 1)
+    drawn = particles[np.arange(len(u)), idx]
+    k = first.config.practice_spread
+    if k < 1.0:
+        mean = np.einsum("rp,rpd->rd", w, particles)
+        drawn = mean + k * (drawn - mean)
+    return first.to_cube(drawn)
+
+
+def _learn_together(learners: Sequence[ParticleBelief], attempts: np.ndarray, rewards: np.ndarray) -> None:
+    """:meth:`ParticleBelief.learn` of beliefs of one config side by side: the answers' likelihood
+    of every belief at once, then each belief resamples alone (with its own generator, in order)."""
+    first, cfg = learners[0], learners[0].config
+    a = first.to_heard(attempts)[:, None, :]
+    x = first.to_heard(_stacked(learners, "reference"))[:, None, :]
+    if first.hearing is not None:  # distances between the sounds as heard, not as set
+        for lrn in learners:
+            if lrn._heard_of is not lrn.particles:  # the particles moved since they were last heard
+                lrn._heard_particles, lrn._heard_of = lrn.hearing(lrn.particles), lrn.particles
+        s = _stacked(learners, "_heard_particles")
+        a, x = np.split(first.hearing(np.concatenate([a, x], axis=1)), 2, axis=1)
+    else:
+        s = _stacked(learners, "particles")
+    d_a = np.sqrt(np.sum((s - a) ** 2, axis=-1))
+    d_x = np.sqrt(np.sum((s - x) ** 2, axis=-1))
+    like = answer_likelihood(d_a, d_x, np.exp(_stacked(learners, "log_tolerance")), rewards,
+                             _stacked(learners, "has_reference"), cfg.noise, cfg.band, cfg.lapse)
+    log_weights = _stacked(learners, "log_weights")
+    evidence = np.einsum("rp,rp->r", _normalised(log_weights), like)
+    evidence = (1.0 - cfg.surprise_rate) * _stacked(learners, "evidence") + cfg.surprise_rate * evidence
+    log_weights = log_weights + np.log(like)
+    log_weights -= log_weights.max(axis=1, keepdims=True)
+    w = _normalised(log_weights)
+    ess = 1.0 / np.sum(w**2, axis=1)
+    surprised = evidence < cfg.surprise
+    due = (ess < cfg.resample_below * cfg.particles) | surprised
+    single = len(learners) == 1
+    for lrn, rows in zip(learners, _rows(learners)):
+        lrn.evidence = evidence if single else evidence[rows].copy()
+        lrn.log_weights = log_weights if single else log_weights[rows].copy()
+        lrn.reference = attempts.copy() if single else attempts[rows].copy()
+        lrn.has_reference[:] = True
+        lrn.answers += 1.0
+        lrn.unmoved += 1.0
+        if due[rows].any():
+            lrn._resample(due[rows], w[rows][due[rows]], np.where(surprised[rows][due[rows]], 0.5, cfg.renewal))
+        if surprised[rows].any():
+            lrn.evidence[surprised[rows]] = 1.0 / 3.0
+            lrn.renewals += surprised[rows]
+
+
+def propose_together(learners: Sequence[ParticleBelief]) -> list[np.ndarray]:
+    """:meth:`~amd.core.learner.BatchedLearner.propose` of several beliefs of one config (and
+    hearing) at once, each attempt ``(runs, D)`` exactly the one it would make alone — each belief
+    draws from its own generator, in the order given (Chapter 11: a classroom's robots in lockstep)."""
+    if not learners:
+        return []
+    _check_together(learners, pending=False)
+    attempts = _propose_together(learners)
+    out = []
+    for lrn, rows in zip(learners, _rows(learners)):
+        lrn._pending = attempts[rows]
+        out.append(attempts[rows].copy())
+    return out
+
+
+def learn_together(learners: Sequence[ParticleBelief], rewards: Any) -> None:
+    """:meth:`~amd.core.learner.BatchedLearner.learn` of several beliefs of one config at once:
+    ``rewards`` ``(total runs,)`` in ``{-1, 0, 1}``, the beliefs' runs in the order given; each belief
+    ends exactly as it would alone."""
+    if not learners:
+        return
+    _check_together(learners, pending=True)
+    r = np.asarray(rewards)
+    total = sum(lrn.runs for lrn in learners)
+    if r.shape != (total,) or r.dtype.kind not in "iu" or not ((r >= -1) & (r <= 1)).all():
+        raise ValueError(f"rewards must be {total} whole numbers, each -1, 0 or 1")
+    attempts = np.concatenate([lrn._pending for lrn in learners])
+    for lrn in learners:
+        lrn._pending = None
+    _learn_together(learners, attempts, r.astype(np.int64))

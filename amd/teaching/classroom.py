@@ -21,6 +21,7 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
+from amd.algorithms.particles import learn_together, propose_together
 from amd.core.streams import stream, streams
 from amd.core.validation import check_choice, check_int, check_real
 from amd.speech.perception import jnd_distance, limens_bark, relative_limens
@@ -29,7 +30,8 @@ from amd.teaching.listener import DEFAULT_TOLERANCE, PROTOCOLS, Listener, templa
 from amd.teaching.robot import Robot
 from amd.teaching.vowel_teacher import VowelTeacher
 
-__all__ = ["Classroom", "Lesson", "kept_at", "KEPT_WINDOW", "KEPT_RIGHT", "AFTER_KEPT"]
+__all__ = ["Classroom", "Lesson", "kept_at", "respond_together", "reward_together", "KEPT_WINDOW", "KEPT_RIGHT",
+           "AFTER_KEPT"]
 
 #: A vowel is *kept* once at least :data:`KEPT_RIGHT` of the next :data:`KEPT_WINDOW` practice
 #: attempts sound right (Chapter 11).
@@ -72,6 +74,40 @@ def kept_at(right: np.ndarray, window: int = KEPT_WINDOW, need: int = KEPT_RIGHT
     sums = c[:, window:] - c[:, :-window]  # sums[:, k] = right[k : k + window].sum()
     ok = sums >= need
     return np.where(ok.any(axis=1), np.argmax(ok, axis=1), -1)
+
+
+def _side_by_side(robots: Sequence[Robot]) -> bool:
+    """Whether the robots' beliefs can step together: distinct robots of one learner config."""
+    return len({id(r) for r in robots}) == len(robots) and len({r.learner_config for r in robots}) == 1
+
+
+def respond_together(robots: Sequence[Robot]) -> np.ndarray:
+    """Every robot's practice attempt (``respond(speak=False)``, no attempt pending), ``(runs, 10)``:
+    exactly the attempts they make one by one, their beliefs stepped side by side
+    (:func:`amd.algorithms.particles.propose_together`; robots of different learner configs one by one)."""
+    for robot in robots:
+        if robot.heard_state is None or robot.pending is not None:
+            robot.respond(speak=False)  # raises: nothing heard yet
+            raise RuntimeError("respond_together: a robot's attempt awaits its reward")
+    if not _side_by_side(robots):
+        return np.array([robot.respond(speak=False).point for robot in robots])
+    u = propose_together([robot._practising() for robot in robots])
+    return np.array([robot._attempted(ui[0], speak=False).point for robot, ui in zip(robots, u)])
+
+
+def reward_together(robots: Sequence[Robot], rewards: Any) -> None:
+    """:meth:`Robot.reward` of every robot's pending attempt (``rewards`` whole numbers in {−1, 0, 1},
+    one per robot), their beliefs stepped side by side (:func:`amd.algorithms.particles.learn_together`)."""
+    rewards = [int(r) for r in rewards]
+    if len(rewards) != len(robots):
+        raise ValueError(f"rewards must give one reward per robot ({len(robots)}), got {len(rewards)}")
+    if not _side_by_side(robots) or any(robot.pending is None for robot in robots):
+        for robot, r in zip(robots, rewards):
+            robot.reward(r)
+        return
+    learn_together([robot.learners[robot.pending.state] for robot in robots], np.array(rewards, dtype=np.int64))
+    for robot, r in zip(robots, rewards):
+        robot._rewarded(r)
 
 
 class Classroom:
@@ -146,15 +182,12 @@ class Classroom:
         for n in range(rewards):
             if n in marks:
                 answers.append(self.answers(heard))
-            attempts, before = [], []
             for robot, teacher, v in zip(self.robots, self.teachers, heard):
                 robot.hear(teacher.speak(v)[0], label=v)
-                before.append(robot.rest if robot.last_attempt is None else robot.last_attempt)
-                attempts.append(robot.respond(speak=False).point)
-            a, b = np.array(attempts), np.array(before)
+            b = np.array([robot.rest if robot.last_attempt is None else robot.last_attempt for robot in self.robots])
+            a = respond_together(self.robots)
             judged = person.judge(b, a, None)
-            for robot, r in zip(self.robots, judged.reward):
-                robot.reward(int(r))
+            reward_together(self.robots, judged.reward)
             right[:, n] = person.taught(a)
             given[:, n] = judged.reward
         if marks:

@@ -333,11 +333,18 @@ class Robot(VoiceEar):
             raise RuntimeError("the robot has heard nothing yet: let the teacher speak first (hear)")
         if self.pending is not None:
             return self.pending if (self.pending.sound is not None or not speak) else self._spoken(self.pending)
+        return self._attempted(self._practising().propose()[0], speak)
+
+    def _practising(self) -> ParticleBelief:
+        """The belief that makes the next attempt (of the state heard last, no attempt pending), told
+        the attempt before (:meth:`respond`)."""
         learner = self.learner(self.heard_state)
         if self.last_attempt is not None:
             learner.set_reference(self.last_attempt[list(ROBOT_DIMS)])
-        point = embed(learner.propose()[0])
-        attempt = Attempt(self.attempts, self.heard_state, point, None)
+        return learner
+
+    def _attempted(self, u: np.ndarray, speak: bool) -> Attempt:
+        attempt = Attempt(self.attempts, self.heard_state, embed(u), None)
         self.attempts += 1
         self.pending = self._spoken(attempt) if speak else attempt
         return self.pending
@@ -350,8 +357,12 @@ class Robot(VoiceEar):
         if self.pending is None:
             raise RuntimeError("no attempt awaits a reward: let the robot respond first")
         r = int(parse_reward(reward))
+        self.learners[self.pending.state].learn(np.array([r]))
+        return self._rewarded(r)
+
+    def _rewarded(self, r: int) -> int:
+        """Log the reward ``r`` of the pending attempt, whose belief has learnt it (:meth:`reward`)."""
         attempt, self.pending = self.pending, None
-        self.learners[attempt.state].learn(np.array([r]))
         self.last_attempt = attempt.point.copy()
         self.last_number = attempt.number
         self.log_state.append(attempt.state)
