@@ -69,7 +69,7 @@ from amd.speech.mouth import HL_BOUNDS, MIN_FORMANT_GAP, Mouth
 from amd.speech.own_hearing import own_hearing
 from amd.teaching.brain import BRAIN_IHDR_PARAMS, NOVELTY_RADIUS
 from amd.teaching.imitation import Imitation, imitate_together
-from amd.teaching.voice_ear import VoiceEar, cached
+from amd.teaching.voice_ear import VoiceEar, cached, keyed
 from amd.teaching.listener import THURSTONE_SD
 from amd.teaching.robot_file import RobotFileError, read_robot_file, write_robot_file
 
@@ -304,6 +304,7 @@ class Robot(VoiceEar):
         """
         if self.pending is not None:
             raise RuntimeError("the robot's attempt awaits a reward: reward it before speaking again")
+        sound = keyed(sound)  # keyed once: its context and its features are remembered
         x, known = self._voice_context(sound, voice, adapt=True)
         if known is not None:
             self.heard_state = known

@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 import hashlib
 from collections import OrderedDict
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -35,7 +35,7 @@ from amd.speech.normalise import (MAX_VOICE_TOKENS, VoiceMap, VoiceNormaliser, e
 from amd.speech.vowels import vowel_table
 from amd.teaching.brain import HEARD_CACHE
 
-__all__ = ["VoiceEar", "cached", "SAME_VOWEL", "OWN_VOICE_SECONDS", "MAX_VOICES", "language_vowels",
+__all__ = ["VoiceEar", "Sound", "keyed", "cached", "SAME_VOWEL", "OWN_VOICE_SECONDS", "MAX_VOICES", "language_vowels",
            "other_vowels"]
 
 #: A normalised vowel within this squared distance (in between-talker SDs, F1–F3) of a reference is
@@ -76,16 +76,32 @@ def other_vowels(references: Any) -> np.ndarray:
     return lang[~taken]
 
 
-def cached(cache: OrderedDict[bytes, np.ndarray], sound: Any, compute: Any, size: int = HEARD_CACHE,
+class Sound(NamedTuple):
+    """A sound's samples (contiguous float64) and the key its cached results are remembered by
+    (:func:`keyed`): a sound heard once is keyed once, whatever is remembered of it."""
+
+    samples: np.ndarray
+    key: bytes
+
+
+def keyed(samples: Any) -> Sound:
+    """``samples`` (a sound, or a :class:`Sound`) with its key: a digest of its bytes and its shape."""
+    if isinstance(samples, Sound):
+        return samples
+    x = np.ascontiguousarray(samples, dtype=float)
+    return Sound(x, hashlib.sha256(x).digest()[:16] + bytes(str(x.shape), "ascii"))
+
+
+def cached(cache: OrderedDict[bytes, np.ndarray], samples: Any, compute: Any, size: int = HEARD_CACHE,
            salt: bytes = b"") -> np.ndarray:
-    """``compute(samples)`` of a sound, remembered (read-only) for the last ``size`` sounds
-    (:data:`~amd.teaching.brain.HEARD_CACHE`: a teacher repeats tokens)."""
-    samples = np.ascontiguousarray(sound, dtype=float)
-    key = hashlib.blake2b(samples.tobytes() + salt, digest_size=16).digest() + bytes(str(samples.shape), "ascii")
+    """``compute(samples)`` of a sound (or a :class:`Sound`), remembered (read-only) for the last
+    ``size`` sounds (:data:`~amd.teaching.brain.HEARD_CACHE`: a teacher repeats tokens)."""
+    heard = keyed(samples)
+    key = heard.key + salt
     if key in cache:
         cache.move_to_end(key)
         return cache[key]
-    x = compute(samples)
+    x = compute(heard.samples)
     x.flags.writeable = False
     cache[key] = x
     if len(cache) > size:
@@ -110,11 +126,29 @@ class VoiceEar:
         raise NotImplementedError
 
     def _init_voices(self) -> None:
-        #: Per state, the summed features of the book voice's sounds heard there, and their count.
-        self.reference_sum = np.zeros((0, 4))
-        self.reference_count = np.zeros(0, dtype=np.int64)
+        self._set_references(np.zeros((0, 4)), np.zeros(0, dtype=np.int64))
         #: The other voices heard: name → their features so far.
         self.voices: dict[str, VoiceNormaliser] = {}
+
+    def _set_references(self, total: np.ndarray, count: np.ndarray) -> None:
+        #: Per state, the summed features of the book voice's sounds heard there, and their count
+        #: (:attr:`reference_sum`, :attr:`reference_count`); the sounds heard but not measured yet
+        #: — ``(state, key)`` in the order heard, and each sound's samples once.
+        self._reference_sum, self._reference_count = total, count
+        self._unmeasured: list[tuple[int, bytes]] = []
+        self._unmeasured_sounds: dict[bytes, np.ndarray] = {}
+
+    @property
+    def reference_sum(self) -> np.ndarray:
+        """Per state, the summed features of the book voice's sounds heard there ``(states, 4)``."""
+        self._measure()
+        return self._reference_sum
+
+    @property
+    def reference_count(self) -> np.ndarray:
+        """Per state, how many of the book voice's sounds heard there have all four features."""
+        self._measure()
+        return self._reference_count
 
     def features_of(self, sound: Any) -> np.ndarray:
         """``(ln f0, ln F1, ln F2, ln F3)`` of a heard sound (remembered like the contexts)."""
@@ -181,14 +215,31 @@ class VoiceEar:
                       SHARED_CACHE, salt), known
 
     def _new_reference(self) -> None:
-        self.reference_sum = np.concatenate([self.reference_sum, np.zeros((1, 4))])
-        self.reference_count = np.append(self.reference_count, 0)
+        self._reference_sum = np.concatenate([self._reference_sum, np.zeros((1, 4))])
+        self._reference_count = np.append(self._reference_count, 0)
 
     def _reference(self, state: int, sound: Any) -> None:
-        f = self.features_of(sound)
-        if np.all(np.isfinite(f)):
-            self.reference_sum[state] += f
-            self.reference_count[state] += 1
+        """Add a sound of the book's voice heard in ``state`` to its reference — measured when a
+        reference is next read (a robot that never hears another voice never measures them: Chapter
+        11's robots), in the order heard, so that the sums are the same either way."""
+        heard = keyed(sound)
+        if heard.key not in self._unmeasured_sounds:
+            if len(self._unmeasured_sounds) >= HEARD_CACHE:
+                self._measure()
+            self._unmeasured_sounds[heard.key] = np.array(heard.samples)  # the caller may reuse its array
+        self._unmeasured.append((state, heard.key))
+
+    def _measure(self) -> None:
+        """Measure the sounds :meth:`_reference` has been given, in the order heard."""
+        todo, sounds = self._unmeasured, self._unmeasured_sounds
+        if not todo:
+            return
+        self._unmeasured, self._unmeasured_sounds = [], {}
+        for state, key in todo:
+            f = self.features_of(Sound(sounds[key], key))
+            if np.all(np.isfinite(f)):
+                self._reference_sum[state] += f
+                self._reference_count[state] += 1
 
     # -- the robot file --------------------------------------------------------------------------
     def _voices_state(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
@@ -205,9 +256,9 @@ class VoiceEar:
                     or total.dtype.kind != "f" or count.dtype.kind not in "iu" or not np.all(np.isfinite(total))
                     or count.min(initial=0) < 0):
                 raise ValueError(f"the robot's references must be {n_states} finite rows of 4 and their counts")
-            self.reference_sum, self.reference_count = total.astype(float), count.astype(np.int64)
+            self._set_references(total.astype(float), count.astype(np.int64))
         else:
-            self.reference_sum, self.reference_count = np.zeros((n_states, 4)), np.zeros(n_states, dtype=np.int64)
+            self._set_references(np.zeros((n_states, 4)), np.zeros(n_states, dtype=np.int64))
         names = meta.get("voices", [])
         if not (isinstance(names, list) and len(names) <= MAX_VOICES and len(set(map(str, names))) == len(names)
                 and all(isinstance(v, str) and 0 < len(v) <= 40 for v in names)):
