@@ -146,3 +146,51 @@ def test_a_hearing_map_makes_the_belief_indifferent_where_the_teacher_hears_noth
     assert np.median(with_map[:, 0]) > 2 * np.median(without[:, 0]), (with_map[:, 0], without[:, 0])
     # f2 and f3, heard: learnt either way
     assert np.median(with_map[:, 1:]) < 3.0
+
+
+def _beliefs(hearing, shared):
+    """Four one-run beliefs (the last two sharing a generator when ``shared``), as a classroom's."""
+    rngs = [np.random.default_rng(s) for s in (11, 12, 13)]
+    out = []
+    for k in range(4):
+        rng = rngs[2] if shared and k == 3 else rngs[min(k, 2)]
+        lrn = ParticleBelief(3, 1, config(practice_spread=0.6, drift=0.03, lapse=0.2), rng=rng,
+                             start=np.full(3, 0.3 + 0.1 * k))
+        lrn.hearing = hearing
+        out.append(lrn)
+    return out
+
+
+@pytest.mark.parametrize("hearing", [None, lambda s: s + 0.3 * np.sin(s)])
+def test_beliefs_side_by_side_step_exactly_as_one_by_one(hearing):
+    from amd.algorithms.particles import learn_together, propose_together
+
+    alone, together = _beliefs(hearing, True), _beliefs(hearing, True)
+    teacher = np.random.default_rng(5)
+    for n in range(120):
+        rewards = teacher.integers(-1, 2, 4) if n < 30 else np.full(4, 1 if n < 80 else -1)  # then a change of mind
+        one = [lrn.propose() for lrn in alone]
+        both = propose_together(together)
+        assert all(np.array_equal(a, b) for a, b in zip(one, both))
+        for lrn, r in zip(alone, rewards):
+            lrn.learn(np.array([r]))
+        learn_together(together, rewards)
+    assert sum(lrn.renewals[0] for lrn in alone) > 0  # surprise and resampling were exercised
+    for a, b in zip(alone, together):
+        for name in ParticleBelief._run_arrays:
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        assert a.rng.bit_generator.state == b.rng.bit_generator.state
+
+
+def test_beliefs_side_by_side_are_refused_when_they_differ_or_are_not_ready():
+    from amd.algorithms.particles import learn_together, propose_together
+
+    a, b = ParticleBelief(3, 1, config(), rng=0), ParticleBelief(3, 1, config(lapse=0.1), rng=1)
+    with pytest.raises(ValueError, match="share"):
+        propose_together([a, b])
+    with pytest.raises(RuntimeError, match="pending"):
+        learn_together([a], np.array([1]))
+    propose_together([a])
+    with pytest.raises(ValueError, match="rewards"):
+        learn_together([a], np.array([2]))
+    assert propose_together([]) == [] and learn_together([], []) is None
