@@ -166,10 +166,12 @@ class Classroom:
         return self._listeners[key]
 
     def lesson(self, heard: str | Sequence[str], wanted: str | Sequence[str] | None = None, rewards: int = 300,
-               every: int | None = None) -> Lesson:
+               every: int | None = None, lockstep: bool = True) -> Lesson:
         """The teachers say ``heard`` (one vowel, or one per robot) and reward the answer ``wanted``
         (default: imitate) ``rewards`` times; with ``every``, the robots' answers are kept along the
-        way (:class:`Lesson`)."""
+        way (:class:`Lesson`). ``lockstep=False``: each robot responds and is rewarded on its own
+        (:meth:`Robot.respond`, :meth:`Robot.reward`) instead of :func:`respond_together` and
+        :func:`reward_together` — the same numbers, slower (the tests and the benchmark compare them)."""
         heard = self._per_run(heard, "heard")
         wanted = heard if wanted is None else self._per_run(wanted, "wanted")
         rewards = check_int("rewards", rewards, low=1)
@@ -185,9 +187,14 @@ class Classroom:
             for robot, teacher, v in zip(self.robots, self.teachers, heard):
                 robot.hear(teacher.speak(v)[0], label=v)
             b = np.array([robot.rest if robot.last_attempt is None else robot.last_attempt for robot in self.robots])
-            a = respond_together(self.robots)
+            a = (respond_together(self.robots) if lockstep
+                 else np.array([robot.respond(speak=False).point for robot in self.robots]))
             judged = person.judge(b, a, None)
-            reward_together(self.robots, judged.reward)
+            if lockstep:
+                reward_together(self.robots, judged.reward)
+            else:
+                for robot, r in zip(self.robots, judged.reward):
+                    robot.reward(int(r))
             right[:, n] = person.taught(a)
             given[:, n] = judged.reward
         if marks:

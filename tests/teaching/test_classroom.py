@@ -11,25 +11,6 @@ from amd.teaching.robot import Robot
 from amd.teaching.vowel_teacher import VowelTeacher
 
 
-def _one_by_one(room: Classroom, heard: str, wanted: str, rewards: int) -> tuple[np.ndarray, np.ndarray]:
-    """:meth:`Classroom.lesson` as the robots take it one after the other (the plain turn)."""
-    person = room.person(wanted)
-    right = np.zeros((room.runs, rewards), dtype=bool)
-    given = np.zeros((room.runs, rewards), dtype=np.int64)
-    for n in range(rewards):
-        attempts, before = [], []
-        for robot, teacher in zip(room.robots, room.teachers):
-            robot.hear(teacher.speak(heard)[0], label=heard)
-            before.append(robot.rest if robot.last_attempt is None else robot.last_attempt)
-            attempts.append(robot.respond(speak=False).point)
-        a = np.array(attempts)
-        judged = person.judge(np.array(before), a, None)
-        for robot, r in zip(room.robots, judged.reward):
-            robot.reward(int(r))
-        right[:, n], given[:, n] = person.taught(a), judged.reward
-    return right, given
-
-
 def _same_robot(a: Robot, b: Robot) -> None:
     (meta_a, arrays_a), (meta_b, arrays_b) = a.state(), b.state()
     assert meta_a == meta_b
@@ -41,14 +22,20 @@ def _same_robot(a: Robot, b: Robot) -> None:
 def test_a_lesson_in_lockstep_is_the_lesson_one_by_one():
     lockstep, plain = Classroom(3, 4, lapse=0.25), Classroom(3, 4, lapse=0.25)
     for heard, wanted, n in (("a", "a", 30), ("i", "i", 30), ("a", "e", 40)):  # and a change of mind
-        lesson = lockstep.lesson(heard, wanted, rewards=n)
-        right, given = _one_by_one(plain, heard, wanted, n)
-        assert np.array_equal(lesson.right, right) and np.array_equal(lesson.rewards, given)
+        fast, slow = lockstep.lesson(heard, wanted, rewards=n), plain.lesson(heard, wanted, rewards=n, lockstep=False)
+        assert np.array_equal(fast.right, slow.right) and np.array_equal(fast.rewards, slow.rewards)
     beliefs = [lrn for r in plain.robots for lrn in r.learners if lrn is not None]
     assert any(lrn.unmoved[0] < lrn.answers[0] for lrn in beliefs)  # resampled along the way
     for a, b in zip(lockstep.robots, plain.robots):
         _same_robot(a, b)
     assert np.array_equal(lockstep.answers("e"), plain.answers("e"))
+
+
+def test_fig9s_lesson_in_lockstep_is_the_lesson_one_by_one():
+    rooms = [Classroom(2, 1, lapse=0.1, protocol="shaping") for _ in range(2)]
+    fast, slow = (room.lesson(["a", "u"], rewards=25, every=10, lockstep=step) for room, step in zip(rooms, (True, False)))
+    for got, want in zip(fast, slow):
+        assert np.array_equal(got, want)
 
 
 def test_robots_of_different_beliefs_and_robots_not_ready_step_one_by_one():
