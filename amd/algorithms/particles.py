@@ -521,8 +521,8 @@ def propose_together(learners: Sequence[ParticleBelief]) -> list[np.ndarray]:
     attempts = _propose_together(learners)
     out = []
     for lrn, rows in zip(learners, _rows(learners)):
-        lrn._pending = attempts[rows]
-        out.append(attempts[rows].copy())
+        lrn._pending = attempts[rows].copy()
+        out.append(lrn._pending.copy())
     return out
 
 

@@ -10,7 +10,9 @@ sounds within the tolerance of the wanted vowel. The robots never see the person
 or tolerance; the person never sees the robots' beliefs.
 
 Every turn all robots hear a token of the vowel the teachers speak, respond, and are rewarded, in
-lockstep, so that one listener hears the whole batch of attempts at once. Whether an attempt *sounds
+lockstep, so that one listener hears the whole batch of attempts at once, and the robots' beliefs
+step side by side (:func:`respond_together`, :func:`reward_together`: each robot's numbers exactly
+those it would have alone). Whether an attempt *sounds
 right* is the person's noise-free judgement (:meth:`~amd.teaching.listener.Listener.taught`:
 recognised as the wanted vowel and within the tolerance). Chapter 11, *Raising the robot*.
 """
@@ -86,8 +88,9 @@ def respond_together(robots: Sequence[Robot]) -> np.ndarray:
     exactly the attempts they make one by one, their beliefs stepped side by side
     (:func:`amd.algorithms.particles.propose_together`; robots of different learner configs one by one)."""
     for robot in robots:
-        if robot.heard_state is None or robot.pending is not None:
-            robot.respond(speak=False)  # raises: nothing heard yet
+        if robot.heard_state is None:
+            raise RuntimeError("the robot has heard nothing yet: let the teacher speak first (hear)")
+        if robot.pending is not None:
             raise RuntimeError("respond_together: a robot's attempt awaits its reward")
     if not _side_by_side(robots):
         return np.array([robot.respond(speak=False).point for robot in robots])
