@@ -345,6 +345,7 @@ class Robot(VoiceEar):
         return learner
 
     def _attempted(self, u: np.ndarray, speak: bool) -> Attempt:
+        """The attempt of the belief's point ``u`` (``(3,)``), now pending (:meth:`respond`)."""
         attempt = Attempt(self.attempts, self.heard_state, embed(u), None)
         self.attempts += 1
         self.pending = self._spoken(attempt) if speak else attempt
