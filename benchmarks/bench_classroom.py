@@ -18,8 +18,10 @@ bit for bit (their files' contents), and the same rewards. Prints milliseconds p
 speed-up; exits 1 if they differ or the speed-up is below ``--target`` (1.25).
 
 Not measured here (the same in both paths): the sound keyed once per hearing (it was hashed twice).
-Side by side with the code before the speed-up (a worktree of it), a 10-robot, 300-reward
-``raise_robots`` took 35 CPU seconds before and 21 after.
+Side by side with the code before the speed-up (a worktree of f3a3cc4, fresh processes alternating,
+CPU seconds, 2 cores under load): ``raise_robots(10, 0, 0.25, rewards=300)`` 34.1 and 35.2 before,
+26.4 and 24.9 after; one cell of ``fig9_robot`` (20 robots, 600 rewards) 18.1 and 19.7 before, 12.6
+and 13.0 after — every row, lesson and confusion count the same.
 
 Usage: ``python benchmarks/bench_classroom.py [--runs 10] [--rewards 100] [--lessons 3] [--target 1.25]``
 """
