@@ -33,7 +33,8 @@ def test_a_lesson_in_lockstep_is_the_lesson_one_by_one():
 
 def test_fig9s_lesson_in_lockstep_is_the_lesson_one_by_one():
     rooms = [Classroom(2, 1, lapse=0.1, protocol="shaping") for _ in range(2)]
-    fast, slow = (room.lesson(["a", "u"], rewards=25, every=10, lockstep=step) for room, step in zip(rooms, (True, False)))
+    fast, slow = (room.lesson(["a", "u"], rewards=25, every=10, lockstep=step)
+                  for room, step in zip(rooms, (True, False)))
     for got, want in zip(fast, slow):
         assert np.array_equal(got, want)
 
