@@ -69,7 +69,7 @@ from amd.speech.mouth import HL_BOUNDS, MIN_FORMANT_GAP, Mouth
 from amd.speech.own_hearing import own_hearing
 from amd.teaching.brain import BRAIN_IHDR_PARAMS, NOVELTY_RADIUS
 from amd.teaching.imitation import Imitation, imitate_together
-from amd.teaching.voice_ear import VoiceEar, cached
+from amd.teaching.voice_ear import VoiceEar, cached, keyed
 from amd.teaching.listener import THURSTONE_SD
 from amd.teaching.robot_file import RobotFileError, read_robot_file, write_robot_file
 
@@ -304,6 +304,7 @@ class Robot(VoiceEar):
         """
         if self.pending is not None:
             raise RuntimeError("the robot's attempt awaits a reward: reward it before speaking again")
+        sound = keyed(sound)  # keyed once: its context and its features are remembered
         x, known = self._voice_context(sound, voice, adapt=True)
         if known is not None:
             self.heard_state = known
@@ -333,11 +334,19 @@ class Robot(VoiceEar):
             raise RuntimeError("the robot has heard nothing yet: let the teacher speak first (hear)")
         if self.pending is not None:
             return self.pending if (self.pending.sound is not None or not speak) else self._spoken(self.pending)
+        return self._attempted(self._practising().propose()[0], speak)
+
+    def _practising(self) -> ParticleBelief:
+        """The belief that makes the next attempt (of the state heard last, no attempt pending), told
+        the attempt before (:meth:`respond`)."""
         learner = self.learner(self.heard_state)
         if self.last_attempt is not None:
             learner.set_reference(self.last_attempt[list(ROBOT_DIMS)])
-        point = embed(learner.propose()[0])
-        attempt = Attempt(self.attempts, self.heard_state, point, None)
+        return learner
+
+    def _attempted(self, u: np.ndarray, speak: bool) -> Attempt:
+        """The attempt of the belief's point ``u`` (``(3,)``), now pending (:meth:`respond`)."""
+        attempt = Attempt(self.attempts, self.heard_state, embed(u), None)
         self.attempts += 1
         self.pending = self._spoken(attempt) if speak else attempt
         return self.pending
@@ -350,8 +359,12 @@ class Robot(VoiceEar):
         if self.pending is None:
             raise RuntimeError("no attempt awaits a reward: let the robot respond first")
         r = int(parse_reward(reward))
+        self.learners[self.pending.state].learn(np.array([r]))
+        return self._rewarded(r)
+
+    def _rewarded(self, r: int) -> int:
+        """Log the reward ``r`` of the pending attempt, whose belief has learnt it (:meth:`reward`)."""
         attempt, self.pending = self.pending, None
-        self.learners[attempt.state].learn(np.array([r]))
         self.last_attempt = attempt.point.copy()
         self.last_number = attempt.number
         self.log_state.append(attempt.state)
