@@ -375,13 +375,12 @@ class PreferenceBO(BatchedLearner):
         r = np.arange(len(x))
         incumbent = self.incumbent[rows]
         k_inc = k[r, :, incumbent]
-        # [k_*, k_inc] in one array, k_* = rbf_kernel(x, cand) computed in place (0 at unused slots)
-        rhs = np.empty((len(x), n, cfg.candidates + 1))
+        # [k_*, k_inc] with k_* = rbf_kernel(x, cand) (0 at unused slots) computed in an array of its own:
+        # elementwise operations on the view of a wider array are several times slower. The sums below
+        # read the view, as they always have (einsum's order of summation may follow the strides).
+        rhs = np.concatenate([rbf_kernel(x, cand, cfg.length_scale, cfg.amplitude) * valid[:, :, None],
+                              k_inc[:, :, None]], axis=2)
         k_star = rhs[:, :, :-1]
-        np.add(np.sum(x**2, axis=-1)[:, :, None], np.sum(cand**2, axis=-1)[:, None, :], out=k_star)
-        _from_products(k_star, x @ np.swapaxes(cand, 1, 2), cfg.length_scale, cfg.amplitude)
-        k_star *= valid[:, :, None]
-        rhs[:, :, -1] = k_inc
         v = np.linalg.solve(b_mat, w @ rhs)
         mean = np.einsum("rnc,rn->rc", k_star, b)
         var = cfg.amplitude**2 - np.einsum("rnc,rnc->rc", k_star, v[:, :, :-1])

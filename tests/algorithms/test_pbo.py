@@ -234,3 +234,21 @@ def test_the_blocks_of_runs_do_not_change_a_runs_numbers(monkeypatch):
     assert len(trails[0]) == len(trails[1]) == 30
     for (a, u), (b, v) in zip(*trails):
         assert np.array_equal(a, b) and np.array_equal(u, v)
+
+
+@pytest.mark.parametrize("dim, config, digest", [
+    (10, PBOConfig(), "bb5c5842548444e3"),
+    (3, PBOConfig(memory=12, good="threshold", global_fraction=0.0), "20a9bdae5bd57d70")])
+def test_a_batch_of_two_blocks_steps_as_before_the_candidates_own_kernel(dim, config, digest):
+    """60 runs (two blocks) for 80 steps, runs dropped now and then: the attempts and the utilities after
+    every step hash as those of the learner that computed the candidates' kernel in place in a view of
+    ``[k_*, k_inc]`` (commit f3a3cc4), bit for bit."""
+    import hashlib
+
+    lrn = PreferenceBO(dim, 60, config, rng=11, start=np.full(dim, 0.5))
+    h = hashlib.sha256()
+    for s in _noisy_steps(lrn, 80, seed=12, drop=0.01):
+        h.update(s.attempt.tobytes())
+        h.update(lrn.utility.tobytes())
+    assert lrn.runs < 60
+    assert h.hexdigest()[:16] == digest
