@@ -49,7 +49,8 @@ The prior kernel matrix of the kept points changes by one point per answer: it i
 and extended by one row and column (moved with its points when a run keeps half of them), each entry
 computed as :func:`rbf_kernel` computes it from the two points alone, so that it holds the numbers a
 recomputation would. ``W`` and the gradient are summed by ``numpy.bincount`` in the order of the
-duels. The linear algebra runs on blocks of runs whose matrices stay in the processor's cache, each
+duels, whose indices serve every iteration of one posterior; the runs that fill their memory in a step
+are compacted together. The linear algebra runs on blocks of runs whose matrices stay in the processor's cache, each
 padded to the batch's longest run. The steps' numbers are those of computing everything afresh for
 the whole batch, bit for bit (``tests/algorithms/test_pbo.py``).
 """
@@ -291,34 +292,46 @@ class PreferenceBO(BatchedLearner):
         self._table[rows, :n, new] = column
         self._table[rows, new, :n] = column
 
-    def _likelihood(self, f: np.ndarray, n: int, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    def _duel_index(self, n: int, rows: slice = slice(None)) -> tuple[np.ndarray, ...] | None:
+        """Where the duels of the runs ``rows`` (padded to the most any run holds) read and add in
+        :meth:`_likelihood`: the mask of real duels, the winners' and the losers' flat indices into the
+        runs' ``n`` utilities, and the bins of the gradient's and of ``W``'s sums (``None``: no duel)."""
+        kmax = int(self.duel_count.max()) if self.runs else 0
+        if kmax == 0:
+            return None
+        duels = self.duels[rows, :kmax]
+        used = np.arange(kmax)[None, :] < self.duel_count[rows, None]
+        win, lose = np.where(used, duels[..., 0], 0), np.where(used, duels[..., 1], 0)
+        base = np.arange(len(used))[:, None] * n
+        at_win, at_lose = base + win, base + lose  # into (runs, n)
+        # Sums in the order of the duels: the winners' terms, then the losers' (as np.add.at would).
+        grad_bins = np.concatenate([at_win.ravel(), at_lose.ravel()])
+        w_bins = np.concatenate([(at_win * n + win).ravel(), (at_lose * n + lose).ravel(),
+                                 (at_win * n + lose).ravel(), (at_lose * n + win).ravel()])
+        return used, at_win, at_lose, grad_bins, w_bins
+
+    def _likelihood(self, f: np.ndarray, n: int, rows: slice = slice(None),
+                    index: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Gradient of the log likelihood and the Fisher information ``W`` at utilities ``f`` of the
-        runs ``rows`` (their duels padded to the most any run holds)."""
+        runs ``rows`` (their duels padded to the most any run holds); ``index`` is
+        :meth:`_duel_index` of ``n`` and ``rows`` if known (the duels do not change between the
+        iterations of one posterior)."""
         from scipy.special import ndtr
 
         cfg = self.config
         runs = len(f)
-        kmax = int(self.duel_count.max()) if self.runs else 0
-        if kmax == 0:
+        index = self._duel_index(n, rows) if index is None else index
+        if index is None:
             return np.zeros((runs, n)), np.zeros((runs, n, n))
-        duels = self.duels[rows, :kmax]
-        used = np.arange(kmax)[None, :] < self.duel_count[rows, None]
-        win, lose = np.where(used, duels[..., 0], 0), np.where(used, duels[..., 1], 0)
-        rows = np.arange(runs)[:, None]
+        used, at_win, at_lose, grad_bins, w_bins = index
         scale = np.sqrt(2.0) * cfg.noise
-        z = (f[rows, win] - f[rows, lose]) / scale
+        z = (np.take(f, at_win) - np.take(f, at_lose)) / scale
         pdf = (1.0 - 2.0 * cfg.lapse) * np.exp(-0.5 * z**2) * _INV_SQRT_2PI
         prob = cfg.lapse + (1.0 - 2.0 * cfg.lapse) * ndtr(z)
         dz = np.where(used, pdf / prob, 0.0) / scale
         info = np.where(used, pdf**2 / np.maximum(prob * (1.0 - prob), 1e-300), 0.0) / scale**2
-        # Sums in the order of the duels: the winners' terms, then the losers' (as np.add.at would).
-        at = rows * n + win, rows * n + lose
-        grad = np.bincount(np.concatenate([at[0].ravel(), at[1].ravel()]),
-                           np.concatenate([dz.ravel(), (-dz).ravel()]), runs * n).reshape(runs, n)
-        at = (rows * n + win) * n, (rows * n + lose) * n
-        cells = [at[0] + win, at[1] + lose, at[0] + lose, at[1] + win]
-        w = np.bincount(np.concatenate([c.ravel() for c in cells]),
-                        np.concatenate([info.ravel(), info.ravel(), (-info).ravel(), (-info).ravel()]),
+        grad = np.bincount(grad_bins, np.concatenate([dz.ravel(), (-dz).ravel()]), runs * n).reshape(runs, n)
+        w = np.bincount(w_bins, np.concatenate([info.ravel(), info.ravel(), (-info).ravel(), (-info).ravel()]),
                         runs * n * n).reshape(runs, n, n)
         return grad, w
 
@@ -339,8 +352,9 @@ class PreferenceBO(BatchedLearner):
         n = int(self.count.max())
         k, valid = self._prior(n, rows)
         f = np.where(valid, self.utility[rows, :n], 0.0)
+        index = self._duel_index(n, rows)
         for _ in range(iterations):
-            grad, w = self._likelihood(f, n, rows)
+            grad, w = self._likelihood(f, n, rows, index)
             b_mat = w @ k
             # I + WK by adding 1 to WK's diagonal: the same numbers, as no entry of WK is -0.0 (which
             # 0 + x would make +0.0): W's diagonal is +0.0 or positive and no entry of K is negative
@@ -418,29 +432,37 @@ class PreferenceBO(BatchedLearner):
         valid = np.arange(n)[None, :] < self.count[:, None]
         self.incumbent = np.argmax(np.where(valid, self.utility[:, :n], -np.inf), axis=1)
         self.moved_to_attempt = self.incumbent == new
-        for r in np.flatnonzero(self.count >= self.config.memory):
-            self._compact(int(r))
+        full = np.flatnonzero(self.count >= self.config.memory)
+        if len(full):
+            self._compact(full)
 
-    def _compact(self, r: int) -> None:
-        """Keep run ``r``'s incumbent and its most recent half of the points, and their duels."""
+    def _compact(self, runs: np.ndarray) -> None:
+        """Keep each run's of ``runs`` incumbent and its most recent half of the points, and their duels
+        (all of them at once; a slot not kept holds what it held, as when each run was compacted alone)."""
         m = self.config.memory
-        keep = np.zeros(m, dtype=bool)
-        keep[m - m // 2:] = True
-        keep[self.incumbent[r]] = True
-        index = np.full(m, -1)
-        index[keep] = np.arange(int(keep.sum()))
-        duels = self.duels[r, :self.duel_count[r]]
-        kept = keep[duels[:, 0]] & keep[duels[:, 1]]
-        duels = index[duels[kept]]
-        count = int(keep.sum())
-        self.points[r, :count] = self.points[r, keep]
-        self.utility[r, :count] = self.utility[r, keep]
-        self.outside[r, :count] = self.outside[r, keep]
-        self.incumbent[r] = index[self.incumbent[r]]
-        self.count[r] = count
-        self.duels[r, :len(duels)] = duels
-        self.duel_count[r] = len(duels)
+        r = np.arange(len(runs))[:, None]
+        keep = np.zeros((len(runs), m), dtype=bool)
+        keep[:, m - m // 2:] = True
+        keep[r[:, 0], self.incumbent[runs]] = True
+        count = keep.sum(axis=1)
+        index = np.where(keep, np.cumsum(keep, axis=1) - 1, -1)
+        slots = np.argsort(~keep, axis=1, kind="stable")  # the kept slots first, in their order
+        below = np.arange(m)[None, :] < count[:, None]
+        for name in ("points", "utility", "outside"):
+            arr = getattr(self, name)
+            moved = arr[runs[:, None], slots]
+            arr[runs] = np.where(below[..., None] if arr.ndim == 3 else below, moved, arr[runs])
+        self.incumbent[runs] = index[r[:, 0], self.incumbent[runs]]
+        self.count[runs] = count
+        duels = self.duels[runs]
+        used = np.arange(m)[None, :] < self.duel_count[runs, None]
+        shown = np.where(used[..., None], duels, 0)
+        kept = used & keep[r, shown[..., 0]] & keep[r, shown[..., 1]]
+        order = np.argsort(~kept, axis=1, kind="stable")  # the kept duels first, in their order
+        moved = index[r[..., None], np.take_along_axis(shown, order[..., None], axis=1)]
+        length = kept.sum(axis=1)
+        self.duels[runs] = np.where((np.arange(m)[None, :] < length[:, None])[..., None], moved, duels)
+        self.duel_count[runs] = length
         if self._table is not None:  # the same entries, moved with their points
-            part = self._table[r][keep][:, keep]
-            self._table[r] = np.eye(m)
-            self._table[r, :count, :count] = part
+            part = self._table[runs[:, None, None], slots[:, :, None], slots[:, None, :]]
+            self._table[runs] = np.where(below[:, :, None] & below[:, None, :], part, np.eye(m))

@@ -252,3 +252,35 @@ def test_a_batch_of_two_blocks_steps_as_before_the_candidates_own_kernel(dim, co
         h.update(lrn.utility.tobytes())
     assert lrn.runs < 60
     assert h.hexdigest()[:16] == digest
+
+
+def test_runs_compacted_together_keep_each_ones_incumbent_and_recent_half():
+    """The runs that fill their memory in one step are compacted at once: per run, the incumbent and the
+    most recent half of the points move to the front in their order, with their utilities, marks and
+    kernel entries, the duels among them follow (renumbered, in their order), the kernel is the
+    identity past them, and every slot past the new counts holds what it held."""
+    lrn = PreferenceBO(3, 9, PBOConfig(memory=8), rng=5, start=np.full(3, 0.5))
+    for _ in _noisy_steps(lrn, 13, seed=6):
+        pass
+    lrn._prior(int(lrn.count.max()))  # the kept kernel exists
+    before = {**lrn.state(), "table": lrn._table.copy()}
+    runs = np.flatnonzero(lrn.count >= 5)
+    assert len(runs) >= 3 and len(set(lrn.incumbent[runs] >= 4)) == 2  # incumbents old and recent
+    lrn._compact(runs)
+    m = lrn.config.memory
+    for r in runs:
+        keep = sorted(set(range(m - m // 2, m)) | {int(before["incumbent"][r])})
+        new = {old: i for i, old in enumerate(keep)}
+        c = len(keep)
+        duels = [(new[w], new[l]) for w, l in before["duels"][r, :before["duel_count"][r]] if w in new and l in new]
+        assert lrn.count[r] == c and lrn.incumbent[r] == new[int(before["incumbent"][r])]
+        for name in ("points", "utility", "outside"):
+            assert np.array_equal(getattr(lrn, name)[r, :c], before[name][r, keep])
+            assert np.array_equal(getattr(lrn, name)[r, c:], before[name][r, c:])
+        assert lrn.duel_count[r] == len(duels) and lrn.duels[r, :len(duels)].tolist() == [list(d) for d in duels]
+        assert np.array_equal(lrn.duels[r, len(duels):], before["duels"][r, len(duels):])
+        assert np.array_equal(lrn._table[r, :c, :c], before["table"][r][np.ix_(keep, keep)])
+        inside = (np.arange(m) < c)[:, None] & (np.arange(m) < c)[None, :]
+        assert np.array_equal(lrn._table[r][~inside], np.eye(m)[~inside])
+    others = np.setdiff1d(np.arange(lrn.runs), runs)
+    assert np.array_equal(lrn.points[others], before["points"][others])
