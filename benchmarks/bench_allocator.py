@@ -2,10 +2,13 @@
 
 The learners' steps allocate and free arrays of a few hundred kB to a few MB many thousand times. With
 glibc's default settings the top of the heap is given back to the system after such frees and taken
-again at the next allocation, each page of it faulted in and zeroed by the kernel: on this machine a
-fifth to a third of a PBO step's CPU time (``perf``: a fifth of the samples in the kernel's page-fault
-path, sys time about a quarter of user time). ``MALLOC_TOP_PAD_`` (bytes glibc keeps at the top of the
-heap) removes that cost; it changes no number (only where memory comes from).
+again at the next allocation, each page of it faulted in and zeroed by the kernel. For PBO in the
+noisy cube that is about a fifth of its CPU time on this machine (``perf``: a fifth of the samples in
+the kernel's page-fault path; 2.1 s of system time in 9.5 s for ``pbo`` below, quiet machine, against
+0.1 s padded: 1.27x); the bisection and the listener's hearing allocate less and gain nothing
+measurable. ``MALLOC_TOP_PAD_`` (bytes glibc keeps at the top of the heap; 4 MiB already removes most
+of it) removes that cost, without a larger peak memory (the same maximum resident size); it changes
+no number, only where memory comes from.
 
 An environment variable acts when a process starts, so each measurement runs in a child process:
 the workload once with the default and once with ``MALLOC_TOP_PAD_`` (``--pad`` MiB, 64 by default),
