@@ -234,3 +234,53 @@ def test_the_blocks_of_runs_do_not_change_a_runs_numbers(monkeypatch):
     assert len(trails[0]) == len(trails[1]) == 30
     for (a, u), (b, v) in zip(*trails):
         assert np.array_equal(a, b) and np.array_equal(u, v)
+
+
+@pytest.mark.parametrize("dim, config, digest", [
+    (10, PBOConfig(), "bb5c5842548444e3"),
+    (3, PBOConfig(memory=12, good="threshold", global_fraction=0.0), "20a9bdae5bd57d70")])
+def test_a_batch_of_two_blocks_steps_as_before_the_candidates_own_kernel(dim, config, digest):
+    """60 runs (two blocks) for 80 steps, runs dropped now and then: the attempts and the utilities after
+    every step hash as those of the learner that computed the candidates' kernel in place in a view of
+    ``[k_*, k_inc]`` (commit f3a3cc4), bit for bit."""
+    import hashlib
+
+    lrn = PreferenceBO(dim, 60, config, rng=11, start=np.full(dim, 0.5))
+    h = hashlib.sha256()
+    for s in _noisy_steps(lrn, 80, seed=12, drop=0.01):
+        h.update(s.attempt.tobytes())
+        h.update(lrn.utility.tobytes())
+    assert lrn.runs < 60
+    assert h.hexdigest()[:16] == digest
+
+
+def test_runs_compacted_together_keep_each_ones_incumbent_and_recent_half():
+    """The runs that fill their memory in one step are compacted at once: per run, the incumbent and the
+    most recent half of the points move to the front in their order, with their utilities, marks and
+    kernel entries, the duels among them follow (renumbered, in their order), the kernel is the
+    identity past them, and every slot past the new counts holds what it held."""
+    lrn = PreferenceBO(3, 9, PBOConfig(memory=8), rng=5, start=np.full(3, 0.5))
+    for _ in _noisy_steps(lrn, 13, seed=6):
+        pass
+    lrn._prior(int(lrn.count.max()))  # the kept kernel exists
+    before = {**lrn.state(), "table": lrn._table.copy()}
+    runs = np.flatnonzero(lrn.count >= 5)
+    assert len(runs) >= 3 and len(set(lrn.incumbent[runs] >= 4)) == 2  # incumbents old and recent
+    lrn._compact(runs)
+    m = lrn.config.memory
+    for r in runs:
+        keep = sorted(set(range(m - m // 2, m)) | {int(before["incumbent"][r])})
+        new = {old: i for i, old in enumerate(keep)}
+        c = len(keep)
+        duels = [(new[w], new[l]) for w, l in before["duels"][r, :before["duel_count"][r]] if w in new and l in new]
+        assert lrn.count[r] == c and lrn.incumbent[r] == new[int(before["incumbent"][r])]
+        for name in ("points", "utility", "outside"):
+            assert np.array_equal(getattr(lrn, name)[r, :c], before[name][r, keep])
+            assert np.array_equal(getattr(lrn, name)[r, c:], before[name][r, c:])
+        assert lrn.duel_count[r] == len(duels) and lrn.duels[r, :len(duels)].tolist() == [list(d) for d in duels]
+        assert np.array_equal(lrn.duels[r, len(duels):], before["duels"][r, len(duels):])
+        assert np.array_equal(lrn._table[r, :c, :c], before["table"][r][np.ix_(keep, keep)])
+        inside = (np.arange(m) < c)[:, None] & (np.arange(m) < c)[None, :]
+        assert np.array_equal(lrn._table[r][~inside], np.eye(m)[~inside])
+    others = np.setdiff1d(np.arange(lrn.runs), runs)
+    assert np.array_equal(lrn.points[others], before["points"][others])
