@@ -9,6 +9,9 @@
 # is well: a line per step, a line per chapter with its time; logs are shown only on failure.
 
 PYTHON ?= python3.11
+# Every job here runs a process per core (chapters, pytest-xdist, Dask workers): one BLAS thread each,
+# or their idle threads spin for a core (the same numbers; scripts/build_book.py sets it too).
+export OPENBLAS_NUM_THREADS ?= 1
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed

@@ -66,6 +66,10 @@ from amd.core.atomic import atomic_write  # noqa: E402
 #: the next (a fifth of PBO's CPU in Chapter 10's noisy cube); a 64 MiB pad keeps it. The chapters'
 #: kernels and the build's Dask workers inherit it; it changes no number (benchmarks/bench_allocator.py).
 os.environ.setdefault("MALLOC_TOP_PAD_", str(64 * 2**20))
+#: The chapters run a process per core already (and the cluster's workers, which Dask starts with one BLAS
+#: thread): a kernel's own BLAS threads would only wait for a core, spinning. One thread each; the
+#: numbers are the same (the book's matrices are small enough for OpenBLAS's one-thread path).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 PACKAGE = "amd"
 ENVIRONMENT_FILES = ("requirements.txt",)
