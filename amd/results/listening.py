@@ -45,7 +45,7 @@ from amd.teaching.vowel_teacher import REST_POSTURE
 
 __all__ = ["KEPT_COLUMNS", "kept_by_ear", "LISTENING_COLUMNS", "SPACES", "LAPSES", "NOISES", "LISTENING_CAP", "listening", "taught_rewards",
            "ROBUSTNESS_COLUMNS", "RULES", "robustness", "FIG9_EAR_COLUMNS", "FIG9_TEACHERS", "fig9_by_ear",
-           "FIG9_EAR_SUMMARY_COLUMNS", "fig9_by_ear_summary", "NOISY_CUBE_COLUMNS", "CUBE_NOISE", "noisy_cube",
+           "FIG9_EAR_SUMMARY_COLUMNS", "fig9_by_ear_summary", "NOISY_CUBE_COLUMNS", "CUBE_NOISE", "CUBE_CAP", "noisy_cube",
            "noisy_cube_checks", "noisy_cube_seeds", "FIG8_COLUMNS", "FIG8_VOWELS", "fig8", "fig8_overlap", "OVERLAP_COLUMNS",
            "RESULTS"]
 
@@ -266,19 +266,25 @@ NOISY_CUBE_COLUMNS = ("learner", "dim", "error_rate", "target", "noise", "runs",
                       "capped", "paper_mean_steps", "paper_over_mean")
 #: Thurstonian noise of the noisy cube: 15 % of the distance (log-normal).
 CUBE_NOISE = 0.15
+#: Steps after which a run of the noisy cube stops: more than twice the paper's slowest cell
+#: (2 279.45 steps, D = 10, random target, 25 % errors), so a run still going has missed the goal
+#: of every cell (at most half the paper's steps). Table 1's 10 000 would spend half the cube's
+#: time on the runs of learners that diverge, to say only that they did.
+CUBE_CAP = 5_000
 
 
 def noisy_cube(learners: Iterable[str] | None = None, runs: int = 50, seed: int = 0,
                dims: Sequence[int] = (2, 5, 10), error_rates: Sequence[float] = (0.0, 0.25),
                targets: Sequence[str] = TARGETS, noise: float = CUBE_NOISE,
-               cap: int = 10_000, mapper: Mapper | None = None) -> list[dict[str, Any]]:
+               cap: int = CUBE_CAP, mapper: Mapper | None = None) -> list[dict[str, Any]]:
     """Table 1 [JW03, Sec. 5.5] when the synthetic teacher's comparisons are noisy (Chapter 10).
 
     The cells, targets, starts and convergence rule of :func:`amd.results.table1.table1`; the
     teacher hears each distance with log-normal noise of ``noise`` (a fraction of the distance) and
     lapses at the cell's error rate. Every learner of :data:`~amd.algorithms.registry.LISTENING_LEARNERS`
     in all D dimensions, beside the paper's mean steps (which had exact comparisons). 50 runs per
-    cell by default (the learners that diverge run to the cap of 10 000 steps). ``mapper``: as in
+    cell by default; a run stops at ``cap`` steps (:data:`CUBE_CAP`) and counts there, so a cell with
+    capped runs has a mean that is only a lower bound. ``mapper``: as in
     :func:`listening` (each learner × dimension, one batch of :func:`amd.results.table1.run_cells`, is a call).
     """
     names = list(LISTENING_LEARNERS) if learners is None else list(learners)
@@ -304,13 +310,15 @@ def noisy_cube(learners: Iterable[str] | None = None, runs: int = 50, seed: int 
 
 def noisy_cube_checks(rows: Iterable[dict[str, Any]], learner: str = "bisect-robust") -> list[dict[str, Any]]:
     """The goal of Chapter 10 for ``learner`` in the noisy cube: at most half the paper's steps in the
-    centre and random cells at D = 5 and 10, with and without lapses (``met`` per cell)."""
-    return [{**r, "goal": "<= paper / 2", "met": bool(r["mean_steps"] <= r["paper_mean_steps"] / 2)}
+    centre and random cells at D = 5 and 10, with and without lapses (``met`` per cell). A cell with a
+    capped run is not met: its mean is only a lower bound."""
+    return [{**r, "goal": "<= paper / 2",
+             "met": bool(r["mean_steps"] <= r["paper_mean_steps"] / 2 and r.get("capped", 0) == 0)}
             for r in rows if r["learner"] == learner and r["dim"] in (5, 10) and r["target"] != "boundary"]
 
 
 def noisy_cube_seeds(seeds: Iterable[int], learner: str = "bisect-robust", runs: int = 50, dim: int = 5,
-                     cap: int = 10_000, mapper: Mapper | None = None) -> list[dict[str, Any]]:
+                     cap: int = CUBE_CAP, mapper: Mapper | None = None) -> list[dict[str, Any]]:
     """:func:`noisy_cube` for ``learner`` at one ``dim``, once per seed (each seed's cells are those
     :func:`noisy_cube` runs with that seed), with a ``seed`` column: how much a 50-run cell mean moves
     from seed to seed beside the goal of :func:`noisy_cube_checks` (Chapter 10)."""

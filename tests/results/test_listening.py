@@ -12,6 +12,7 @@ import pytest  # noqa: E402
 
 from amd.plots import listening as plots  # noqa: E402
 from amd.results import listening  # noqa: E402
+from amd.core.tables import paper_table1  # noqa: E402
 
 
 def test_the_sweep_counts_rewards_until_the_point_is_taught():
@@ -58,6 +59,14 @@ def test_fig9_summary_and_cube_checks_follow_their_definitions():
                                (5, "boundary", 1.0, 55.66), (2, "center", 1.0, 29.91))]
     checks = listening.noisy_cube_checks(cube)
     assert [c["met"] for c in checks] == [True, False]
+    # a capped run makes a cell's mean a lower bound: that cell is not met, however small its mean
+    capped = listening.noisy_cube_checks([{**cube[0], "capped": 1}])
+    assert [c["met"] for c in capped] == [False]
+
+
+def test_the_cubes_cap_is_beyond_the_goal_of_every_cell():
+    # CUBE_CAP's reason: more than twice the paper's slowest cell (four times its goal)
+    assert listening.CUBE_CAP > 2 * max(paper_table1().values())
 
 
 def test_fig8_projects_the_ends_of_the_search_space_and_overlap_is_a_fraction():
