@@ -49,8 +49,14 @@ def test_three_vowels_normalise_a_new_voice_nearly_as_well_as_five(spoken):
 
 @pytest.mark.xfail(strict=True, reason="goal not met: imitation by ear should cut the median rewards until "
                                        "kept to at most a third of those without (measured 30.5 / 59.5 = 0.51 "
-                                       "here; the rest: tokens of a new vowel heard in a state a teacher "
-                                       "rewarded, and targets the normaliser puts beyond the person's vowel)")
+                                       "here, 0.40 / 0.45 / 0.45 at the chapter's size on seeds 0 / 1 / 2). The "
+                                       "babbling reaches its goal by its own ear, but another voice's vowel, "
+                                       "normalised, is not the person's: a median 4 limens from it for five of "
+                                       "the seven voices, nearly the same for every token (averaging cannot "
+                                       "remove it); the rewards go to the person moving the belief from there, "
+                                       "most of them after the first Good. A narrower or wider prior about the "
+                                       "imitation (a scale mixture 0.25-1.5, or 1.5 x the between-talker "
+                                       "spread) was no better: 0.62 / 0.42 / 0.39 and 0.48 / 0.49 / 0.29")
 def test_imitating_by_ear_needs_a_third_of_the_rewards(spoken):
     taught = np.median([row["rewards_kept_taught"] for row in spoken.rows])
     imitating = np.median([row["rewards_kept_imitating"] for row in spoken.rows])
