@@ -186,7 +186,8 @@ def run_all(chapters: Sequence[Chapter], script: str, root: str, jobs: int, sche
                 chapter = queue.pop(0)
                 chapter.job = free.pop()
                 on_start(chapter)
-                args = (script, root, chapter.name, chapter.expect, env)
+                # the longest chapters' sweeps first on the shared cluster (amd.results.engine.task_priority)
+                args = (script, root, chapter.name, chapter.expect, {**env, "AMD_PRIORITY": str(round(chapter.estimate))})
                 future = (client.submit(task, *args, pure=False, key=f"chapter-{chapter.name}-{time.time_ns()}")
                           if client else pool.submit(task, *args))
                 running[future] = chapter

@@ -37,10 +37,26 @@ from amd.core.atomic import atomic_write
 from amd.core.validation import check_int
 from amd.results.evaluation import code_version, evaluate_spec
 
-__all__ = ["Engine", "DiskCache", "DEFAULT_CACHE", "ProgressBar"]
+__all__ = ["Engine", "DiskCache", "DEFAULT_CACHE", "ProgressBar", "PRIORITY_VARIABLE", "task_priority"]
 
 #: The default cache folder (``$AMD_CACHE`` overrides it): ``.cache/fit`` in the repository.
 DEFAULT_CACHE = Path(__file__).resolve().parent.parent.parent / ".cache" / "fit"
+
+
+#: The environment variable of a chapter's Dask priority (:func:`task_priority`).
+PRIORITY_VARIABLE = "AMD_PRIORITY"
+
+
+def task_priority() -> int:
+    """The Dask priority of this process's tasks: the integer in ``$AMD_PRIORITY``, 0 without it
+    (higher runs first among tasks ready at once; ``make book`` sets a chapter's last time in seconds)."""
+    text = os.environ.get(PRIORITY_VARIABLE, "").strip()
+    if not text:
+        return 0
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"${PRIORITY_VARIABLE} must be an integer (a Dask priority), got {text!r}") from None
 
 
 #: Dask settings of the LocalCluster's workers (see :attr:`Engine.client`). A task holds the GIL
@@ -217,12 +233,18 @@ class Engine:
 
     # -- running tasks ------------------------------------------------------------------------
     def map(self, func: Callable[..., Any], calls: Iterable[Mapping[str, Any]]) -> list[Any]:
-        """``[func(**kwargs) for kwargs in calls]``, on the cluster, uncached, in the order given."""
+        """``[func(**kwargs) for kwargs in calls]``, on the cluster, uncached, in the order given.
+
+        The tasks carry the Dask priority :func:`task_priority` (``$AMD_PRIORITY``): ``make book``
+        gives each chapter its last time in seconds, so that on the build's shared cluster the
+        longest chapter's sweeps run first. Priority orders the tasks only; no number depends on it.
+        """
         calls = [dict(c) for c in calls]
         client = self.client
         if client is None:
             return [func(**c) for c in calls]
-        futures = [client.submit(_call, func, c, pure=False) for c in calls]
+        priority = task_priority()
+        futures = [client.submit(_call, func, c, pure=False, priority=priority) for c in calls]
         return client.gather(futures)
 
     def evaluate(self, payloads: Sequence[Mapping[str, Any]],

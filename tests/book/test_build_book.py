@@ -419,3 +419,18 @@ def test_the_chapters_sweeps_go_to_one_cluster_that_the_build_starts(tmp_path: P
     lines = ["".join("".join(o.get("text", "")) for o in outs).strip() for outs in printed]
     assert all(line.endswith("[{'x': 1}, {'x': 2}]") and line.startswith("tcp://") for line in lines)
     assert len({line.split()[0] for line in lines}) == 1
+
+
+def test_each_chapter_gives_its_sweeps_its_last_time_as_their_priority() -> None:
+    """The longest chapters' sweeps first on the shared cluster: a chapter's kernel sees its last
+    time in seconds as ``AMD_PRIORITY`` (amd.results.engine.task_priority)."""
+    seen: dict[str, str] = {}
+
+    def task(script: str, root: str, name: str, expect: str, env: dict) -> dict:
+        seen[name] = env["AMD_PRIORITY"]
+        now = time.time()
+        return {"ok": True, "notebook": "{}", "log": "", "code": 0, "start": now, "end": now, "host": "here"}
+
+    chapters = [bb.bx.Chapter("short", "x", 12.4), bb.bx.Chapter("long", "y", 700.6), bb.bx.Chapter("new", "z")]
+    bb.bx.run_all(chapters, "script", "root", 2, task=task)
+    assert seen == {"long": "701", "short": "12", "new": "0"}

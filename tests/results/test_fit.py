@@ -532,3 +532,17 @@ def test_default_decision_applies_the_rule() -> None:
     # lower loss but fewer cells within x2: not clearly better
     d = default_decision({"fresh": {"adopted": adopted, "rank1": _fresh(plausible, 0.40, 10, [0.39, 0.40, 0.41])}})
     assert not d.replace
+
+
+def test_a_chapters_priority_orders_its_tasks_and_changes_no_result(cluster, monkeypatch):
+    from amd.results.engine import task_priority
+
+    monkeypatch.delenv("AMD_PRIORITY", raising=False)
+    assert task_priority() == 0
+    monkeypatch.setenv("AMD_PRIORITY", "701")
+    assert task_priority() == 701
+    with Engine(cluster, cache=False) as eng:
+        assert eng.map(dict, [dict(x=1), dict(x=2)]) == [{"x": 1}, {"x": 2}]
+    monkeypatch.setenv("AMD_PRIORITY", "soon")
+    with pytest.raises(ValueError, match="AMD_PRIORITY must be an integer"):
+        task_priority()
