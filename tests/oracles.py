@@ -6,10 +6,20 @@ from typing import Any
 
 import numpy as np
 
-from amd.core.streams import stream
-from amd.speech.klatt import _check_cascade
+import math
 
-__all__ = ["tv_cascade_per_sample", "fig9_points_per_brain"]
+from amd.core.streams import stream
+from amd.core.validation import check_array, check_choice, check_int, check_real
+from amd.speech.hl import from_normalized
+from amd.speech.klatt import (CLOSED_PHASE_NOISE, NOISE_POLE, _check_cascade, klatt_parameters, klatt_sections,
+                              klglott88_flow)
+from amd.speech.lpc import DEFAULT_PREEMPHASIS, WINDOWS, _candidates, autocorrelation, default_order, taper
+from amd.speech.mouth import DEFAULT_FS, OUTPUT_GAIN
+from amd.speech.steady import _FADE_SECONDS, FORMANT_SECTIONS, SHARED_SECTIONS
+
+__all__ = ["tv_cascade_per_sample", "fig9_points_per_brain", "resonator_cascade_stepwise", "held_sources_floor",
+           "held_sounds_by_lfilter", "levinson_checked", "lpc_reference", "polynomial_roots_reference",
+           "frame_formants_reference", "heard_formants_reference"]
 
 
 def tv_cascade_per_sample(x: Any, sections: Any, frame_length: int) -> np.ndarray:
@@ -65,3 +75,193 @@ def fig9_points_per_brain(iterations: int = 600, runs: int = 10, seed: int = 0, 
         if record:
             out[f"{vowel}/sounds"] = np.array(sounds)
     return out
+
+
+def resonator_cascade_stepwise(x: np.ndarray, b0: np.ndarray, a1: np.ndarray, a2: np.ndarray) -> np.ndarray:
+    """Reference of :func:`amd.speech.steady.resonator_cascade`: the pipeline as first written, a fresh
+    array per operation (nine NumPy calls per step)."""
+    rows, n = x.shape
+    sections = b0.shape[1]
+    b, c1, c2 = (np.ascontiguousarray(v.T) for v in (b0, -a1, -a2))
+    z1 = np.zeros((sections, rows))
+    z2 = np.zeros((sections, rows))
+    v = np.zeros((sections, rows))
+    xt = np.ascontiguousarray(x.T)
+    out = np.empty((n, rows))
+    last = sections - 1
+    for step in range(n + last):
+        v[1:] = v[:-1].copy() if sections > 1 else v[1:]
+        v[0] = xt[step] if step < n else 0.0
+        y = b * v + z1
+        z1 = c1 * y + z2
+        z2 = c2 * y
+        v = y
+        if step >= last:
+            out[step - last] = y[last]
+    return np.ascontiguousarray(out.T)
+
+
+def held_sources_floor(f0: np.ndarray, open_quotient: np.ndarray, amplitude: np.ndarray, fs: float,
+                       samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.steady.held_sources`: each sample's period by ``floor(n / P)``,
+    fixed next to a period start (the first vectorised version)."""
+    f0, oq, amp = (np.asarray(x, dtype=float) for x in (f0, open_quotient, amplitude))
+    period = fs / f0
+    count = int(np.ceil(samples / period.min())) + 2
+    starts = np.concatenate([np.zeros((len(f0), 1)),
+                             np.cumsum(np.broadcast_to(period[:, None], (len(f0), count)), axis=1)], axis=1)
+    n = np.arange(samples, dtype=float)[None, :]
+    k = np.clip(np.floor(n / period[:, None]).astype(np.int64), 0, count - 1)
+    begin = np.take_along_axis(starts, k, axis=1)
+    end = np.take_along_axis(starts, k + 1, axis=1)
+    # n / P and the running sums round differently only next to a period start: fix those samples
+    early, late = np.nonzero(begin > n), np.nonzero(end <= n)
+    for (r, c), shift in ((early, -1), (late, 1)):
+        k[r, c] += shift
+        begin[r, c], end[r, c] = starts[r, k[r, c]], starts[r, k[r, c] + 1]
+    tau = (n - begin) / (oq[:, None] * (end - begin))
+    return amp[:, None] * klglott88_flow(tau), (tau < 1.0) & (amp[:, None] > 0)
+
+
+def held_sounds_by_lfilter(points: Any, samples: int, fs: int = DEFAULT_FS, seed: int = 0) -> np.ndarray:
+    """Reference of :func:`amd.speech.steady.held_sounds`: groups by ``numpy.unique(axis=0)``, one
+    ``lfilter`` call per group and section, the formants by ``lfilter`` per row (below 64 rows) or
+    :func:`resonator_cascade_stepwise` (the version before the hearing was made cheaper)."""
+    from scipy.signal import lfilter  # scipy.signal loads on first use (~1 s)
+
+    pts = check_array("points", points, low=0.0, high=1.0)
+    pts = pts.reshape(1, -1) if pts.ndim == 1 else pts
+    if pts.ndim != 2 or pts.shape[1] != 10:
+        raise ValueError(f"points must have shape (n, 10) or (10,), got {np.shape(points)}")
+    fs = check_int("fs", fs, low=8000, high=48000)
+    ramp = int(round(_FADE_SECONDS * fs))
+    samples = check_int("samples", samples, low=2 * ramp)
+    seed = check_int("seed", seed, low=0)
+    klatt = klatt_parameters(from_normalized(pts))
+    tilt, tract = klatt_sections(klatt, fs)
+    flow, open_phase = held_sources_floor(klatt["F0"], klatt["OQ"], klatt["voicing"], fs, samples)
+    noise = lfilter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE],
+                    stream(seed).standard_normal(samples))
+    chain = np.concatenate([tilt[:, 0], tract[:, SHARED_SECTIONS].reshape(len(pts), -1),
+                            klatt["aspiration"][:, None]], axis=1)
+    _, first, group = np.unique(chain, axis=0, return_index=True, return_inverse=True)
+    out = np.empty((len(pts), samples))
+    for g, r in enumerate(first):
+        rows = np.flatnonzero(group.ravel() == g)
+        b0, _, _, a1, _ = tilt[r, 0]
+        signal = lfilter([b0], [1.0, a1], flow[rows], axis=1)
+        if klatt["aspiration"][r] > 0:
+            closed = (klatt["voicing"][rows, None] > 0) & ~open_phase[rows]
+            signal = signal + klatt["aspiration"][r] * np.where(closed, CLOSED_PHASE_NOISE, 1.0) * noise
+        for s in SHARED_SECTIONS:
+            b = tract[r, s]
+            if not np.array_equal(b, (1.0, 0.0, 0.0, 0.0, 0.0)):
+                signal = lfilter(b[:3], [1.0, b[3], b[4]], signal, axis=1)
+        out[rows] = signal
+    formants = tract[:, FORMANT_SECTIONS]
+    if len(pts) >= 64:
+        out = resonator_cascade_stepwise(out, formants[..., 0], formants[..., 3], formants[..., 4])
+    else:
+        for r in range(len(pts)):
+            signal = out[r]
+            for b0, _, _, a1, a2 in formants[r]:
+                signal = lfilter([b0], [1.0, a1, a2], signal)
+            out[r] = signal
+    out *= OUTPUT_GAIN
+    if ramp > 0:
+        out[:, :ramp] *= 0.5 - 0.5 * np.cos(np.pi * (np.arange(ramp) + 0.5) / ramp)
+    return out
+
+
+def levinson_checked(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.lpc.levinson`: every reflection coefficient checked as it is
+    computed, ``numpy.where`` for silent frames at every order."""
+    r = check_array("r", r)
+    if r.ndim < 1 or r.shape[-1] < 2:
+        raise ValueError(f"r must have shape (..., M) with M >= 2, got {r.shape}")
+    order = r.shape[-1] - 1 if order is None else check_int("order", order, low=1, high=r.shape[-1] - 1)
+    if np.any(r[..., 0] < 0):
+        raise ValueError("r[..., 0] (the frame energy) must be >= 0")
+    silent = r[..., 0] == 0
+    if np.any(silent & np.any(r[..., 1:order + 1] != 0, axis=-1)):
+        raise ValueError("r is not an autocorrelation: r[..., 0] = 0 but another lag is non-zero")
+    a = np.zeros(r.shape[:-1] + (order + 1,))
+    a[..., 0] = 1.0
+    error = r[..., 0].copy()
+    safe_error = np.where(silent, 1.0, error)
+    for m in range(1, order + 1):
+        acc = r[..., m] + np.einsum("...j,...j->...", a[..., 1:m], r[..., m - 1:0:-1])
+        k = np.where(silent, 0.0, -acc / safe_error)
+        if np.any(np.abs(k) >= 1.0):
+            raise ValueError(f"r is not positive definite: reflection coefficient |k_{m}| >= 1")
+        a[..., 1:m] = a[..., 1:m] + k[..., None] * a[..., m - 1:0:-1]
+        a[..., m] = k
+        error = error * (1.0 - k * k)
+        safe_error = np.where(silent, 1.0, error)
+    return a, error
+
+
+def lpc_reference(frame: Any, order: int, window: str = "hamming",
+        preemphasis: float = DEFAULT_PREEMPHASIS) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.lpc.lpc` (calls :func:`levinson_checked`)."""
+    x = check_array("frame", frame)
+    if x.ndim < 1 or x.shape[-1] < 2:
+        raise ValueError(f"frame must have shape (..., N) with N >= 2, got {x.shape}")
+    window = check_choice("window", window, WINDOWS)
+    alpha = check_real("preemphasis", preemphasis, low=0.0, high=1.0, high_open=True)
+    order = check_int("order", order, low=1, high=x.shape[-1] - 1)
+    if alpha:
+        x = np.concatenate((x[..., :1], x[..., 1:] - alpha * x[..., :-1]), axis=-1)
+    x = x * taper(window, x.shape[-1])
+    return levinson_checked(autocorrelation(x, order), order)
+
+
+def polynomial_roots_reference(a: Any) -> np.ndarray:
+    """Reference of :func:`amd.speech.lpc.polynomial_roots`: the companion matrices built by fancy indexing."""
+    a = check_array("a", a)
+    if a.ndim < 1 or a.shape[-1] < 2:
+        raise ValueError(f"a must have shape (..., p + 1) with p >= 1, got {a.shape}")
+    if np.any(a[..., 0] == 0):
+        raise ValueError("a[..., 0] (the leading coefficient) must be non-zero")
+    p = a.shape[-1] - 1
+    companion = np.zeros(a.shape[:-1] + (p, p))
+    companion[..., 0, :] = -a[..., 1:] / a[..., :1]
+    companion[..., np.arange(1, p), np.arange(p - 1)] = 1.0
+    return np.linalg.eigvals(companion)
+
+
+def frame_formants_reference(frames: Any, fs: float, order: int | None = None, n_formants: int = 4,
+                   window: str = "hamming", preemphasis: float = DEFAULT_PREEMPHASIS,
+                   min_frequency: float = 90.0, max_bandwidth: float = 600.0) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.lpc.frame_formants` (calls :func:`lpc_reference` and
+    :func:`polynomial_roots_reference`)."""
+    x = check_array("frames", frames)
+    fs = check_real("fs", fs, low=0.0, low_open=True)
+    order = default_order(fs) if order is None else check_int("order", order, low=1)
+    n_formants = check_int("n_formants", n_formants, low=1)
+    min_frequency = check_real("min_frequency", min_frequency, low=0.0)
+    max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
+    a, _ = lpc_reference(x, order, window=window, preemphasis=preemphasis)
+    freq, bandwidth = _candidates(polynomial_roots_reference(a), fs, min_frequency, max_bandwidth)
+    pad = max(0, n_formants - freq.shape[-1])
+    freq = np.concatenate([freq, np.full(freq.shape[:-1] + (pad,), np.inf)], axis=-1)[..., :n_formants]
+    bandwidth = np.concatenate([bandwidth, np.full(bandwidth.shape[:-1] + (pad,), np.inf)],
+                               axis=-1)[..., :n_formants]
+    missing = ~np.isfinite(freq)
+    return np.where(missing, np.nan, freq), np.where(missing, np.nan, bandwidth)
+
+
+def heard_formants_reference(sounds: Any, fs: int = DEFAULT_FS,
+                             segment: tuple[float, float] = (0.030, 0.070)) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.perception.heard_formants` (calls :func:`frame_formants_reference`):
+    F1-F3 and the level of each sound's steady frame."""
+    x = check_array("sounds", sounds)
+    x = x.reshape(1, -1) if x.ndim == 1 else x
+    fs = int(check_real("fs", fs, low=1000.0))
+    a, b = int(round(segment[0] * fs)), int(round(segment[1] * fs))
+    frame = x[:, a:b]
+    freq, _ = frame_formants_reference(frame, fs, n_formants=3)
+    power = np.mean(frame ** 2, axis=1)
+    with np.errstate(divide="ignore"):
+        level = 10.0 * np.log10(power)
+    return freq, level

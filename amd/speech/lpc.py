@@ -26,6 +26,7 @@ learning*.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -87,6 +88,9 @@ def levinson(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     Notes
     -----
     A frame with ``r_0 = 0`` (silence) gets the trivial predictor ``(1, 0, …, 0)`` and error 0.
+    The reflection coefficients of all orders are checked once the recursion is done (the error names
+    the lowest bad order, as a check at every order would); the arithmetic of each order is the same
+    whether or not some frame is silent.
 
     Raises
     ------
@@ -106,16 +110,22 @@ def levinson(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     a = np.zeros(r.shape[:-1] + (order + 1,))
     a[..., 0] = 1.0
     error = r[..., 0].copy()
-    safe_error = np.where(silent, 1.0, error)
-    for m in range(1, order + 1):
-        acc = r[..., m] + np.einsum("...j,...j->...", a[..., 1:m], r[..., m - 1:0:-1])
-        k = np.where(silent, 0.0, -acc / safe_error)
-        if np.any(np.abs(k) >= 1.0):
-            raise ValueError(f"r is not positive definite: reflection coefficient |k_{m}| >= 1")
-        a[..., 1:m] = a[..., 1:m] + k[..., None] * a[..., m - 1:0:-1]
-        a[..., m] = k
-        error = error * (1.0 - k * k)
-        safe_error = np.where(silent, 1.0, error)
+    any_silent = bool(np.any(silent))
+    safe_error = np.where(silent, 1.0, error) if any_silent else error
+    reflection = np.empty((order,) + r.shape[:-1])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # past an |k_m| >= 1: raised below
+        for m in range(1, order + 1):
+            acc = r[..., m] + np.einsum("...j,...j->...", a[..., 1:m], r[..., m - 1:0:-1])
+            k = np.where(silent, 0.0, -acc / safe_error) if any_silent else -acc / safe_error
+            reflection[m - 1] = k
+            a[..., 1:m] = a[..., 1:m] + k[..., None] * a[..., m - 1:0:-1]
+            a[..., m] = k
+            error = error * (1.0 - k * k)
+            safe_error = np.where(silent, 1.0, error) if any_silent else error
+    invalid = np.abs(reflection) >= 1.0
+    if np.any(invalid):
+        m = int(np.flatnonzero(np.any(invalid.reshape(order, -1), axis=1))[0]) + 1
+        raise ValueError(f"r is not positive definite: reflection coefficient |k_{m}| >= 1")
     return a, error
 
 
@@ -126,6 +136,14 @@ def taper(name: str, n: int) -> np.ndarray:
     if name == "hann":
         return np.hanning(n)
     return np.ones(n)
+
+
+@lru_cache(maxsize=16)
+def _taper(name: str, n: int) -> np.ndarray:
+    """:func:`taper`, computed once per ``(name, n)`` (read-only)."""
+    window = taper(name, n)
+    window.flags.writeable = False
+    return window
 
 
 def lpc(frame: Any, order: int, window: str = "hamming",
@@ -160,9 +178,14 @@ def lpc(frame: Any, order: int, window: str = "hamming",
     window = check_choice("window", window, WINDOWS)
     alpha = check_real("preemphasis", preemphasis, low=0.0, high=1.0, high_open=True)
     order = check_int("order", order, low=1, high=x.shape[-1] - 1)
+    return _lpc(x, order, window, alpha)
+
+
+def _lpc(x: np.ndarray, order: int, window: str, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`lpc` of checked arguments."""
     if alpha:
         x = np.concatenate((x[..., :1], x[..., 1:] - alpha * x[..., :-1]), axis=-1)
-    x = x * taper(window, x.shape[-1])
+    x = x * _taper(window, x.shape[-1])
     return levinson(autocorrelation(x, order), order)
 
 
@@ -185,9 +208,9 @@ def polynomial_roots(a: Any) -> np.ndarray:
     if np.any(a[..., 0] == 0):
         raise ValueError("a[..., 0] (the leading coefficient) must be non-zero")
     p = a.shape[-1] - 1
-    companion = np.zeros(a.shape[:-1] + (p, p))
+    companion = np.empty(a.shape[:-1] + (p, p))
+    companion[...] = np.eye(p, k=-1)
     companion[..., 0, :] = -a[..., 1:] / a[..., :1]
-    companion[..., np.arange(1, p), np.arange(p - 1)] = 1.0
     return np.linalg.eigvals(companion)
 
 
@@ -246,7 +269,18 @@ def frame_formants(frames: Any, fs: float, order: int | None = None, n_formants:
     n_formants = check_int("n_formants", n_formants, low=1)
     min_frequency = check_real("min_frequency", min_frequency, low=0.0)
     max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
-    a, _ = lpc(x, order, window=window, preemphasis=preemphasis)
+    if x.ndim < 1 or x.shape[-1] < 2:  # the checks of lpc, in its order
+        raise ValueError(f"frame must have shape (..., N) with N >= 2, got {x.shape}")
+    window = check_choice("window", window, WINDOWS)
+    preemphasis = check_real("preemphasis", preemphasis, low=0.0, high=1.0, high_open=True)
+    check_int("order", order, low=1, high=x.shape[-1] - 1)
+    return _frame_formants(x, fs, order, n_formants, window, preemphasis, min_frequency, max_bandwidth)
+
+
+def _frame_formants(x: np.ndarray, fs: float, order: int, n_formants: int, window: str, preemphasis: float,
+                    min_frequency: float, max_bandwidth: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`frame_formants` of checked arguments (finite frames, ``1 <= order < N``)."""
+    a, _ = _lpc(x, order, window, preemphasis)
     freq, bandwidth = _candidates(polynomial_roots(a), fs, min_frequency, max_bandwidth)
     pad = max(0, n_formants - freq.shape[-1])
     freq = np.concatenate([freq, np.full(freq.shape[:-1] + (pad,), np.inf)], axis=-1)[..., :n_formants]

@@ -1,0 +1,207 @@
+"""The cheaper hearing pipeline computes the same bits as before (Chapter 10's listener, Chapters 11-12's robot).
+
+Each fast path of :mod:`amd.speech.steady` and :mod:`amd.speech.lpc` is compared with the plain copy of
+the function it replaced (``tests/oracles.py``) on random batches of 1 point, fewer than 64, at least 64
+and more than :data:`~amd.speech.steady.VECTOR_RESONATORS` points, with shared and unshared sections,
+at several sampling rates. Equality is of the bits (the float64 words as integers: ``-0.0`` differs from
+``0.0``), not within a tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from amd.speech.audible import NEUTRAL_VOWEL
+from amd.speech.klatt import antiresonator, resonator
+from amd.speech.lpc import frame_formants, levinson, polynomial_roots
+from amd.speech.perception import heard_formants
+from amd.speech.steady import VECTOR_RESONATORS, held_sounds, held_sources, resonator_cascade
+from tests.oracles import (frame_formants_reference, heard_formants_reference, held_sounds_by_lfilter,
+                           held_sources_floor, levinson_checked, polynomial_roots_reference,
+                           resonator_cascade_stepwise)
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape != b.shape or a.dtype != b.dtype:
+        return False
+    if a.dtype == bool:
+        return bool(np.array_equal(a, b))
+    return bool(np.array_equal(np.ascontiguousarray(a).view(np.uint8), np.ascontiguousarray(b).view(np.uint8)))
+
+
+def _points(kind: str, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``shared``: the neutral vowel with f0-f3 drawn (one group of shared sections); ``unshared``: all ten
+    coordinates drawn; ``mixed``: half of each, with repeated groups."""
+    shared = np.tile(np.array(NEUTRAL_VOWEL), (n, 1))
+    shared[:, :4] = rng.random((n, 4))
+    if kind == "shared":
+        return shared
+    full = rng.random((n, 10))
+    if kind == "unshared":
+        return full
+    pick = rng.random(n) < 0.5
+    out = np.where(pick[:, None], full, shared)
+    if n >= 4:  # a second group of two: the same f4 and areas, another f0-f3
+        out[1, 4:] = out[2, 4:] = full[0, 4:]
+    return out
+
+
+def test_same_bits_tells_the_sign_of_zero_and_one_ulp():
+    assert _same_bits(np.array([0.0, 1.0]), np.array([0.0, 1.0]))
+    assert not _same_bits(np.array([0.0]), np.array([-0.0]))
+    assert not _same_bits(np.array([1.0]), np.array([np.nextafter(1.0, 2.0)]))
+
+
+@pytest.mark.parametrize("n", [1, 2, 20, 63, 64, VECTOR_RESONATORS - 1, VECTOR_RESONATORS + 10])
+@pytest.mark.parametrize("kind", ["shared", "unshared", "mixed"])
+def test_held_sounds_are_the_lfilter_versions_bits(n, kind):
+    rng = np.random.default_rng([n, len(kind)])
+    points = _points(kind, n, rng)
+    fs = 16000
+    assert _same_bits(held_sounds(points, 1120, fs), held_sounds_by_lfilter(points, 1120, fs))
+
+
+@pytest.mark.parametrize("fs", [8000, 11025, 22050, 44100, 48000])
+def test_held_sounds_bits_at_other_rates_and_seeds(fs):
+    rng = np.random.default_rng(fs)
+    samples = int(round(0.07 * fs))
+    for kind, n in (("mixed", 9), ("shared", VECTOR_RESONATORS + 1)):
+        points = _points(kind, n, rng)
+        for seed in (0, 7):
+            assert _same_bits(held_sounds(points, samples, fs, seed), held_sounds_by_lfilter(points, samples, fs, seed))
+
+
+def test_held_sounds_repeated_calls_share_the_noise_but_not_its_memory():
+    points = _points("mixed", 5, np.random.default_rng(2))
+    first = held_sounds(points, 900)
+    first[:] = 0.0  # the caller owns its result: the remembered noise is untouched
+    assert _same_bits(held_sounds(points, 900), held_sounds_by_lfilter(points, 900))
+    assert _same_bits(held_sounds(points[0], 900), held_sounds_by_lfilter(points[0], 900))
+
+
+def test_held_sources_are_the_floor_versions_bits():
+    rng = np.random.default_rng(3)
+    f0, oq, amp = rng.uniform(50, 500, 2000), rng.uniform(0.1, 0.95, 2000), rng.uniform(0, 1, 2000)
+    f0[:4] = (100.0, 160.0, 80.0, 200.0)  # whole periods in samples: starts land on samples exactly
+    amp[::17] = 0.0
+    for fs, samples in ((16000, 1120), (8000, 333), (44100, 3087), (11025, 700)):
+        flow, open_phase = held_sources(f0, oq, amp, fs, samples)
+        want_flow, want_open = held_sources_floor(f0, oq, amp, fs, samples)
+        assert _same_bits(flow, want_flow) and _same_bits(open_phase, want_open)
+
+
+@pytest.mark.parametrize("rows,sections", [(1, 1), (1, 3), (5, 2), (70, 3), (3, 5)])
+def test_resonator_cascade_is_the_stepwise_versions_bits(rows, sections):
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng([rows, sections])
+    x = rng.standard_normal((rows, 257))
+    f = rng.uniform(100, 7000, (rows, sections))
+    coef = resonator(f, rng.uniform(40, 400, (rows, sections)), 16000)
+    b0, a1, a2 = coef[..., 0], coef[..., 3], coef[..., 4]
+    got = resonator_cascade(x, b0, a1, a2)
+    assert _same_bits(got, resonator_cascade_stepwise(x, b0, a1, a2))
+    want = x[-1]
+    for s in range(sections):
+        want = lfilter([b0[-1, s]], [1.0, a1[-1, s], a2[-1, s]], want)
+    assert _same_bits(got[-1], want)
+
+
+def test_sosfilt_is_lfilter_section_by_section_for_the_mouths_sections():
+    """The identity :func:`held_sounds` rests on: ``sosfilt`` of resonators (no feed-forward part),
+    antiresonators and the radiation difference (no feedback) is ``lfilter`` section by section."""
+    from scipy.signal import lfilter, sosfilt
+
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal((6, 800))
+    x[:, :50] = 0.0  # a silent start: the signs of the zeros count
+    sections = np.concatenate([antiresonator([1500.0], [100.0], 16000), resonator([300.0, 3500.0, 7000.0],
+                               [90.0, 200.0, 300.0], 16000), [[1.0, -1.0, 0.0, 0.0, 0.0]]])
+    want = x
+    for b in sections:
+        want = lfilter(b[:3], [1.0, b[3], b[4]], want, axis=1)
+    assert _same_bits(sosfilt(np.insert(sections, 3, 1.0, axis=-1), x, axis=1), want)
+
+
+def _autocorrelations(rng: np.random.Generator, frames: int, order: int) -> np.ndarray:
+    x = rng.standard_normal((frames, 400)) * rng.uniform(0.01, 10, (frames, 1))
+    x = x * np.hamming(400)
+    r = np.stack([np.einsum("...n,...n->...", x[..., k:], x[..., :400 - k]) for k in range(order + 1)], axis=-1)
+    return r
+
+
+@pytest.mark.parametrize("frames", [1, 20, 300])
+def test_levinson_is_the_checked_versions_bits(frames):
+    rng = np.random.default_rng(frames)
+    r = _autocorrelations(rng, frames, 18)
+    for rr in (r, np.concatenate([r, np.zeros((2, 19))])):  # with silent frames too
+        a, e = levinson(rr)
+        want_a, want_e = levinson_checked(rr)
+        assert _same_bits(a, want_a) and _same_bits(e, want_e)
+    a, e = levinson(r.reshape(-1, 1, 19)[:, :, :11], order=6)
+    want_a, want_e = levinson_checked(r.reshape(-1, 1, 19)[:, :, :11], order=6)
+    assert _same_bits(a, want_a) and _same_bits(e, want_e)
+
+
+@pytest.mark.parametrize("bad,m", [([1.0, 1.5, 0.2, 0.1], 1), ([1.0, 0.9, 0.9, 0.0], 3)])
+def test_levinson_reports_the_first_bad_reflection_as_before(bad, m):
+    r = np.array([[1.0, 0.5, 0.2, 0.1], bad, [1.0, 0.2, 0.1, 0.05]])
+    with pytest.raises(ValueError) as got:
+        levinson(r)
+    with pytest.raises(ValueError) as want:
+        levinson_checked(r)
+    assert str(got.value) == str(want.value) and f"|k_{m}|" in str(got.value)
+
+
+def test_polynomial_roots_are_the_references_bits():
+    rng = np.random.default_rng(5)
+    for shape in ((1, 19), (40, 19), (3, 2, 7), (5, 2)):
+        a = rng.standard_normal(shape)
+        a[..., 0] = rng.uniform(0.5, 2.0, shape[:-1])
+        assert _same_bits(polynomial_roots(a), polynomial_roots_reference(a))
+
+
+def _outcome(fn, *args, **kwargs):
+    """What ``fn`` returns, or the message of the ``ValueError`` it raises (an LPC of a frame whose
+    autocorrelation is not positive definite in floating point)."""
+    try:
+        return fn(*args, **kwargs)
+    except ValueError as exc:
+        return str(exc)
+
+
+def _same_outcome(got, want) -> bool:
+    if isinstance(got, str) or isinstance(want, str):
+        return got == want
+    return all(_same_bits(g, w) for g, w in zip(got, want))
+
+
+@pytest.mark.parametrize("fs", [8000, 16000, 22050, 44100])
+def test_frame_and_heard_formants_are_the_references_bits(fs):
+    rng = np.random.default_rng(fs)
+    samples = int(round(0.07 * fs))
+    sounds = held_sounds(_points("mixed", 70, rng), samples, fs)
+    sounds[5] = 0.0  # a silent sound: no formants, level -inf
+    heard = heard_formants(sounds, fs)
+    want_formants, want_level = heard_formants_reference(sounds, fs)
+    assert _same_bits(heard.formants, want_formants) and _same_bits(heard.level_db, want_level)
+    assert _same_bits(heard_formants(sounds[3], fs).formants, want_formants[3:4])
+    compared = 0
+    for options in ({}, {"order": 10, "window": "hann", "preemphasis": 0.0, "n_formants": 12},
+                    {"window": "rectangular"}):
+        frames = sounds[:, -int(0.04 * fs):]
+        got = _outcome(frame_formants, frames, fs, **options)
+        assert _same_outcome(got, _outcome(frame_formants_reference, frames, fs, **options))
+        compared += not isinstance(got, str)
+    assert compared >= 2
+
+
+def test_frame_formants_reports_bad_input_as_before():
+    with pytest.raises(ValueError, match="frame must have shape"):
+        frame_formants(np.zeros(1), 16000)
+    with pytest.raises(ValueError, match="window"):
+        frame_formants(np.ones((2, 100)), 16000, window="kaiser")
+    with pytest.raises(ValueError, match="order"):
+        frame_formants(np.ones((2, 10)), 16000)
