@@ -30,6 +30,14 @@ of duel ``k`` (positive, unlike the Hessian of the lapse likelihood); prediction
 :math:`\\mu_* = k_*^\\top b`, :math:`\\Sigma_* = K_{**} - K_*^\\top (I + WK)^{-1} W K_*` with
 :math:`\\hat u = K b`.
 
+Both are computed in the duels' own coordinates (Rasmussen & Williams 2006, *Gaussian processes for
+machine learning*, Alg. 3.2, with ``W = Aᵀ diag(I) A`` for the rows ``e_w − e_l`` of ``A``): with
+:math:`c = I \\odot A\\hat u + \\partial \\log p / \\partial (A u)` and the symmetric positive-definite
+:math:`S = I + I^{1/2} A K A^\\top I^{1/2} = L L^\\top` (a duel per row), :math:`b = A^\\top a`,
+:math:`a = c - I^{1/2} S^{-1} I^{1/2} A K A^\\top c`, and
+:math:`K_*^\\top (I + WK)^{-1} W K_* = \\lVert L^{-1} I^{1/2} A K_* \\rVert^2` (Woodbury's identity):
+the same posterior, to rounding (``tests/algorithms/test_pbo.py`` holds it to the plain formulas above).
+
 The duels it asks for
 ---------------------
 The learner's point is its **incumbent**, the shown point of highest posterior utility. Each step
@@ -41,18 +49,22 @@ duel, :math:`\\mathbb E[\\max(0, u_a - u_x)] = \\mu_d
 its incumbent and its most recent half, and the duels among them.
 
 The hyperparameters (ℓ, s, σ, λ) are fixed choices, not fitted. Batched over runs (the runs' point
-sets are padded to the longest). Registered as ``"pbo"``. Chapter 10.
+and duel sets are padded to the longest). Registered as ``"pbo"``. Chapter 10.
 
 What a step recomputes
 ----------------------
-The prior kernel matrix of the kept points changes by one point per answer: it is kept between steps
-and extended by one row and column (moved with its points when a run keeps half of them), each entry
+A step runs three Fisher-scoring iterations: one when it proposes (at the utilities the last answer
+left), whose factor also scores the candidates, and ``newton`` (2) when it learns the answer. The
+prior kernel matrix of the kept points changes by one point per answer: it is kept between steps and
+extended by one row and column (moved with its points when a run keeps half of them), each entry
 computed as :func:`rbf_kernel` computes it from the two points alone, so that it holds the numbers a
-recomputation would. ``W`` and the gradient are summed by ``numpy.bincount`` in the order of the
-duels, whose indices serve every iteration of one posterior; the runs that fill their memory in a step
-are compacted together. The linear algebra runs on blocks of runs whose matrices stay in the processor's cache, each
-padded to the batch's longest run. The steps' numbers are those of computing everything afresh for
-the whole batch, bit for bit (``tests/algorithms/test_pbo.py``).
+recomputation would. So are ``A K`` and ``A K Aᵀ``: the new point's column and the new duel's row and
+column are added (built afresh after a compaction). Each iteration then computes the duels' terms,
+``S`` bordered by :math:`I^{1/2} A K A^\\top c` and its Cholesky factor (LAPACK, batched: the border's
+row is :math:`L^{-1}` of it), one back substitution, and ``u = (A K)ᵀ a``; the candidates add their
+kernel column, gathered at the duels, and one triangular solve with it (BLAS, run by run). The
+numbers of a step differ from those of :math:`(I + WK)^{-1}` solved as written only in the last bits;
+the runs' blocks (:data:`_BLOCK`) do not change them.
 """
 
 from __future__ import annotations
@@ -71,9 +83,9 @@ __all__ = ["PBOConfig", "PreferenceBO", "rbf_kernel", "expected_improvement", "G
 GOODS = ("win", "threshold")
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 _JITTER = 1e-8
-#: Runs per block of the posterior's linear algebra: a block's matrices stay in the processor's cache
-#: (the numbers of a run do not depend on the blocks).
-_BLOCK = 48
+#: Runs per block of the posterior (its loops over the rows of a factor run once per block; the numbers
+#: of a run do not depend on the blocks).
+_BLOCK = 512
 
 
 @dataclass(frozen=True)
@@ -133,23 +145,27 @@ class PBOConfig:
 def rbf_kernel(a: np.ndarray, b: np.ndarray, length_scale: float, amplitude: float) -> np.ndarray:
     """``s² exp(−‖a_i − b_j‖² / 2ℓ²)`` for batches ``a (runs, n, D)``, ``b (runs, m, D)``.
 
-    ``‖a_i‖² + ‖b_j‖² − 2 a_i·b_j`` with the products by ``matmul``; evaluated in place, in the order of
-    ``s² exp(−½ max(·, 0) / ℓ²)``.
+    As ``s² exp(min(a_i·b_j / ℓ² − (‖a_i‖² + ‖b_j‖²) / 2ℓ², 0))``, the products by ``matmul``,
+    in place (the same numbers for ``a`` and ``b`` swapped).
     """
-    return _from_products(np.sum(a**2, axis=-1)[:, :, None] + np.sum(b**2, axis=-1)[:, None, :],
+    return _from_products(_half_norms(a, length_scale), _half_norms(b, length_scale),
                           a @ np.swapaxes(b, 1, 2), length_scale, amplitude)
 
 
-def _from_products(norms: np.ndarray, dot: np.ndarray, length_scale: float, amplitude: float) -> np.ndarray:
-    """:func:`rbf_kernel` from ``‖a_i‖² + ‖b_j‖²`` and ``a_i·b_j`` (both overwritten)."""
-    dot *= 2.0
-    norms -= dot
-    np.maximum(norms, 0.0, out=norms)
-    norms *= -0.5
-    norms /= length_scale**2
-    np.exp(norms, out=norms)
-    norms *= amplitude**2
-    return norms
+def _half_norms(a: np.ndarray, length_scale: float) -> np.ndarray:
+    """``‖a_i‖² / 2ℓ²`` for ``a (runs, n, D)``."""
+    return np.einsum("rnd,rnd->rn", a, a) * (0.5 / length_scale**2)
+
+
+def _from_products(left: np.ndarray, right: np.ndarray, dot: np.ndarray, length_scale: float,
+                   amplitude: float) -> np.ndarray:
+    """:func:`rbf_kernel` from ``‖a_i‖² / 2ℓ²``, ``‖b_j‖² / 2ℓ²`` and ``a_i·b_j`` (overwritten)."""
+    dot *= 1.0 / length_scale**2
+    dot -= left[:, :, None] + right[:, None, :]  # a sum, the same for a and b swapped
+    np.minimum(dot, 0.0, out=dot)
+    np.exp(dot, out=dot)
+    dot *= amplitude**2
+    return dot
 
 
 def _column(points: np.ndarray, new: np.ndarray, length_scale: float, amplitude: float) -> np.ndarray:
@@ -159,10 +175,9 @@ def _column(points: np.ndarray, new: np.ndarray, length_scale: float, amplitude:
     matrix with one column is a matrix-vector product, whose products may differ in the last bit from
     those of the matrix products that :func:`rbf_kernel` of the whole set makes.
     """
-    twice = np.repeat(new[:, :, None], 2, axis=2)
-    dot = (points @ twice)[:, :, 0]
-    norms = np.sum(points**2, axis=-1) + np.sum(new**2, axis=-1)[:, None]
-    return _from_products(norms, dot, length_scale, amplitude)
+    twice = np.repeat(new[:, None, :], 2, axis=1)
+    return _from_products(_half_norms(points, length_scale), _half_norms(twice, length_scale),
+                          points @ np.swapaxes(twice, 1, 2), length_scale, amplitude)[:, :, 0]
 
 
 def expected_improvement(mean: np.ndarray, sd: np.ndarray) -> np.ndarray:
@@ -173,6 +188,29 @@ def expected_improvement(mean: np.ndarray, sd: np.ndarray) -> np.ndarray:
     z = np.clip(mean / safe, -40.0, 40.0)
     ei = mean * ndtr(z) + safe * np.exp(-0.5 * z**2) * _INV_SQRT_2PI
     return np.where(sd > 0, ei, np.maximum(mean, 0.0))
+
+
+def _back(low: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``L⁻ᵀ u`` for the lower triangle ``L`` of ``low[:, :k, :k]`` and ``u (runs, k)``: back substitution,
+    one row of every run at a time."""
+    k = u.shape[1]
+    out = np.empty_like(u)
+    for i in range(k - 1, -1, -1):
+        out[:, i] = (u[:, i] - np.einsum("rj,rj->r", low[:, i + 1:k, i], out[:, i + 1:])) / low[:, i, i]
+    return out
+
+
+def _forward(low: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``L⁻¹ rhs`` in place for the lower triangle ``L`` of ``low[:, :k, :k]`` and ``rhs (runs, k, c)``:
+    BLAS's triangular solve, run by run (numpy has no batched one)."""
+    from scipy.linalg.blas import dtrsm
+
+    k = rhs.shape[1]
+    low = np.ascontiguousarray(low[:, :k, :k])
+    for r in range(len(rhs)):
+        # Yᵀ Lᵀ = Bᵀ: Lᵀ is L read in Fortran order (upper), Bᵀ rhs[r] (solved in place)
+        rhs[r] = dtrsm(1.0, low[r].T, rhs[r].T, side=1, lower=0, overwrite_b=1).T
+    return rhs
 
 
 class PreferenceBO(BatchedLearner):
@@ -214,6 +252,9 @@ class PreferenceBO(BatchedLearner):
         #: The prior matrix of all ``memory`` slots (the kernel with the jitter, the identity outside
         #: the shown points), derived from ``points`` and ``count``; ``None`` until first needed.
         self._table: np.ndarray | None = None
+        #: :meth:`_duel_matrices`, ``None`` until first needed.
+        self._dk: np.ndarray | None = None
+        self._dkd: np.ndarray | None = None
 
     @property
     def point(self) -> np.ndarray:
@@ -228,11 +269,14 @@ class PreferenceBO(BatchedLearner):
         return super().from_state(state)  # type: ignore[return-value]
 
     def _restore_extra(self, state: dict[str, Any]) -> None:
-        self._table = None  # built afresh from the restored points when first needed
+        self._table = self._dk = self._dkd = None  # built afresh from the restored state when first needed
 
     def keep(self, mask: np.ndarray) -> None:
+        mask = np.asarray(mask, dtype=bool)
         if self._table is not None:
-            self._table = self._table[np.asarray(mask, dtype=bool)]
+            self._table = self._table[mask]
+        if self._dk is not None:
+            self._dk, self._dkd = self._dk[mask], self._dkd[mask]  # type: ignore[index]
         super().keep(mask)
 
     def _check_state(self) -> None:
@@ -261,23 +305,21 @@ class PreferenceBO(BatchedLearner):
         eye = np.eye(n)[None]
         return np.where(both, k + _JITTER * eye, eye)
 
-    def _prior(self, n: int, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
-        """Kernel matrix of the first ``n`` points of the runs ``rows`` (unused slots: identity) and
-        the slot mask.
-
-        The corner of the kept table (:meth:`_prior_of` of all slots, extended point by point); for
-        ``n = 1`` the matrix product of :func:`rbf_kernel` is a dot product, computed afresh.
-        """
-        valid = np.arange(n)[None, :] < self.count[rows, None]
-        if n == 1:
-            return self._prior_of(1)[rows], valid
+    def _kept_table(self) -> np.ndarray:
+        """The kept prior matrix of all ``memory`` slots, built from the points when first needed."""
         if self._table is None:
             m = self.config.memory
             table = np.broadcast_to(np.eye(m), (self.runs, m, m)).copy()
-            top = max(int(self.count.max()), 2)  # two points at least: a matrix product (above)
+            top = max(int(self.count.max()), 2)  # two points at least: a matrix product (rbf_kernel)
             table[:, :top, :top] = self._prior_of(top)
             self._table = table
-        return np.ascontiguousarray(self._table[rows, :n, :n]), valid
+        return self._table
+
+    def _prior(self, n: int, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """Kernel matrix ``K`` of the first ``n`` points of the runs ``rows`` (unused slots: identity; the
+        corner of the kept table) and the slot mask."""
+        valid = np.arange(n)[None, :] < self.count[rows, None]
+        return np.ascontiguousarray(self._kept_table()[rows, :n, :n]), valid
 
     def _extend_table(self, new: np.ndarray) -> None:
         """Add the row and column of each run's new point ``new`` to the kept table."""
@@ -292,77 +334,114 @@ class PreferenceBO(BatchedLearner):
         self._table[rows, :n, new] = column
         self._table[rows, new, :n] = column
 
-    def _duel_index(self, n: int, rows: slice = slice(None)) -> tuple[np.ndarray, ...] | None:
-        """Where the duels of the runs ``rows`` (padded to the most any run holds) read and add in
-        :meth:`_likelihood`: the mask of real duels, the winners' and the losers' flat indices into the
-        runs' ``n`` utilities, and the bins of the gradient's and of ``W``'s sums (``None``: no duel)."""
-        kmax = int(self.duel_count.max()) if self.runs else 0
-        if kmax == 0:
-            return None
-        duels = self.duels[rows, :kmax]
-        used = np.arange(kmax)[None, :] < self.duel_count[rows, None]
-        win, lose = np.where(used, duels[..., 0], 0), np.where(used, duels[..., 1], 0)
-        base = np.arange(len(used))[:, None] * n
-        at_win, at_lose = base + win, base + lose  # into (runs, n)
-        # Sums in the order of the duels: the winners' terms, then the losers' (as np.add.at would).
-        grad_bins = np.concatenate([at_win.ravel(), at_lose.ravel()])
-        w_bins = np.concatenate([(at_win * n + win).ravel(), (at_lose * n + lose).ravel(),
-                                 (at_win * n + lose).ravel(), (at_lose * n + win).ravel()])
-        return used, at_win, at_lose, grad_bins, w_bins
+    def _duel_index(self, rows: slice, kd: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The first ``kd`` duel slots of the runs ``rows``: the mask of real duels and the winners' and
+        losers' flat indices ``run · memory + slot`` (a slot past a run's duels: slot 0 against itself)."""
+        m = self.config.memory
+        used = np.arange(kd)[None, :] < self.duel_count[rows, None]
+        base = np.arange(len(used))[:, None] * m
+        return (used, base + np.where(used, self.duels[rows, :kd, 0], 0),
+                base + np.where(used, self.duels[rows, :kd, 1], 0))
 
-    def _likelihood(self, f: np.ndarray, n: int, rows: slice = slice(None),
-                    index: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of the log likelihood and the Fisher information ``W`` at utilities ``f`` of the
-        runs ``rows`` (their duels padded to the most any run holds); ``index`` is
-        :meth:`_duel_index` of ``n`` and ``rows`` if known (the duels do not change between the
-        iterations of one posterior)."""
+    def _duel_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``A K`` and ``A K Aᵀ`` of every run, ``A`` the rows ``e_w − e_l`` of its duels (``(runs, memory,
+        memory)`` each; 0 past a run's duels): kept like the kernel table, built afresh when first needed,
+        with ``(A K Aᵀ)[j, i] = (A K)[i, w_j] − (A K)[i, l_j]``."""
+        if self._dk is None:
+            m = self.config.memory
+            _, at_win, at_lose = self._duel_index(slice(None), m)
+            table = self._kept_table().reshape(-1, m)  # the runs' rows of K, one after another
+            dk = table.take(at_win, axis=0) - table.take(at_lose, axis=0)
+            dt = np.ascontiguousarray(np.swapaxes(dk, 1, 2)).reshape(-1, m)  # K Aᵀ, row by row
+            self._dk, self._dkd = dk, dt.take(at_win, axis=0) - dt.take(at_lose, axis=0)
+        return self._dk, self._dkd  # type: ignore[return-value]
+
+    def _extend_duels(self, new: np.ndarray, duel: np.ndarray) -> None:
+        """Update the kept :meth:`_duel_matrices` for each run's new point ``new`` and, where ``duel``, its
+        new duel (the last one): the new point's column of ``A K``, the new duel's row of ``A K`` and its
+        row and column of ``A K Aᵀ``, each entry as :meth:`_duel_matrices` computes it."""
+        if self._dk is None:
+            return
+        m = self.config.memory
+        rows = np.arange(self.runs)
+        used, at_win, at_lose = self._duel_index(slice(None), m)
+        table, dk, dkd = self._table.reshape(-1), self._dk, self._dkd  # type: ignore[union-attr]
+        dk[rows[:, None], np.arange(m), new[:, None]] = np.where(
+            used, table.take(at_win * m + new[:, None]) - table.take(at_lose * m + new[:, None]), 0.0)
+        r, k = rows[duel], self.duel_count[duel] - 1
+        w, lo = at_win[r, k] - r * m, at_lose[r, k] - r * m
+        dk[r, k] = self._table[r, w] - self._table[r, lo]  # type: ignore[index]
+        dkd[r, k] = dk[r, :, w] - dk[r, :, lo]
+        dkd[r, :, k] = np.where(used[r], np.take_along_axis(dk[r, k], at_win[r] - r[:, None] * m, axis=1)
+                                - np.take_along_axis(dk[r, k], at_lose[r] - r[:, None] * m, axis=1), 0.0)
+
+    def _duel_terms(self, f: np.ndarray, at_win: np.ndarray, at_lose: np.ndarray, used: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per duel (a padded one gives 0s), at utilities ``f (runs, memory)``: ``u_w − u_l``,
+        ``∂ log P_k / ∂(u_w − u_l)`` and the Fisher information ``I_k`` (module docstring)."""
         from scipy.special import ndtr
 
         cfg = self.config
-        runs = len(f)
-        index = self._duel_index(n, rows) if index is None else index
-        if index is None:
-            return np.zeros((runs, n)), np.zeros((runs, n, n))
-        used, at_win, at_lose, grad_bins, w_bins = index
         scale = np.sqrt(2.0) * cfg.noise
-        z = (np.take(f, at_win) - np.take(f, at_lose)) / scale
-        pdf = (1.0 - 2.0 * cfg.lapse) * np.exp(-0.5 * z**2) * _INV_SQRT_2PI
+        diff = np.where(used, f.take(at_win) - f.take(at_lose), 0.0)
+        z = diff / scale
+        pdf = (1.0 - 2.0 * cfg.lapse) * _INV_SQRT_2PI * np.exp(-0.5 * z**2)
         prob = cfg.lapse + (1.0 - 2.0 * cfg.lapse) * ndtr(z)
         dz = np.where(used, pdf / prob, 0.0) / scale
         info = np.where(used, pdf**2 / np.maximum(prob * (1.0 - prob), 1e-300), 0.0) / scale**2
-        grad = np.bincount(grad_bins, np.concatenate([dz.ravel(), (-dz).ravel()]), runs * n).reshape(runs, n)
-        w = np.bincount(w_bins, np.concatenate([info.ravel(), info.ravel(), (-info).ravel(), (-info).ravel()]),
-                        runs * n * n).reshape(runs, n, n)
-        return grad, w
-
-    def _blocks(self) -> list[slice]:
-        """The runs in blocks of :data:`_BLOCK` (their arrays stay in the cache)."""
-        return [slice(i, min(i + _BLOCK, self.runs)) for i in range(0, self.runs, _BLOCK)]
+        return diff, dz, info
 
     def _posterior(self, iterations: int) -> None:
         """Fisher scoring from the current utilities of every run, block by block."""
         for block in self._blocks():
             self._block_posterior(iterations, block)
 
-    def _block_posterior(self, iterations: int, rows: slice
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Fisher scoring from the current utilities of the runs ``rows``; returns their ``K``,
-        ``B = I + WK``, ``W``, ``b``. The matrices are padded to the most points any run of the batch
-        holds, whichever the block (LAPACK's numbers depend on a matrix's size)."""
-        n = int(self.count.max())
-        k, valid = self._prior(n, rows)
-        f = np.where(valid, self.utility[rows, :n], 0.0)
-        index = self._duel_index(n, rows)
+    def _blocks(self) -> list[slice]:
+        """The runs in blocks of :data:`_BLOCK`."""
+        return [slice(i, min(i + _BLOCK, self.runs)) for i in range(0, self.runs, _BLOCK)]
+
+    def _block_posterior(self, iterations: int, rows: slice, cand: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Fisher scoring from the current utilities of the runs ``rows`` (module docstring, "What a step
+        recomputes"); given candidates ``cand (runs, c, D)``, returns the posterior mean and SD of
+        ``u_a − u_x`` for each against the incumbent ``x``, from the last iteration's factor."""
+        cfg = self.config
+        m = cfg.memory
+        kd = max(int(self.duel_count.max()), 1)
+        used, at_win, at_lose = self._duel_index(rows, kd)
+        dk, dkd = self._duel_matrices()
+        d, e = dk[rows, :kd], np.ascontiguousarray(dkd[rows, :kd, :kd])
+        runs = len(used)
+        valid = np.arange(m)[None, :] < self.count[rows, None]
+        f = np.where(valid, self.utility[rows], 0.0)
         for _ in range(iterations):
-            grad, w = self._likelihood(f, n, rows, index)
-            b_mat = w @ k
-            # I + WK by adding 1 to WK's diagonal: the same numbers, as no entry of WK is -0.0 (which
-            # 0 + x would make +0.0): W's diagonal is +0.0 or positive and no entry of K is negative
-            b_mat.reshape(len(f), n * n)[:, ::n + 1] += 1.0
-            b = np.linalg.solve(b_mat, (np.einsum("rij,rj->ri", w, f) + grad)[..., None])[..., 0]
-            f = np.where(valid, np.einsum("rij,rj->ri", k, b), 0.0)
-        self.utility[rows, :n] = f
-        return k, b_mat, w, b
+            diff, dz, info = self._duel_terms(f, at_win, at_lose, used)
+            s = np.sqrt(info)
+            c = info * diff + dz  # A (W u + ∇ log p) = Aᵀ-coefficients of the right-hand side
+            t = s * (e @ c[:, :, None])[:, :, 0]
+            x = np.empty((runs, kd + 1, kd + 1))  # [[S, ·], [tᵀ, 1 + tᵀt]], its lower triangle
+            np.multiply(e, s[:, :, None] * s[:, None, :], out=x[:, :kd, :kd])
+            x.reshape(runs, -1)[:, :kd * (kd + 2):kd + 2] += 1.0
+            x[:, kd, :kd] = t
+            x[:, kd, kd] = 1.0 + np.einsum("rk,rk->r", t, t)
+            low = np.linalg.cholesky(x)  # its last row is [(L⁻¹ t)ᵀ, ·]
+            a = c - s * _back(low, low[:, kd, :kd])  # b = Aᵀ a
+            f = np.where(valid, (a[:, None, :] @ d)[:, 0], 0.0)
+        self.utility[rows] = f
+        if cand is None:
+            return None
+        n, width = int(self.count.max()), cand.shape[1]
+        k_star = rbf_kernel(self.points[rows, :n], cand, cfg.length_scale, cfg.amplitude).reshape(-1, width)
+        inc = np.arange(runs) * m + self.incumbent[rows]
+        to_n = np.arange(runs)[:, None] * (n - m)  # from run · memory + slot to run · n + slot
+        h = k_star.take(at_win + to_n, axis=0) - k_star.take(at_lose + to_n, axis=0)  # A (k_a − k_x)
+        h -= np.take_along_axis(d, self.incumbent[rows, None, None], axis=2)
+        gain = (a[:, None, :] @ h)[:, 0]
+        h *= s[:, :, None]
+        q = _forward(low, h)
+        prior = (cfg.amplitude**2 + self._table[rows].reshape(-1, m).take(inc * m + self.incumbent[rows])[:, None]
+                 - 2.0 * k_star.take(inc + to_n[:, 0], axis=0))
+        return gain, np.sqrt(np.maximum(prior - np.einsum("rkc,rkc->rc", q, q), 0.0))
 
     # -- the protocol ----------------------------------------------------------------------------
     def _propose(self) -> np.ndarray:
@@ -375,35 +454,13 @@ class PreferenceBO(BatchedLearner):
         cand = np.clip(np.concatenate([local, spread], axis=1), 0.0, 1.0)
         best = np.zeros(self.runs, dtype=np.int64)
         for block in self._blocks():
-            best[block] = self._best_candidate(block, cand[block], x_inc[block])
+            best[block] = np.argmax(expected_improvement(*self._duel_moments(block, cand[block])), axis=1)
         return cand[np.arange(self.runs), best]
 
-    def _best_candidate(self, rows: slice, cand: np.ndarray, x_inc: np.ndarray) -> np.ndarray:
-        """One Fisher-scoring iteration of the runs ``rows``, then the index of each one's candidate of
-        highest expected improvement."""
-        cfg = self.config
-        n = int(self.count.max())
-        k, b_mat, w, b = self._block_posterior(1, rows)
-        valid = np.arange(n)[None, :] < self.count[rows, None]
-        x = self.points[rows, :n]
-        r = np.arange(len(x))
-        incumbent = self.incumbent[rows]
-        k_inc = k[r, :, incumbent]
-        # [k_*, k_inc] with k_* = rbf_kernel(x, cand) (0 at unused slots) computed in an array of its own:
-        # elementwise operations on the view of a wider array are several times slower. The sums below
-        # read the view, as they always have (einsum's order of summation may follow the strides).
-        rhs = np.concatenate([rbf_kernel(x, cand, cfg.length_scale, cfg.amplitude) * valid[:, :, None],
-                              k_inc[:, :, None]], axis=2)
-        k_star = rhs[:, :, :-1]
-        v = np.linalg.solve(b_mat, w @ rhs)
-        mean = np.einsum("rnc,rn->rc", k_star, b)
-        var = cfg.amplitude**2 - np.einsum("rnc,rnc->rc", k_star, v[:, :, :-1])
-        var_inc = k[r, incumbent, incumbent] - np.einsum("rn,rn->r", k_inc, v[:, :, -1])
-        cross = rbf_kernel(x_inc[:, None, :], cand, cfg.length_scale, cfg.amplitude)[:, 0]
-        cov = cross - np.einsum("rnc,rn->rc", k_star, v[:, :, -1])
-        sd = np.sqrt(np.maximum(var + var_inc[:, None] - 2.0 * cov, 0.0))
-        gain = mean - self.utility[rows][r, incumbent][:, None]
-        return np.argmax(expected_improvement(gain, sd), axis=1)
+    def _duel_moments(self, rows: slice, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One Fisher-scoring iteration of the runs ``rows``, then the posterior mean and SD of
+        ``u_a − u_x`` for each of their candidates ``cand (runs, c, D)`` against the incumbent ``x``."""
+        return self._block_posterior(1, rows, cand)  # type: ignore[return-value]
 
     def _learn(self, attempts: np.ndarray, rewards: np.ndarray) -> None:
         rows = np.arange(self.runs)
@@ -426,6 +483,7 @@ class PreferenceBO(BatchedLearner):
         self.duels[d, self.duel_count[d], 1] = np.where(won, loser, new)[d]
         self.duel_count[d] += 1
         self._extend_table(new)
+        self._extend_duels(new, duel)
         self.utility[rows, new] = self.utility[rows, self.incumbent]
         self._posterior(self.config.newton)
         n = int(self.count.max())
@@ -439,6 +497,7 @@ class PreferenceBO(BatchedLearner):
     def _compact(self, runs: np.ndarray) -> None:
         """Keep each run's of ``runs`` incumbent and its most recent half of the points, and their duels
         (all of them at once; a slot not kept holds what it held, as when each run was compacted alone)."""
+        self._dk = self._dkd = None  # built afresh when next needed
         m = self.config.memory
         r = np.arange(len(runs))[:, None]
         keep = np.zeros((len(runs), m), dtype=bool)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from scipy import integrate
@@ -148,60 +150,44 @@ def _noisy_steps(lrn: PreferenceBO, steps: int, seed: int, drop: float = 0.0):
 @pytest.mark.parametrize("dim, config", [(2, PBOConfig(memory=8)), (10, PBOConfig(memory=6, good="threshold"))])
 def test_the_kept_kernel_is_the_kernel_computed_afresh_bit_for_bit(dim, config):
     """Extended by a row and column per answer, moved when a run keeps half its points, sliced when runs
-    are dropped: after every step the kept prior matrix equals rbf_kernel of the shown points."""
+    are dropped: after every step the kept prior matrix equals rbf_kernel of the shown points, and the
+    kept A K and A K Aᵀ (extended by the new point's column and the new duel) those built afresh."""
     lrn = PreferenceBO(dim, 12, config, rng=4, start=np.full(dim, 0.5))
     compactions = 0
     for _ in _noisy_steps(lrn, 60, seed=5, drop=0.03):
         compactions += int(np.sum(lrn.count <= config.memory // 2 + 1))
         n = int(lrn.count.max())
         assert np.array_equal(lrn._prior(n)[0], lrn._prior_of(n))
+        kept = tuple(a.copy() for a in lrn._duel_matrices())  # A K and A K Aᵀ, extended step by step
+        lrn._dk = lrn._dkd = None
+        assert all(np.array_equal(a, b) for a, b in zip(kept, lrn._duel_matrices()))
     assert compactions > 10 and lrn.runs < 12
     cold = PreferenceBO.from_state(lrn.state())  # built afresh from the state
     assert np.array_equal(cold._prior(int(lrn.count.max()))[0], lrn._prior(int(lrn.count.max()))[0])
 
 
-def test_the_likelihood_is_the_sum_over_the_duels():
-    """W and the gradient (summed by bincount) are the sums of each duel's terms (module docstring)."""
+def test_the_duels_terms_are_the_likelihoods_derivative_and_information():
+    """Per duel (in its order), ∂ log P / ∂(u_w − u_l) and the Fisher information of the module docstring;
+    padded duels give 0."""
     lrn = PreferenceBO(3, 5, PBOConfig(memory=10), rng=2)
     for _ in _noisy_steps(lrn, 25, seed=3):
         pass
-    n = int(lrn.count.max())
-    f = lrn.utility[:, :n]
-    grad, w = lrn._likelihood(f, n)
-    cfg = lrn.config
-    want_grad, want_w = np.zeros((lrn.runs, n)), np.zeros((lrn.runs, n, n))
+    cfg, m = lrn.config, lrn.config.memory
+    kd = int(lrn.duel_count.max()) + 2
+    used, at_win, at_lose = lrn._duel_index(slice(None), kd)
+    diff, dz, info = lrn._duel_terms(lrn.utility, at_win, at_lose, used)
     scale = np.sqrt(2.0) * cfg.noise
     for r in range(lrn.runs):
-        for win, lose in lrn.duels[r, :lrn.duel_count[r]]:
-            z = (f[r, win] - f[r, lose]) / scale
+        k = lrn.duel_count[r]
+        assert not used[r, k:].any() and not dz[r, k:].any() and not info[r, k:].any()
+        for j, (win, lose) in enumerate(lrn.duels[r, :k]):
+            z = (lrn.utility[r, win] - lrn.utility[r, lose]) / scale
             pdf = (1 - 2 * cfg.lapse) * np.exp(-0.5 * z**2) / np.sqrt(2 * np.pi)
             prob = cfg.lapse + (1 - 2 * cfg.lapse) * ndtr(z)
-            want_grad[r, win] += pdf / prob / scale
-            want_grad[r, lose] -= pdf / prob / scale
-            info = pdf**2 / (prob * (1 - prob)) / scale**2
-            want_w[r, [win, lose], [win, lose]] += info
-            want_w[r, [win, lose], [lose, win]] -= info
-    np.testing.assert_allclose(grad, want_grad, rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(w, want_w, rtol=1e-13, atol=1e-15)
-
-
-@pytest.mark.parametrize("dim, config, digest, total", [
-    (2, PBOConfig(), "4b2a3ede3f083174", 50.85357719211059),
-    (5, PBOConfig(memory=8, good="threshold"), "ef879e5ed379ac80", 6.977312910787249)])
-def test_the_attempts_are_those_of_the_learner_before_its_speed_up(dim, config, digest, total):
-    """200 steps on a seeded noisy teacher: the attempts hash as those of the release before the kept
-    kernel (benchmarks/pbo_baseline.py, which recomputes everything), and the utilities sum the same."""
-    import hashlib
-
-    lrn = PreferenceBO(dim, 6, config, rng=8, start=np.full(dim, 0.5))
-    rng = np.random.default_rng(7)
-    teacher = NoisySyntheticTeacher(rng.random((6, dim)), 0.15, error_rate=np.full(6, 0.25),
-                                    fallback_radius=np.zeros(6), rng=9)
-    h = hashlib.sha256()
-    for _ in range(200):
-        h.update(step(lrn, teacher).attempt.tobytes())
-    assert h.hexdigest()[:16] == digest
-    assert float(lrn.utility.sum()) == pytest.approx(total, rel=1e-12)
+            assert diff[r, j] == pytest.approx(z * scale, rel=1e-15, abs=1e-300)
+            assert dz[r, j] == pytest.approx(pdf / prob / scale, rel=1e-13)
+            assert info[r, j] == pytest.approx(pdf**2 / (prob * (1 - prob)) / scale**2, rel=1e-13)
+    assert np.array_equal(at_win[:, :2] // m, np.arange(lrn.runs)[:, None].repeat(2, axis=1))
 
 
 def test_a_loaded_state_continues_bit_for_bit():
@@ -236,24 +222,6 @@ def test_the_blocks_of_runs_do_not_change_a_runs_numbers(monkeypatch):
         assert np.array_equal(a, b) and np.array_equal(u, v)
 
 
-@pytest.mark.parametrize("dim, config, digest", [
-    (10, PBOConfig(), "bb5c5842548444e3"),
-    (3, PBOConfig(memory=12, good="threshold", global_fraction=0.0), "20a9bdae5bd57d70")])
-def test_a_batch_of_two_blocks_steps_as_before_the_candidates_own_kernel(dim, config, digest):
-    """60 runs (two blocks) for 80 steps, runs dropped now and then: the attempts and the utilities after
-    every step hash as those of the learner that computed the candidates' kernel in place in a view of
-    ``[k_*, k_inc]`` (commit f3a3cc4), bit for bit."""
-    import hashlib
-
-    lrn = PreferenceBO(dim, 60, config, rng=11, start=np.full(dim, 0.5))
-    h = hashlib.sha256()
-    for s in _noisy_steps(lrn, 80, seed=12, drop=0.01):
-        h.update(s.attempt.tobytes())
-        h.update(lrn.utility.tobytes())
-    assert lrn.runs < 60
-    assert h.hexdigest()[:16] == digest
-
-
 def test_runs_compacted_together_keep_each_ones_incumbent_and_recent_half():
     """The runs that fill their memory in one step are compacted at once: per run, the incumbent and the
     most recent half of the points move to the front in their order, with their utilities, marks and
@@ -284,3 +252,148 @@ def test_runs_compacted_together_keep_each_ones_incumbent_and_recent_half():
         assert np.array_equal(lrn._table[r][~inside], np.eye(m)[~inside])
     others = np.setdiff1d(np.arange(lrn.runs), runs)
     assert np.array_equal(lrn.points[others], before["points"][others])
+
+
+# -- the posterior against the plain formulas of the module docstring -------------------------------
+def _plain_kernel(a, b, cfg):
+    return cfg.amplitude**2 * np.exp(-np.sum((a[:, None] - b[None]) ** 2, axis=-1) / (2 * cfg.length_scale**2))
+
+
+def _plain_posterior(points, duels, f, cfg, iterations, cand=None, inc=None):
+    """One run, straight from the module docstring: ``iterations`` Fisher-scoring steps
+    ``u ← K (I + WK)⁻¹ (W u + ∇ log p)`` from ``f`` (``W`` and the gradient summed duel by duel, the
+    system solved as written), then for candidates ``cand`` the mean ``k_*ᵀ b − u_x`` and variance
+    ``Σ_aa + Σ_xx − 2 Σ_ax`` of ``u_a − u_x``, ``Σ_* = K_** − K_*ᵀ (I + WK)⁻¹ W K_*`` with the last
+    iteration's ``W``. Returns the utilities, and the means and variances (or ``None``)."""
+    n = len(points)
+    k = _plain_kernel(points, points, cfg) + 1e-8 * np.eye(n)
+    scale = np.sqrt(2.0) * cfg.noise
+    for _ in range(iterations):
+        grad, w = np.zeros(n), np.zeros((n, n))
+        for win, lose in duels:
+            z = (f[win] - f[lose]) / scale
+            pdf = (1 - 2 * cfg.lapse) * np.exp(-0.5 * z**2) / np.sqrt(2 * np.pi)
+            prob = cfg.lapse + (1 - 2 * cfg.lapse) * ndtr(z)
+            e = np.zeros(n)
+            e[win], e[lose] = 1.0, -1.0
+            grad += pdf / prob / scale * e
+            w += pdf**2 / (prob * (1 - prob)) / scale**2 * np.outer(e, e)
+        b = np.linalg.solve(np.eye(n) + w @ k, w @ f + grad)
+        f = k @ b
+    if cand is None:
+        return f, None, None
+    k_star = np.column_stack([_plain_kernel(points, cand, cfg), k[:, inc]])
+    shrink = k_star.T @ np.linalg.solve(np.eye(n) + w @ k, w @ k_star)  # K_*ᵀ (I + WK)⁻¹ W K_*
+    prior = np.block([[_plain_kernel(cand, cand, cfg), _plain_kernel(cand, points[inc][None], cfg)],
+                      [_plain_kernel(points[inc][None], cand, cfg), k[inc, inc]]])
+    cov = prior - shrink
+    return f, k_star[:, :-1].T @ b - f[inc], np.diag(cov)[:-1] + cov[-1, -1] - 2 * cov[-1, :-1]
+
+
+class _PlainPBO(PreferenceBO):
+    """:class:`PreferenceBO` with its posterior run by run by :func:`_plain_posterior`; ``gaps`` holds, per
+    proposal, each run's relative margin of its best candidate's expected improvement over the next."""
+
+    def _block_posterior(self, iterations, rows, cand=None):
+        out = [], []
+        for i, r in enumerate(range(*rows.indices(self.runs))):
+            c = self.count[r]
+            f, mean, var = _plain_posterior(self.points[r, :c], self.duels[r, :self.duel_count[r]],
+                                            self.utility[r, :c], self.config, iterations,
+                                            None if cand is None else cand[i], self.incumbent[r])
+            self.utility[r] = 0.0
+            self.utility[r, :c] = f
+            out[0].append(mean)
+            out[1].append(None if var is None else np.sqrt(np.maximum(var, 0.0)))
+        if cand is None:
+            return None
+        gain, sd = np.array(out[0]), np.array(out[1])
+        ei = np.sort(expected_improvement(gain, sd), axis=1)
+        self.gaps = (ei[:, -1] - ei[:, -2]) / np.maximum(ei[:, -1], 1e-300)
+        return gain, sd
+
+
+def _random_duels(dim, config, runs, steps, seed):
+    """A learner after ``steps`` random answers (its own attempts, so its points and duels are those a
+    run makes)."""
+    lrn = PreferenceBO(dim, runs, config, rng=seed, start=np.full(dim, 0.5))
+    rng = np.random.default_rng(seed + 1)
+    for _ in range(steps):
+        lrn.propose()
+        lrn.learn(rng.integers(-1, 2, size=runs))
+    return lrn
+
+
+@pytest.mark.parametrize("dim, config, steps", [(3, PBOConfig(memory=10), 17), (10, PBOConfig(), 29),
+                                                (10, PBOConfig(), 45), (4, PBOConfig(memory=12, good="threshold"), 23)])
+def test_the_posterior_is_that_of_the_plain_formulas(dim, config, steps):
+    """Random duel sets (one compaction or none, in ``win`` and ``threshold`` modes): the mode after a
+    proposal's iteration and after an answer's two, and the candidates' posterior mean and variance of
+    ``u_a − u_x``, are those of :func:`_plain_posterior` to rtol 1e-9 (absolute 1e-12 for values near 0)."""
+    lrn = _random_duels(dim, config, 16, steps, seed=steps)
+    assert lrn.duel_count.max() >= 4
+    plain = copy.deepcopy(lrn)
+    cand = np.random.default_rng(0).random((lrn.runs, config.candidates, dim))
+    gain, sd = lrn._duel_moments(slice(None), cand)
+    for r in range(lrn.runs):
+        c = lrn.count[r]
+        f, mean, var = _plain_posterior(plain.points[r, :c], plain.duels[r, :plain.duel_count[r]],
+                                        plain.utility[r, :c], config, 1, cand[r], plain.incumbent[r])
+        np.testing.assert_allclose(lrn.utility[r, :c], f, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(gain[r], mean, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(sd[r] ** 2, np.maximum(var, 0.0), rtol=1e-9, atol=1e-12)
+    before = copy.deepcopy(lrn)
+    lrn._posterior(config.newton)
+    for r in range(lrn.runs):
+        c = lrn.count[r]
+        f, _, _ = _plain_posterior(before.points[r, :c], before.duels[r, :before.duel_count[r]],
+                                   before.utility[r, :c], config, config.newton)
+        np.testing.assert_allclose(lrn.utility[r, :c], f, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("dim, config", [(2, PBOConfig()), (10, PBOConfig()),
+                                         (5, PBOConfig(memory=8, good="threshold")),
+                                         (3, PBOConfig(memory=12, good="threshold", global_fraction=0.0))])
+def test_the_attempts_are_those_of_the_plain_posterior_but_at_near_ties(dim, config):
+    """On a seeded noisy teacher the learner and :class:`_PlainPBO` (the same random draws) propose the
+    same attempts, step after step, through compactions, with utilities equal to rtol 1e-7. A run whose
+    best two candidates were within a relative 1e-9 of each other (a near tie, which last bits may break
+    either way: early on, many far candidates are as unknown) may part there, and is compared no more;
+    at least 80 % of the 6 runs × 150 steps are compared (all of them, when this was written), every
+    run at some steps, each run compacted at least 4 times."""
+    runs, steps = 6, 150
+    learners = [PreferenceBO(dim, runs, config, rng=8, start=np.full(dim, 0.5)),
+                _PlainPBO(dim, runs, config, rng=8, start=np.full(dim, 0.5))]
+    teachers = [NoisySyntheticTeacher(np.random.default_rng(7).random((runs, dim)), 0.15,
+                                      error_rate=np.full(runs, 0.25), fallback_radius=np.zeros(runs), rng=9)
+                for _ in learners]
+    alike = np.ones(runs, dtype=bool)
+    compared, compactions = np.zeros(runs, dtype=int), np.zeros(runs, dtype=int)
+    for _ in range(steps):
+        count = learners[0].count.copy()
+        fast, plain = (step(lrn, t).attempt for lrn, t in zip(learners, teachers))
+        compactions += learners[0].count < count
+        clear = learners[1].gaps >= 1e-9
+        same = np.all(fast == plain, axis=1)
+        assert np.all(same[alike & clear])
+        alike &= same
+        np.testing.assert_allclose(learners[0].utility[alike], learners[1].utility[alike], rtol=1e-7, atol=1e-10)
+        compared += alike
+    assert compared.sum() >= 0.8 * runs * steps and compared.min() > 0
+    assert compactions.min() >= 4 and learners[0].duel_count.min() > 0
+
+
+@pytest.mark.xfail(strict=True, reason="goal not met: a step at D = 10 (300 runs) at half the CPU time of the "
+                   "frozen step of commit 1af7634; benchmarks/bench_pbo_step.py measured 1.4-1.6x on a busy machine")
+def test_a_step_at_d10_costs_half_the_frozen_steps_cpu_time():
+    """The target of benchmarks/bench_pbo_step.py: one cycle of the memory (16 steps) of 300 runs at D = 10,
+    each path alternating with the other; the CPU time of the step before (frozen there) over today's."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_pbo_step.py"
+    spec = importlib.util.spec_from_file_location("bench_pbo_step", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    res = bench.measure(300, 10, steps=16, repeats=2)
+    assert sum(res["times"]["before"]) / sum(res["times"]["after"]) >= bench.TARGET
