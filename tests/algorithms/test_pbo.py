@@ -384,7 +384,7 @@ def test_the_attempts_are_those_of_the_plain_posterior_but_at_near_ties(dim, con
 
 
 @pytest.mark.xfail(strict=True, reason="goal not met: a step at D = 10 (300 runs) at half the CPU time of the "
-                   "frozen step of commit 1af7634; benchmarks/bench_pbo_step.py measured 1.4-1.6x on a busy machine")
+                   "frozen step of commit 1af7634; benchmarks/bench_pbo_step.py measured 1.4-1.7x on a busy machine")
 def test_a_step_at_d10_costs_half_the_frozen_steps_cpu_time():
     """The target of benchmarks/bench_pbo_step.py: one cycle of the memory (16 steps) of 300 runs at D = 10,
     each path alternating with the other; the CPU time of the step before (frozen there) over today's."""
