@@ -1,4 +1,4 @@
-"""What ``benchmarks/bench_pbo.py`` and ``benchmarks/bench_cma.py`` share: a learner's baseline and
+"""What the side-by-side benchmarks share (``benchmarks/bench_cma.py``): a learner's baseline and
 today's class run side by side in one process.
 
 - :func:`registered` puts a baseline class under a learner's name in the registry for a while (in this

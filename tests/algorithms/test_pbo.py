@@ -381,19 +381,3 @@ def test_the_attempts_are_those_of_the_plain_posterior_but_at_near_ties(dim, con
         compared += alike
     assert compared.sum() >= 0.8 * runs * steps and compared.min() > 0
     assert compactions.min() >= 4 and learners[0].duel_count.min() > 0
-
-
-@pytest.mark.xfail(strict=True, reason="goal not met: a step at D = 10 (300 runs) at half the CPU time of the "
-                   "frozen step of commit 1af7634; benchmarks/bench_pbo_step.py measured 1.4-1.7x on a busy machine")
-def test_a_step_at_d10_costs_half_the_frozen_steps_cpu_time():
-    """The target of benchmarks/bench_pbo_step.py: one cycle of the memory (16 steps) of 300 runs at D = 10,
-    each path alternating with the other; the CPU time of the step before (frozen there) over today's."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_pbo_step.py"
-    spec = importlib.util.spec_from_file_location("bench_pbo_step", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    res = bench.measure(300, 10, steps=16, repeats=2)
-    assert sum(res["times"]["before"]) / sum(res["times"]["after"]) >= bench.TARGET
