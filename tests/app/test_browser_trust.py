@@ -3,8 +3,10 @@
 
 * Limited to 2 sessions, a third tab reads why it cannot teach, what to do and when it tries again
   (not a bare "503: Service Unavailable"); once the first tab's browser is killed (SIGKILL: no unload
-  event, no beacon), that third tab gets a panel by itself within 2 minutes, at the app's default
-  release of a gone page's kernel (60 s).
+  event, no beacon), that third tab gets a panel by itself within a minute of the release of a gone
+  page's kernel. The server releases it after :data:`GONE` seconds, the app's ``page_gone_timeout``
+  set shorter than its default (60 s, whose wording "about a minute" tests/app/test_server.py
+  checks): the same release, the same retries of the page, sooner.
 * Sessions in a folder that cannot be written: Load and Continue open them read-only, the page says
   why it will not autosave, and Continue as a copy saves the session, with the rewards given since,
   in the user's writable folder.
@@ -41,8 +43,13 @@ SESSION_APP = _ROOT / "app" / "session.ipynb"
 ARTIFACTS = _ROOT / "artifacts"
 STARTUP_MS = 180_000
 STEP_MS = 30_000
-#: What "a new tab gets a panel within 2 minutes" allows, from the kill to the panel on the page.
-FREED_WITHIN_S = 120
+#: Seconds before the server releases a gone page's kernel (``page_gone_timeout``; the app's default
+#: is 60). Longer than the page's heartbeat (every 15 s, :data:`amd.app.routes.HEARTBEAT_S`), so a
+#: page still connecting on a busy machine keeps its kernel by its heartbeat, as at the default.
+GONE = 20
+#: What "a new tab gets a panel within a minute of the release" allows, from the kill to the panel on
+#: the page (at the default release, 60 s, this was the issue's 2 minutes).
+FREED_WITHIN_S = GONE + 60
 
 
 @contextlib.contextmanager
@@ -99,7 +106,7 @@ def test_a_third_tab_is_told_the_app_is_full_and_gets_a_panel_once_a_browser_is_
 
     _require_chromium()
     env = {"AMD_SESSIONS_DIR": str(tmp_path / "sessions")}
-    with _app(tmp_path, env, max_kernels=2) as (url, log), sync_playwright() as pw:
+    with _app(tmp_path, env, max_kernels=2, page_gone_timeout=GONE) as (url, log), sync_playwright() as pw:
         with _killable_chromium(pw, tmp_path / "profile") as (first, first_process):
             _panel_shown(first.contexts[0].new_page(), url)
             second = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
@@ -114,7 +121,7 @@ def test_a_third_tab_is_told_the_app_is_full_and_gets_a_panel_once_a_browser_is_
                 expect(heading).to_be_visible()
                 text = " ".join(page.inner_text("body").split())
                 assert "Both places are taken" in text and "close a tab of the teaching app" in text
-                assert "tries again by itself every 15 seconds" in text and "about a minute" in text
+                assert "tries again by itself every 15 seconds" in text and f"about {GONE} seconds" in text
                 assert "Service Unavailable" not in text
                 _shot(page, "trust_full")
                 os.killpg(first_process.pid, signal.SIGKILL)  # the first tab's browser crashes
@@ -132,7 +139,7 @@ def test_a_third_tab_is_told_the_app_is_full_and_gets_a_panel_once_a_browser_is_
     text = log.read_text(errors="replace")
     assert text.count("released kernel") == 1 and "Traceback" not in text, text[-3000:]  # the killed tab's only
     print(f"a new tab got a panel {freed:.0f} s after the first tab's browser was killed")
-    assert freed < FREED_WITHIN_S
+    assert GONE - 1 <= freed < FREED_WITHIN_S  # released no sooner than the server was told
 
 
 def _make_read_only(folder: Path) -> str:
