@@ -56,7 +56,7 @@ LONG = {
     "tests/results/test_voices_results.py": 180,  # one module fixture: Chapter 12's experiment, small
     "tests/results/test_fit.py::test_the_fit_is_a_declared_result": 7,
     "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 105,
-    "tests/app/test_browser_trust.py::test_a_third_tab": 115,
+    "tests/app/test_browser_trust.py::test_a_third_tab": 75,  # its 20 s release, then the retry
     "tests/results/test_fit.py::test_killed_fit_resumes": 40,
     "tests/app/test_server.py::test_a_full_app": 55,
     "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 46,
@@ -87,7 +87,7 @@ CHAPTERS = {"04": 44, "11": 42, "05": 39, "10": 39, "06": 30, "12": 25, "08": 22
 @pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, which may be absent
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
     """``-n auto``: a process per core and one more, which runs while the others wait (the trust
-    test of ``tests/app/test_browser_trust.py`` takes about 110 s for 20 s of processor time)."""
+    test of ``tests/app/test_browser_trust.py`` takes about 75 s for 20 s of processor time)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return cores + 1
 
