@@ -144,9 +144,10 @@ def plot_robustness(rows: Iterable[Mapping[str, Any]], ax: Axes | None = None) -
 
 
 def plot_noisy_cube(rows: Iterable[Mapping[str, Any]], target: str, error_rate: float,
-                    ax: Axes | None = None) -> dict[str, Any]:
+                    ax: Axes | None = None, cap: float | None = None, legend: bool = True) -> dict[str, Any]:
     """Mean steps against D per learner in one cell type of the noisy cube, the paper's (exact
-    comparisons) in black (rows of ``noisy-cube``)."""
+    comparisons) in black (rows of ``noisy-cube``); ``cap``: the step cap as a dotted line (a learner
+    on it has every run capped); ``legend=False`` leaves the legend to the figure."""
     ax = _ax(ax)
     rows = [r for r in rows if r["target"] == target and float(r["error_rate"]) == error_rate]
     drawn: dict[str, Any] = {}
@@ -159,11 +160,14 @@ def plot_noisy_cube(rows: Iterable[Mapping[str, Any]], target: str, error_rate: 
     st = LEARNER_STYLES["paper"]
     (drawn["paper"],) = ax.plot([r["dim"] for r in first], [r["paper_mean_steps"] for r in first],
                                 color=st["color"], marker=st["marker"], ls=st["ls"], label="paper (exact)")
+    if cap is not None:
+        drawn["cap"] = ax.axhline(cap, color="0.5", ls=":", lw=1.0, label=f"cap ({cap:.0f} steps)")
     ax.set_yscale("log")
     ax.set_xlabel("D")
     ax.set_ylabel("mean steps to converge")
     ax.set_title(f"{target}, {100 * error_rate:.0f} % lapses", fontsize=10)
-    ax.legend(fontsize="x-small")
+    if legend:
+        ax.legend(fontsize="x-small")
     return drawn
 
 

@@ -98,6 +98,10 @@ def test_the_figures_draw_and_return_their_artists():
     cube = [{"learner": "dudc", "dim": d, "target": "center", "error_rate": 0.0, "mean_steps": 10.0 * d,
              "paper_mean_steps": 20.0 * d} for d in (2, 5)]
     assert set(plots.plot_noisy_cube(cube, "center", 0.0, ax=plt.figure().gca())) == {"dudc", "paper"}
+    ax = plt.figure().gca()
+    drawn = plots.plot_noisy_cube(cube, "center", 0.0, ax=ax, cap=60, legend=False)
+    assert set(drawn) == {"dudc", "paper", "cap"} and ax.get_legend() is None
+    assert list(drawn["cap"].get_ydata()) == [60, 60]
     ends = [{"kind": "token", "label": "a", "pc1": 0.0, "pc2": 1.0}, {"kind": "end", "label": "e0", "pc1": 1, "pc2": 0}]
     assert set(plots.plot_fig8(ends, ax=plt.figure().gca())["ends"]) == {"e0"}
     plt.close("all")
