@@ -173,12 +173,17 @@ def lpc(frame: Any, order: int, window: str = "hamming",
         Prediction-error power of the windowed frame.
     """
     x = check_array("frame", frame)
+    return _lpc(x, *_lpc_arguments(x, order, window, preemphasis))
+
+
+def _lpc_arguments(x: np.ndarray, order: Any, window: Any, preemphasis: Any) -> tuple[int, str, float]:
+    """The checked ``order``, ``window`` and ``preemphasis`` of :func:`lpc` for the frames ``x``."""
     if x.ndim < 1 or x.shape[-1] < 2:
         raise ValueError(f"frame must have shape (..., N) with N >= 2, got {x.shape}")
     window = check_choice("window", window, WINDOWS)
     alpha = check_real("preemphasis", preemphasis, low=0.0, high=1.0, high_open=True)
     order = check_int("order", order, low=1, high=x.shape[-1] - 1)
-    return _lpc(x, order, window, alpha)
+    return order, window, alpha
 
 
 def _lpc(x: np.ndarray, order: int, window: str, alpha: float) -> tuple[np.ndarray, np.ndarray]:
@@ -269,11 +274,7 @@ def frame_formants(frames: Any, fs: float, order: int | None = None, n_formants:
     n_formants = check_int("n_formants", n_formants, low=1)
     min_frequency = check_real("min_frequency", min_frequency, low=0.0)
     max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
-    if x.ndim < 1 or x.shape[-1] < 2:  # the checks of lpc, in its order
-        raise ValueError(f"frame must have shape (..., N) with N >= 2, got {x.shape}")
-    window = check_choice("window", window, WINDOWS)
-    preemphasis = check_real("preemphasis", preemphasis, low=0.0, high=1.0, high_open=True)
-    check_int("order", order, low=1, high=x.shape[-1] - 1)
+    order, window, preemphasis = _lpc_arguments(x, order, window, preemphasis)
     return _frame_formants(x, fs, order, n_formants, window, preemphasis, min_frequency, max_bandwidth)
 
 

@@ -30,6 +30,7 @@ between such loud sounds notices. Chapter 10.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -58,10 +59,6 @@ _FADE_SECONDS = 0.005
 #: 40 µs a row: they break even near 200 rows on the book's machine).
 VECTOR_RESONATORS = 200
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 0.0)
-#: What depends only on ``(samples, fs, seed)`` (the aspiration noise and the fade-in), kept for the
-#: last few such triples.
-_FIXED: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
-_FIXED_KEPT = 8
 
 
 def resonator_cascade(x: np.ndarray, b0: np.ndarray, a1: np.ndarray, a2: np.ndarray) -> np.ndarray:
@@ -130,23 +127,18 @@ def held_sources(f0: np.ndarray, open_quotient: np.ndarray, amplitude: np.ndarra
     return amp[:, None] * klglott88_flow(tau), (tau < 1.0) & (amp[:, None] > 0)
 
 
+@lru_cache(maxsize=8)
 def _fixed(samples: int, fs: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The aspiration noise (seed ``seed``) and the fade-in of ``samples`` samples at ``fs``, computed
-    once per triple (read-only)."""
-    key = (samples, fs, seed)
-    if key not in _FIXED:
-        from scipy.signal import lfilter
+    once per triple for the last few triples (read-only)."""
+    from scipy.signal import lfilter
 
-        noise = lfilter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE],
-                        stream(seed).standard_normal(samples))
-        ramp = int(round(_FADE_SECONDS * fs))
-        fade = 0.5 - 0.5 * np.cos(np.pi * (np.arange(ramp) + 0.5) / ramp)
-        for a in (noise, fade):
-            a.flags.writeable = False
-        if len(_FIXED) >= _FIXED_KEPT:
-            _FIXED.pop(next(iter(_FIXED)))
-        _FIXED[key] = (noise, fade)
-    return _FIXED[key]
+    noise = lfilter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE], stream(seed).standard_normal(samples))
+    ramp = int(round(_FADE_SECONDS * fs))
+    fade = 0.5 - 0.5 * np.cos(np.pi * (np.arange(ramp) + 0.5) / ramp)
+    for a in (noise, fade):
+        a.flags.writeable = False
+    return noise, fade
 
 
 def _groups(chain: np.ndarray) -> list[np.ndarray]:
