@@ -162,6 +162,8 @@ def run_all(chapters: Sequence[Chapter], script: str, root: str, jobs: int, sche
     scheduler, or ``sweeps`` (the cluster of :func:`local_cluster`) for their sweeps. Returns the
     chapters in the order they ended.
     """
+    from amd.results.engine import PRIORITY_VARIABLE as priority
+
     task = run_chapter if task is None else task
     queue = sorted(chapters, key=lambda c: -c.estimate)
     client = None
@@ -187,7 +189,7 @@ def run_all(chapters: Sequence[Chapter], script: str, root: str, jobs: int, sche
                 chapter.job = free.pop()
                 on_start(chapter)
                 # the longest chapters' sweeps first on the shared cluster (amd.results.engine.task_priority)
-                args = (script, root, chapter.name, chapter.expect, {**env, "AMD_PRIORITY": str(round(chapter.estimate))})
+                args = (script, root, chapter.name, chapter.expect, {**env, priority: str(round(chapter.estimate))})
                 future = (client.submit(task, *args, pure=False, key=f"chapter-{chapter.name}-{time.time_ns()}")
                           if client else pool.submit(task, *args))
                 running[future] = chapter
