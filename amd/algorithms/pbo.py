@@ -315,12 +315,6 @@ class PreferenceBO(BatchedLearner):
             self._table = table
         return self._table
 
-    def _prior(self, n: int, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
-        """Kernel matrix ``K`` of the first ``n`` points of the runs ``rows`` (unused slots: identity; the
-        corner of the kept table) and the slot mask."""
-        valid = np.arange(n)[None, :] < self.count[rows, None]
-        return np.ascontiguousarray(self._kept_table()[rows, :n, :n]), valid
-
     def _extend_table(self, new: np.ndarray) -> None:
         """Add the row and column of each run's new point ``new`` to the kept table."""
         if self._table is None:

@@ -157,13 +157,14 @@ def test_the_kept_kernel_is_the_kernel_computed_afresh_bit_for_bit(dim, config):
     for _ in _noisy_steps(lrn, 60, seed=5, drop=0.03):
         compactions += int(np.sum(lrn.count <= config.memory // 2 + 1))
         n = int(lrn.count.max())
-        assert np.array_equal(lrn._prior(n)[0], lrn._prior_of(n))
+        assert np.array_equal(lrn._kept_table()[:, :n, :n], lrn._prior_of(n))
         kept = tuple(a.copy() for a in lrn._duel_matrices())  # A K and A K Aᵀ, extended step by step
         lrn._dk = lrn._dkd = None
         assert all(np.array_equal(a, b) for a, b in zip(kept, lrn._duel_matrices()))
     assert compactions > 10 and lrn.runs < 12
     cold = PreferenceBO.from_state(lrn.state())  # built afresh from the state
-    assert np.array_equal(cold._prior(int(lrn.count.max()))[0], lrn._prior(int(lrn.count.max()))[0])
+    n = int(lrn.count.max())
+    assert np.array_equal(cold._kept_table()[:, :n, :n], lrn._kept_table()[:, :n, :n])
 
 
 def test_the_duels_terms_are_the_likelihoods_derivative_and_information():
@@ -230,7 +231,7 @@ def test_runs_compacted_together_keep_each_ones_incumbent_and_recent_half():
     lrn = PreferenceBO(3, 9, PBOConfig(memory=8), rng=5, start=np.full(3, 0.5))
     for _ in _noisy_steps(lrn, 13, seed=6):
         pass
-    lrn._prior(int(lrn.count.max()))  # the kept kernel exists
+    lrn._kept_table()  # the kept kernel exists
     before = {**lrn.state(), "table": lrn._table.copy()}
     runs = np.flatnonzero(lrn.count >= 5)
     assert len(runs) >= 3 and len(set(lrn.incumbent[runs] >= 4)) == 2  # incumbents old and recent
