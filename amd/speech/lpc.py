@@ -32,6 +32,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from amd.core.validation import check_array, check_choice, check_int, check_real
+from amd.speech._kernels import levinson_frames
 
 __all__ = ["WINDOWS", "DEFAULT_PREEMPHASIS", "autocorrelation", "levinson", "lpc", "taper", "default_order",
            "poles_to_formants", "polynomial_roots", "frame_formants", "Formants", "lpc_formants"]
@@ -88,7 +89,8 @@ def levinson(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     Notes
     -----
     A frame with ``r_0 = 0`` (silence) gets the trivial predictor ``(1, 0, …, 0)`` and error 0.
-    The reflection coefficients of all orders are checked once the recursion is done (the error names
+    The recursion runs compiled, frame by frame (:func:`amd.speech._kernels.levinson_frames`), with
+    the arithmetic of its NumPy version. The reflection coefficients of all orders are checked once the recursion is done (the error names
     the lowest bad order, as a check at every order would); the arithmetic of each order is the same
     whether or not some frame is silent.
 
@@ -107,21 +109,9 @@ def levinson(r: Any, order: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     silent = r[..., 0] == 0
     if np.any(silent & np.any(r[..., 1:order + 1] != 0, axis=-1)):
         raise ValueError("r is not an autocorrelation: r[..., 0] = 0 but another lag is non-zero")
-    a = np.zeros(r.shape[:-1] + (order + 1,))
-    a[..., 0] = 1.0
-    error = r[..., 0].copy()
-    any_silent = bool(np.any(silent))
-    safe_error = np.where(silent, 1.0, error) if any_silent else error
-    reflection = np.empty((order,) + r.shape[:-1])
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # past an |k_m| >= 1: raised below
-        for m in range(1, order + 1):
-            acc = r[..., m] + np.einsum("...j,...j->...", a[..., 1:m], r[..., m - 1:0:-1])
-            k = np.where(silent, 0.0, -acc / safe_error) if any_silent else -acc / safe_error
-            reflection[m - 1] = k
-            a[..., 1:m] = a[..., 1:m] + k[..., None] * a[..., m - 1:0:-1]
-            a[..., m] = k
-            error = error * (1.0 - k * k)
-            safe_error = np.where(silent, 1.0, error) if any_silent else error
+    lead = r.shape[:-1]
+    a, error, reflection = levinson_frames(r[..., :order + 1].reshape(-1, order + 1), order)
+    a, error = a.reshape(lead + (order + 1,)), error.reshape(lead)
     invalid = np.abs(reflection) >= 1.0
     if np.any(invalid):
         m = int(np.flatnonzero(np.any(invalid.reshape(order, -1), axis=1))[0]) + 1

@@ -1,8 +1,8 @@
 """The cheaper hearing pipeline computes the same bits as before (Chapter 10's listener, Chapters 11-12's robot).
 
 Each fast path of :mod:`amd.speech.steady` and :mod:`amd.speech.lpc` is compared with the plain copy of
-the function it replaced (``tests/oracles.py``) on random batches of 1 point, fewer than 64, at least 64
-and more than :data:`~amd.speech.steady.VECTOR_RESONATORS` points, with shared and unshared sections,
+the function it replaced (``tests/oracles.py``) on random batches of 1 point to more than 200 points (the
+old code's paths changed at 64 and 200), with shared and unshared sections,
 at several sampling rates. Equality is of the bits (the float64 words as integers: ``-0.0`` differs from
 ``0.0``), not within a tolerance.
 """
@@ -16,7 +16,8 @@ from amd.speech.audible import NEUTRAL_VOWEL
 from amd.speech.klatt import antiresonator, resonator
 from amd.speech.lpc import frame_formants, levinson, polynomial_roots
 from amd.speech.perception import heard_formants
-from amd.speech.steady import VECTOR_RESONATORS, held_sounds, held_sources, resonator_cascade
+from amd.speech._kernels import filter_held
+from amd.speech.steady import held_sounds, held_sources
 from tests.oracles import (frame_formants_reference, heard_formants_reference, held_sounds_by_lfilter,
                            held_sources_floor, levinson_checked, polynomial_roots_reference,
                            resonator_cascade_stepwise)
@@ -54,7 +55,7 @@ def test_same_bits_tells_the_sign_of_zero_and_one_ulp():
     assert not _same_bits(np.array([1.0]), np.array([np.nextafter(1.0, 2.0)]))
 
 
-@pytest.mark.parametrize("n", [1, 2, 20, 63, 64, VECTOR_RESONATORS - 1, VECTOR_RESONATORS + 10])
+@pytest.mark.parametrize("n", [1, 2, 20, 63, 64, 199, 210])
 @pytest.mark.parametrize("kind", ["shared", "unshared", "mixed"])
 def test_held_sounds_are_the_lfilter_versions_bits(n, kind):
     rng = np.random.default_rng([n, len(kind)])
@@ -67,7 +68,7 @@ def test_held_sounds_are_the_lfilter_versions_bits(n, kind):
 def test_held_sounds_bits_at_other_rates_and_seeds(fs):
     rng = np.random.default_rng(fs)
     samples = int(round(0.07 * fs))
-    for kind, n in (("mixed", 9), ("shared", VECTOR_RESONATORS + 1)):
+    for kind, n in (("mixed", 9), ("shared", 201)):
         points = _points(kind, n, rng)
         for seed in (0, 7):
             assert _same_bits(held_sounds(points, samples, fs, seed), held_sounds_by_lfilter(points, samples, fs, seed))
@@ -93,7 +94,7 @@ def test_held_sources_are_the_floor_versions_bits():
 
 
 @pytest.mark.parametrize("rows,sections", [(1, 1), (1, 3), (5, 2), (70, 3), (3, 5)])
-def test_resonator_cascade_is_the_stepwise_versions_bits(rows, sections):
+def test_the_oracles_resonator_cascade_is_lfilter_section_by_section(rows, sections):
     from scipy.signal import lfilter
 
     rng = np.random.default_rng([rows, sections])
@@ -101,12 +102,46 @@ def test_resonator_cascade_is_the_stepwise_versions_bits(rows, sections):
     f = rng.uniform(100, 7000, (rows, sections))
     coef = resonator(f, rng.uniform(40, 400, (rows, sections)), 16000)
     b0, a1, a2 = coef[..., 0], coef[..., 3], coef[..., 4]
-    got = resonator_cascade(x, b0, a1, a2)
-    assert _same_bits(got, resonator_cascade_stepwise(x, b0, a1, a2))
-    want = x[-1]
-    for s in range(sections):
-        want = lfilter([b0[-1, s]], [1.0, a1[-1, s], a2[-1, s]], want)
-    assert _same_bits(got[-1], want)
+    got = resonator_cascade_stepwise(x, b0, a1, a2)
+    for r in range(rows):
+        want = x[r]
+        for s in range(sections):
+            want = lfilter([b0[r, s]], [1.0, a1[r, s], a2[r, s]], want)
+        assert _same_bits(got[r], want)
+
+
+@pytest.mark.parametrize("rows", [1, 4, 33])
+def test_filter_held_is_lfilter_call_by_call(rows):
+    """The compiled chain against the calls it stands for, on its own inputs: any tilt, aspiration on
+    or off, voiced or not, resonators, antiresonators and the radiation difference, some skipped."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng([rows, 9])
+    n = 500
+    flow = rng.standard_normal((rows, n))
+    flow[:, :40] = 0.0  # a silent start: the signs of the zeros count
+    open_phase = rng.random((rows, n)) < 0.6
+    pole = rng.uniform(0.0, 0.9, rows)
+    tilt = np.stack([1.0 - pole, 0 * pole, 0 * pole, -pole, 0 * pole], axis=-1)
+    aspiration = np.where(rng.random(rows) < 0.5, rng.uniform(0.0, 0.3, rows), 0.0)
+    voiced = rng.random(rows) < 0.7
+    noise = rng.standard_normal(n)
+    sections = np.concatenate([antiresonator(rng.uniform(200, 3000, (rows, 1)), rng.uniform(50, 300, (rows, 1)), 16000),
+                               resonator(rng.uniform(200, 7000, (rows, 4)), rng.uniform(40, 400, (rows, 4)), 16000),
+                               np.tile([1.0, -1.0, 0.0, 0.0, 0.0], (rows, 1, 1))], axis=1)
+    used = rng.random(sections.shape[:2]) < 0.8
+    fade = 0.5 - 0.5 * np.cos(np.pi * (np.arange(80) + 0.5) / 80)
+    got = filter_held(flow, open_phase, tilt, aspiration, voiced, noise, 0.5, sections, used, 3.0, fade)
+    for r in range(rows):
+        want = lfilter([tilt[r, 0]], [1.0, tilt[r, 3]], flow[r])
+        if aspiration[r] > 0:
+            want = want + aspiration[r] * np.where(voiced[r] & ~open_phase[r], 0.5, 1.0) * noise
+        for b, use in zip(sections[r], used[r]):
+            if use:
+                want = lfilter(b[:3], [1.0, b[3], b[4]], want)
+        want = want * 3.0
+        want[:80] *= fade
+        assert _same_bits(got[r], want)
 
 
 def test_sosfilt_is_lfilter_section_by_section_for_the_mouths_sections():

@@ -61,19 +61,3 @@ def test_held_sources_are_the_mouths_klglott88_sources_bit_for_bit():
         want = klglott88_source(np.full(14, f0[i]), np.full(14, oq[i]), np.full(14, amp[i]), 16000, 80, 1120)
         np.testing.assert_array_equal(flow[i], want[0])
         np.testing.assert_array_equal(open_phase[i], want[1])
-
-
-def test_the_resonator_cascade_is_lfilter_section_by_section():
-    from scipy.signal import lfilter
-
-    from amd.speech.steady import resonator_cascade
-
-    rng = np.random.default_rng(1)
-    x = rng.standard_normal((5, 300))
-    b0, a1, a2 = rng.uniform(0.01, 0.1, (5, 3)), -1.9 + 0.05 * rng.random((5, 3)), 0.95 + 0.02 * rng.random((5, 3))
-    got = resonator_cascade(x, b0, a1, a2)
-    for r in range(5):
-        want = x[r]
-        for s in range(3):
-            want = lfilter([b0[r, s]], [1.0, a1[r, s], a2[r, s]], want)
-        np.testing.assert_array_equal(got[r], want)
