@@ -25,6 +25,7 @@ parts:
       - file: notebooks/10_teaching_by_ear
       - file: notebooks/11_raising_the_robot
       - file: notebooks/12_speak_to_it
+      - file: notebooks/13_table1_noisy_comparisons
   - caption: Appendix
     chapters:
       - file: book/architecture

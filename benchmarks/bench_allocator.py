@@ -1,4 +1,4 @@
-"""Benchmark: Chapter 10's noisy cube with glibc's heap kept, against the default, side by side.
+"""Benchmark: Chapter 13's noisy cube with glibc's heap kept, against the default, side by side.
 
 The learners' steps allocate and free arrays of a few hundred kB to a few MB many thousand times. With
 glibc's default settings the top of the heap is given back to the system after such frees and taken

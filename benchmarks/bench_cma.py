@@ -12,7 +12,7 @@ machine hits both alike.
 2. **The call** :func:`amd.results.beyond.compare_learners` for ``cma`` (``--cmp-runs`` runs per
    cell, step cap ``--cmp-cap``), once with the baseline registered as ``"cma"`` and once with
    today's learner; the rows must be equal. ``--book`` runs Chapter 8's size (100 runs, cap 10 000)
-   and Chapter 10's noisy cube for ``cma`` (50 runs, cap 10 000).
+   and Chapter 13's noisy cube for ``cma`` (50 runs, cap 10 000).
 
 Usage: ``python benchmarks/bench_cma.py [--runs 600] [--repeats 5] [--cmp-runs 20] [--cmp-cap 2000] [--book]``
 """
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--cmp-runs", type=int, default=20)
     parser.add_argument("--cmp-cap", type=int, default=2000)
-    parser.add_argument("--book", action="store_true", help="Chapter 8's comparison and Chapter 10's cube")
+    parser.add_argument("--book", action="store_true", help="Chapter 8's comparison and Chapter 13's cube")
     args = parser.parse_args(argv)
     print("CMA-ES by rankings, baseline (benchmarks/cma_baseline.py) against today, side by side")
     print(f"{'measurement':<52}{'baseline':>12}{'today':>12}{'speed-up':>10}{'same':>6}")

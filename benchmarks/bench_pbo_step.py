@@ -5,7 +5,7 @@ frozen in it (the general solves of ``I + WK`` padded to the batch's longest run
 ``bincount``, the candidates' solve with ``W K_*``; its kernel as it computed it): everything else
 (proposal draws, answers, memory, state) is today's. Both start from one warmed-up state (a batch of
 ``--runs`` runs at D = ``--dim`` after 40 steps of a noisy synthetic teacher, 15 % comparisons, 25 %
-lapses: Chapter 10's noisy cube, whose PBO batch is 50 runs × 6 cells) and then alternate, ``--repeats``
+lapses: Chapter 13's noisy cube, whose PBO batch is 50 runs × 6 cells) and then alternate, ``--repeats``
 times, ``--steps`` steps each (16: one cycle of the memory, a compaction included), each on its own
 copy of the teacher, so that load on the machine hits both alike. The table gives CPU seconds
 (``time.process_time``) per step, median and least over the repeats, the ratio of the totals, and

@@ -63,7 +63,7 @@ import book_html as bh  # noqa: E402
 from amd.core.atomic import atomic_write  # noqa: E402
 
 #: glibc gives the top of the heap back after each large temporary is freed and faults it in again at
-#: the next (a fifth of PBO's CPU in Chapter 10's noisy cube); a 64 MiB pad keeps it. The chapters'
+#: the next (a fifth of PBO's CPU in Chapter 13's noisy cube); a 64 MiB pad keeps it. The chapters'
 #: kernels and the build's Dask workers inherit it; it changes no number (benchmarks/bench_allocator.py).
 os.environ.setdefault("MALLOC_TOP_PAD_", str(64 * 2**20))
 #: The chapters run a process per core already (and the cluster's workers, which Dask starts with one BLAS

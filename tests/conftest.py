@@ -81,7 +81,7 @@ LONG = {
 }
 #: A chapter executed by papermill (FAST), by name: its time in ``make test``.
 CHAPTERS = {"04": 44, "11": 42, "05": 39, "10": 39, "06": 30, "12": 25, "08": 22, "07": 16, "02": 16,
-            "09": 14, "03": 12, "01": 7}
+            "09": 14, "13": 12, "03": 12, "01": 7}
 
 
 @pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, which may be absent

@@ -16,7 +16,7 @@ module                      chapters
 :mod:`~amd.plots.teaching`  7 (and the panel's live figures)
 :mod:`~amd.plots.beyond`    8
 :mod:`~amd.plots.fit`       9
-:mod:`~amd.plots.listening` 10
+:mod:`~amd.plots.listening` 10, 13 (the noisy cube)
 :mod:`~amd.plots.robot`     11 (and the robot panel's view)
 :mod:`~amd.plots.voices`    12
 ==========================  ===========================================

@@ -1,4 +1,4 @@
-"""Figures of Chapter 10, *Teaching by ear*.
+"""Figures of Chapter 10, *Teaching by ear*, and of Chapter 13, *Table 1 with noisy comparisons* (:func:`plot_noisy_cube`).
 
 Each helper takes ``ax=None`` and returns what it drew; the rows are those of
 :mod:`amd.results.listening`.

@@ -22,9 +22,9 @@ module                            chapter
                                   :mod:`~amd.results.evaluation`, the search
                                   :mod:`~amd.results.search` and the Dask engine
                                   :mod:`~amd.results.engine`, which declare no result)
-:mod:`~amd.results.listening`     10 (teaching by ear)
+:mod:`~amd.results.listening`     10 (teaching by ear) and 13 (Table 1 with noisy comparisons:
+                                  ``noisy-cube``)
 :mod:`~amd.results.robot`         11 (raising the robot)
-:mod:`~amd.results.voices`        12 (speak to it)
 :mod:`~amd.results.voices`        12 (speak to it)
 ================================  ==========================================================
 
@@ -44,10 +44,11 @@ from amd.results.base import Option, Result
 
 __all__ = ["RESULTS", "Result", "Option", "result", "names"]
 
-RESULTS: tuple[Result, ...] = (*emmp.RESULTS, *table1.RESULTS, *amnesic.RESULTS, *hcgs.RESULTS,
-                               *memory.RESULTS, *vowels.RESULTS, *teaching.RESULTS, *beyond.RESULTS,
-                               *sensitivity.RESULTS, *fit.RESULTS, *listening.RESULTS, *robot.RESULTS,
-                               *voices.RESULTS)
+# in chapter order (a stable sort: within a chapter, module by module): listening's noisy cube is Chapter 13's
+RESULTS: tuple[Result, ...] = tuple(sorted(
+    (*emmp.RESULTS, *table1.RESULTS, *amnesic.RESULTS, *hcgs.RESULTS, *memory.RESULTS, *vowels.RESULTS,
+     *teaching.RESULTS, *beyond.RESULTS, *sensitivity.RESULTS, *fit.RESULTS, *listening.RESULTS,
+     *robot.RESULTS, *voices.RESULTS), key=lambda r: r.chapter))
 
 
 def names() -> tuple[str, ...]:

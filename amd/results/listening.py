@@ -1,4 +1,5 @@
-"""Teaching by ear (Chapter 10): learners taught by a listener that only hears [JW03, Sec. 3.4, 5.2, 5.5].
+"""Teaching by ear (Chapter 10) and Table 1 with noisy comparisons (Chapter 13): learners taught by a
+listener that only hears, and the paper's cube answered with a listener's noise [JW03, Sec. 3.4, 5.2, 5.5].
 
 * :func:`listening`, the sweep of the chapter: every learner of
   :data:`amd.algorithms.registry.LISTENING_LEARNERS` taught each of /a e i o u/ by a
@@ -11,7 +12,8 @@
 * :func:`robustness`: the same with Good given early (at 3× the tolerance) and with the margin rule.
 * :func:`fig9_by_ear`: Fig. 9 [JW03, Sec. 5.5] with the listener as the brain's teacher, beside the
   paper's synthetic teacher, measured by ear (limens) and in the HL cube.
-* :func:`noisy_cube`: Table 1 [JW03, Sec. 5.5] with noisy comparisons, beside the paper.
+* :func:`noisy_cube`, :func:`noisy_cube_checks`, :func:`noisy_cube_seeds`: Table 1 [JW03, Sec. 5.5] with
+  noisy comparisons, beside the paper, its goal, and its cells from seed to seed (Chapter 13).
 * :func:`fig8`: Fig. 8 [JW03, Sec. 5.3] as the paper draws it: four vowels' contexts on their first two
   principal components, with the two ends of the search space.
 """
@@ -277,7 +279,7 @@ def noisy_cube(learners: Iterable[str] | None = None, runs: int = 50, seed: int 
                dims: Sequence[int] = (2, 5, 10), error_rates: Sequence[float] = (0.0, 0.25),
                targets: Sequence[str] = TARGETS, noise: float = CUBE_NOISE,
                cap: int = CUBE_CAP, mapper: Mapper | None = None) -> list[dict[str, Any]]:
-    """Table 1 [JW03, Sec. 5.5] when the synthetic teacher's comparisons are noisy (Chapter 10).
+    """Table 1 [JW03, Sec. 5.5] when the synthetic teacher's comparisons are noisy (Chapter 13).
 
     The cells, targets, starts and convergence rule of :func:`amd.results.table1.table1`; the
     teacher hears each distance with log-normal noise of ``noise`` (a fraction of the distance) and
@@ -309,7 +311,7 @@ def noisy_cube(learners: Iterable[str] | None = None, runs: int = 50, seed: int 
 
 
 def noisy_cube_checks(rows: Iterable[dict[str, Any]], learner: str = "bisect-robust") -> list[dict[str, Any]]:
-    """The goal of Chapter 10 for ``learner`` in the noisy cube: at most half the paper's steps in the
+    """The goal of Chapter 13 for ``learner`` in the noisy cube: at most half the paper's steps in the
     centre and random cells at D = 5 and 10, with and without lapses (``met`` per cell). A cell with a
     capped run is not met: its mean is only a lower bound."""
     return [{**r, "goal": "<= paper / 2",
@@ -321,7 +323,7 @@ def noisy_cube_seeds(seeds: Iterable[int], learner: str = "bisect-robust", runs:
                      cap: int = CUBE_CAP, mapper: Mapper | None = None) -> list[dict[str, Any]]:
     """:func:`noisy_cube` for ``learner`` at one ``dim``, once per seed (each seed's cells are those
     :func:`noisy_cube` runs with that seed), with a ``seed`` column: how much a 50-run cell mean moves
-    from seed to seed beside the goal of :func:`noisy_cube_checks` (Chapter 10)."""
+    from seed to seed beside the goal of :func:`noisy_cube_checks` (Chapter 13)."""
     seeds = [int(s) for s in seeds]
     calls = [dict(learners=[learner], runs=runs, seed=seed, dims=(dim,), cap=cap) for seed in seeds]
     return [{"seed": seed, **row} for seed, rows in zip(seeds, (mapper or serial_map)(noisy_cube, calls))
@@ -437,6 +439,7 @@ def fig8_overlap(tokens: int = 40, seed: int = 0, vowels: Sequence[str] = FIG8_V
 
 
 _CHAPTER = "10_teaching_by_ear"
+_CUBE_CHAPTER = "13_table1_noisy_comparisons"
 _CAP = Option("cap", help="reward (step) cap")
 RESULTS: tuple[Result, ...] = (
     Result("listening", _CHAPTER, listening, LISTENING_COLUMNS,
@@ -453,7 +456,7 @@ RESULTS: tuple[Result, ...] = (
     Result("fig9-by-ear", _CHAPTER, fig9_by_ear, FIG9_EAR_COLUMNS,
            "Fig. 9 with the listener as the brain's teacher, beside the synthetic teacher (Sec. 5.5)",
            (Option("iterations", default=600, help="ticks per brain (paper: 600)"), RUNS, SEED)),
-    Result("noisy-cube", _CHAPTER, noisy_cube, NOISY_CUBE_COLUMNS,
+    Result("noisy-cube", _CUBE_CHAPTER, noisy_cube, NOISY_CUBE_COLUMNS,
            "Table 1 with noisy comparisons (15 % of the distance), every learner, beside the paper",
            (RUNS, SEED, _CAP)),
     Result("fig8", _CHAPTER, fig8, FIG8_COLUMNS,
