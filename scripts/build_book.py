@@ -70,6 +70,11 @@ os.environ.setdefault("MALLOC_TOP_PAD_", str(64 * 2**20))
 #: thread): a kernel's own BLAS threads would only wait for a core, spinning. One thread each; the
 #: numbers are the same (the book's matrices are small enough for OpenBLAS's one-thread path).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+#: Matplotlib keeps its font list in the user's cache, shared by every installation of one version; a
+#: list written by another installation lacks this one's own fonts (STIX, DejaVu Sans Display), and each
+#: chapter's first figure with mathematics then printed 21 "findfont: … not found" lines under it. The
+#: chapters' kernels keep theirs in the environment that draws: the virtualenv's ``matplotlib`` folder.
+os.environ.setdefault("MPLCONFIGDIR", str(Path(sys.prefix) / "matplotlib"))
 
 PACKAGE = "amd"
 ENVIRONMENT_FILES = ("requirements.txt",)

@@ -63,8 +63,8 @@ def test_notebook_executes_fast(path: Path, monkeypatch: pytest.MonkeyPatch) -> 
     errors = [o for c in _cells(out) if c["cell_type"] == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors
-    # a warning printed in a cell shows on the page, under the cell (and in no log anyone reads)
-    warned = [(i, "".join(o.get("text", ""))[:300]) for i, c in enumerate(_cells(out)) if c["cell_type"] == "code"
-              for o in c.get("outputs", []) if o.get("output_type") == "stream" and o.get("name") == "stderr"
-              and "Warning" in "".join(o.get("text", ""))]
-    assert not warned, f"warnings printed on the page: {warned}"
+    # anything a cell prints to stderr (a warning, a library's log line) shows on the page, under the
+    # cell, and in no log anyone reads
+    printed = [(i, "".join(o.get("text", ""))[:300]) for i, c in enumerate(_cells(out)) if c["cell_type"] == "code"
+               for o in c.get("outputs", []) if o.get("output_type") == "stream" and o.get("name") == "stderr"]
+    assert not printed, f"printed to stderr, on the page: {printed}"
