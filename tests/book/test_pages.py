@@ -159,6 +159,10 @@ UNLABELLED_AUDIO_JS = """() => [...document.querySelectorAll('audio')].filter(a 
 }).length"""
 
 
+#: Cell outputs a cell printed to stderr (a warning, a library's log line): the first words of each.
+STDERR_JS = """() => [...document.querySelectorAll('.output.stderr')].map(e => e.textContent.trim().slice(0, 120))"""
+
+
 #: Durations (s) of the page's <audio> elements once decoded (NaN: not decodable).
 AUDIO_DURATIONS_JS = """() => Promise.all([...document.querySelectorAll('audio')].map(a => new Promise(resolve => {
     if (a.readyState >= 1) { resolve(a.duration); return; }
@@ -202,6 +206,7 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
         layout = tab.evaluate(OVERFLOW_JS, SLACK)
         unlabelled = tab.evaluate(UNLABELLED_AUDIO_JS)
         durations = tab.evaluate(AUDIO_DURATIONS_JS)
+        printed = tab.evaluate(STDERR_JS)
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         tab.screenshot(path=str(SCREENSHOTS / _shot_name(page)), full_page=True, type="jpeg",
                        quality=SHOT_QUALITY)
@@ -210,6 +215,7 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
     problems += [f"wider than the content column: {o}" for o in layout["offenders"]]
     if unlabelled:
         problems.append(f"{unlabelled} <audio> element(s) without aria-label or figcaption")
+    problems += [f"printed to stderr under a cell: {p!r}" for p in printed]
     silent = [i for i, d in enumerate(durations) if not (d is not None and d == d and d > 0)]
     if silent:
         problems.append(f"<audio> element(s) {silent} (in page order) do not decode")
