@@ -7,7 +7,8 @@ every product and sum is rounded as written, in the order written; ``error_model
 division by zero gives ``inf`` as NumPy's does), with the arithmetic of the calls they replace, so
 their results are the same bits (``tests/speech/test_hearing_bits.py``). The compiled code is cached
 on disk next to this module (Numba's ``cache=True``): the first process of a fresh clone compiles it
-in a few seconds, later ones load it.
+in a few seconds, later ones load it. Numba itself (and the SciPy it loads) is imported at the first
+call, not with the module, so that a process that hears nothing never pays for it.
 
 **The held sounds** (:func:`filter_held`, for :func:`amd.speech.steady.held_sounds`). A held posture's utterance is its KLGLOTT88 flow through the spectral tilt, plus the aspiration,
 through the tract's sections, times the output gain and the fade-in. ``held_sounds`` used to run
@@ -33,13 +34,31 @@ old ones, and :math:`E_m = E_{m-1}(1 - k_m^2)`. Chapter 6.
 
 from __future__ import annotations
 
+import functools
+from typing import Callable
+
 import numpy as np
-from numba import njit
 
 __all__ = ["filter_held", "levinson_frames"]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+def _compiled(loop: Callable[..., None]) -> Callable[..., None]:
+    """``loop`` compiled by Numba at its first call (``nopython``, no ``fastmath``, NumPy's division by
+    zero, cached on disk), and the compiled function called from then on."""
+    compiled: list[Callable[..., None]] = []
+
+    @functools.wraps(loop)
+    def call(*args: object) -> None:
+        if not compiled:
+            from numba import njit  # here, not at import: Numba loads SciPy and LLVM (about 0.5 s)
+
+            compiled.append(njit(cache=True, nogil=True, error_model="numpy")(loop))
+        compiled[0](*args)
+
+    return call
+
+
+@_compiled
 def _chain(flow: np.ndarray, open_phase: np.ndarray, tilt_b0: np.ndarray, tilt_a1: np.ndarray,
            aspiration: np.ndarray, voiced: np.ndarray, noise: np.ndarray, closed_factor: float,
            sos: np.ndarray, used: np.ndarray, gain: float, fade: np.ndarray, out: np.ndarray) -> None:
@@ -121,7 +140,7 @@ def filter_held(flow: np.ndarray, open_phase: np.ndarray, tilt: np.ndarray, aspi
     return out
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@_compiled
 def _levinson(r: np.ndarray, order: int, a: np.ndarray, error: np.ndarray, reflection: np.ndarray) -> None:
     frames = r.shape[0]
     new = np.empty(order + 1)
