@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -188,6 +189,12 @@ def pytest_configure(config: pytest.Config) -> None:
     # Only the process that prints: an xdist worker's reports reach it too.
     if not hasattr(config, "workerinput"):
         pytest_runtest_logreport.reporter = config.pluginmanager.get_plugin("terminalreporter")  # type: ignore[attr-defined]
+        # the hearing's Numba loops compiled once, before the workers, kernels and servers that hear start
+        # (each would compile them at the same moment in a fresh clone)
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))  # as build_book.py does
+        import book_execute
+
+        book_execute.compile_hearing()
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
