@@ -20,7 +20,7 @@ _ROLE = re.compile(r"\{[A-Za-z][\w:.-]*\}`[^`]*`")
 #: Display equations define; they report nothing. Powers and indices ($x^2$, $I_{50}$) neither.
 _DISPLAY_MATH = re.compile(r"\$\$.*?\$\$", re.S)
 _POWER = re.compile(r"[\^_]\{?-?\d+(?:\.\d+)?\}?")
-_FENCE = re.compile(r"^(```|~~~|:::).*?^\1", re.S | re.M)
+_FENCE = re.compile(r"^[ \t]*(```|~~~|:::).*?^[ \t]*\1", re.S | re.M)  # a fence may be indented (in a list item)
 _CODE = re.compile(r"`[^`\n]*`")
 _COMMENT = re.compile(r"<!--.*?-->", re.S)
 _LINK_TARGET = re.compile(r"\]\([^)]*\)|<https?://[^>]*>|https?://\S+")
