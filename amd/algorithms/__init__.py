@@ -17,6 +17,6 @@ speech layer (:mod:`amd.speech.audible`).
 What it may import: :mod:`amd.core` (and numpy, scipy, pycma).
 
 Which chapters use it: Chapter 4 (HCGS), 8 (the peers, Gaussian bisection), 10 (the noise-aware
-bisection, PBO, the subspace), 11 (the particle belief); Chapters 6 and 7 through the brain and the
-sessions.
+bisection, PBO, the subspace), 11 (the particle belief), 13 (the noise-aware bisection with every
+answer revisited, on Table 1's cube); Chapters 6 and 7 through the brain and the sessions.
 """

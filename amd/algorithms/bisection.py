@@ -398,7 +398,7 @@ class RobustBisection(GaussianBisection):
 
     With ``refit_passes > 0`` every answer is kept as a site of expectation propagation and the belief
     is refitted to all of them after each answer (:class:`amd.algorithms.expectation.Sites`), so that
-    a lapse contradicted by later answers loses its weight; the cube's configuration does (Chapter 10).
+    a lapse contradicted by later answers loses its weight; the cube's configuration does (Chapter 13).
 
     Registered as ``"bisect-robust"``. Chapter 10.
     """

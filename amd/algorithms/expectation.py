@@ -1,4 +1,4 @@
-"""Expectation propagation for the noise-aware Gaussian bisection: every answer revisited (Chapter 10).
+"""Expectation propagation for the noise-aware Gaussian bisection: every answer revisited (Chapter 13).
 
 The learner's own update (assumed-density filtering, :mod:`amd.algorithms.bisection`) cuts the belief
 once per answer, with the belief of that moment. A lapse early in a run then stays in the belief at

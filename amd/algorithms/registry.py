@@ -27,7 +27,7 @@ from amd.core.validation import check_choice
 __all__ = ["LearnerSpec", "LEARNERS", "TABLE1_LEARNERS", "LISTENING_LEARNERS", "SESSION_LEARNER",
            "CUBE_BISECTION", "learner_class", "default_config", "make_learner", "learner_names"]
 
-#: The noise-aware learner in the cube of Table 1 with noisy comparisons (Chapter 10): it scores 96
+#: The noise-aware learner in the cube of Table 1 with noisy comparisons (Chapter 13): it scores 96
 #: candidates, not 24, widens its belief (by 5, not 10) once finer than 0.02 of the cube, not 0.01, and
 #: refits its belief to every answer so far by three damped passes of expectation propagation after each
 #: answer (:mod:`amd.algorithms.expectation`), so that a lapse the later answers contradict loses its weight.

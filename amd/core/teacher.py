@@ -323,7 +323,7 @@ class NoisyTeacher(DistanceTeacher):
 
 class NoisySyntheticTeacher(NoisyTeacher):
     """The paper's synthetic teacher (HL distance to a target in the cube, [JW03, Sec. 5.5]) with
-    noisy comparisons: :class:`NoisyTeacher` on :class:`SyntheticTeacher`'s distance (Chapter 10).
+    noisy comparisons: :class:`NoisyTeacher` on :class:`SyntheticTeacher`'s distance (Chapter 13).
 
     Parameters
     ----------

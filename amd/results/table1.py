@@ -40,7 +40,7 @@ def run_cells(learner: str, tasks: Iterable[Task], runs: int, seed: int = 0,
     Targets and starts are drawn from a stream that depends only on ``(seed, dim, cell index)``, so
     every learner meets the same targets. ``noise > 0`` blurs the teacher's comparisons with
     Thurstonian noise of that fraction of the distance (:class:`~amd.core.teacher.NoisySyntheticTeacher`,
-    Chapter 10).
+    Chapter 13).
     """
     tasks = list(tasks)
     dims = {t.dim for t in tasks}

@@ -7,11 +7,12 @@ ear's cepstra (:mod:`~amd.speech.ear`) and the normalised contexts (:mod:`~amd.s
 vowel targets and tokens (:mod:`~amd.speech.vowels`); what a person hears — Bark, formant limens,
 the vowel recogniser (:mod:`~amd.speech.perception`) — and the audible subspace with one limen
 (:mod:`~amd.speech.audible`); other voices (:mod:`~amd.speech.voices`), hearing across voices
-(:mod:`~amd.speech.normalise`) and a person's recording (:mod:`~amd.speech.recording`). Each
-constant of this layer is defined once, here, and imported wherever it is used.
+(:mod:`~amd.speech.normalise`) and a person's recording (:mod:`~amd.speech.recording`); the two loops
+of the hearing that run compiled (:mod:`~amd.speech._kernels`). Each constant of this layer is
+defined once, here, and imported wherever it is used.
 
 What it may import: :mod:`amd.core` and :mod:`amd.algorithms` (the audible subspace is a
-:class:`~amd.algorithms.subspace.SubspaceConfig`).
+:class:`~amd.algorithms.subspace.SubspaceConfig`), and numpy, scipy and numba.
 
 Which chapters use it: Chapter 6 (the mouth, the ear, the contexts), 7 (the sessions' sounds), 10
 (perception, the audible subspace), 11 (the robot hears and speaks), 12 (voices and recordings).
