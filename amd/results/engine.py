@@ -37,7 +37,8 @@ from amd.core.atomic import atomic_write
 from amd.core.validation import check_int
 from amd.results.evaluation import code_version, evaluate_spec
 
-__all__ = ["Engine", "DiskCache", "DEFAULT_CACHE", "ProgressBar", "PRIORITY_VARIABLE", "task_priority"]
+__all__ = ["Engine", "DiskCache", "DEFAULT_CACHE", "ProgressBar", "PRIORITY_VARIABLE", "PRIORITY_TURN",
+           "task_priority"]
 
 #: The default cache folder (``$AMD_CACHE`` overrides it): ``.cache/fit`` in the repository.
 DEFAULT_CACHE = Path(__file__).resolve().parent.parent.parent / ".cache" / "fit"
@@ -45,18 +46,27 @@ DEFAULT_CACHE = Path(__file__).resolve().parent.parent.parent / ".cache" / "fit"
 
 #: The environment variable of a chapter's Dask priority (:func:`task_priority`).
 PRIORITY_VARIABLE = "AMD_PRIORITY"
+#: The priorities of a map call's successive tasks lie this far apart (:meth:`Engine.map`), beyond any
+#: chapter's priority (its last time in seconds), so that the calls of chapters running at once take
+#: turns task by task and a chapter's priority only orders the tasks of one turn.
+PRIORITY_TURN = 1_000_000
 
 
 def task_priority() -> int:
     """The Dask priority of this process's tasks: the integer in ``$AMD_PRIORITY``, 0 without it
-    (higher runs first among tasks ready at once; ``make book`` sets a chapter's last time in seconds)."""
+    (higher runs first among tasks of the same turn, :meth:`Engine.map`; ``make book`` sets a
+    chapter's last time in seconds). It must lie within :data:`PRIORITY_TURN` of 0."""
     text = os.environ.get(PRIORITY_VARIABLE, "").strip()
     if not text:
         return 0
     try:
-        return int(text)
+        value = int(text)
     except ValueError:
         raise ValueError(f"${PRIORITY_VARIABLE} must be an integer (a Dask priority), got {text!r}") from None
+    if abs(value) >= PRIORITY_TURN:
+        raise ValueError(f"${PRIORITY_VARIABLE} must lie between -{PRIORITY_TURN - 1} and {PRIORITY_TURN - 1} "
+                         f"(a chapter's time in seconds), got {value}")
+    return value
 
 
 #: Dask settings of the LocalCluster's workers (see :attr:`Engine.client`). A task holds the GIL
@@ -235,16 +245,20 @@ class Engine:
     def map(self, func: Callable[..., Any], calls: Iterable[Mapping[str, Any]]) -> list[Any]:
         """``[func(**kwargs) for kwargs in calls]``, on the cluster, uncached, in the order given.
 
-        The tasks carry the Dask priority :func:`task_priority` (``$AMD_PRIORITY``): ``make book``
-        gives each chapter its last time in seconds, so that on the build's shared cluster the
-        longest chapter's sweeps run first. Priority orders the tasks only; no number depends on it.
+        Task ``i`` carries the Dask priority ``task_priority() − i · PRIORITY_TURN``: the calls of
+        chapters that share the build's cluster take turns, a task of each per turn, and within a turn
+        the chapter with the higher ``$AMD_PRIORITY`` (``make book``: its last time in seconds) goes
+        first. (With one priority for all of a call's tasks, the longer chapter took the whole cluster
+        and the other's kernel waited: Chapter 10 took 6:20 beside Chapter 13's cube.) Priority orders
+        the tasks only; no number depends on it.
         """
         calls = [dict(c) for c in calls]
         client = self.client
         if client is None:
             return [func(**c) for c in calls]
         priority = task_priority()
-        futures = [client.submit(_call, func, c, pure=False, priority=priority) for c in calls]
+        futures = [client.submit(_call, func, c, pure=False, priority=priority - i * PRIORITY_TURN)
+                   for i, c in enumerate(calls)]
         return client.gather(futures)
 
     def evaluate(self, payloads: Sequence[Mapping[str, Any]],

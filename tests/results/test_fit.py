@@ -546,3 +546,33 @@ def test_a_chapters_priority_orders_its_tasks_and_changes_no_result(cluster, mon
     monkeypatch.setenv("AMD_PRIORITY", "soon")
     with pytest.raises(ValueError, match="AMD_PRIORITY must be an integer"):
         task_priority()
+
+
+def test_chapters_sharing_the_cluster_take_turns_the_longer_first_in_each_turn(monkeypatch):
+    """Two chapters' sweeps at once: task i of each call is of turn i, and within a turn the higher
+    AMD_PRIORITY goes first; a lone call keeps its order (the priorities fall with i)."""
+    from amd.results import engine as eng_module
+
+    submitted = []
+
+    class Recorder:  # stands in for the Dask client: runs each task, records its priority
+        def submit(self, fn, func, kwargs, pure, priority):
+            submitted.append((chapter, kwargs["x"], priority))
+            return fn(func, kwargs)
+
+        def gather(self, futures):
+            return list(futures)
+
+    monkeypatch.setattr(eng_module.Engine, "client", property(lambda self: Recorder()))
+    for chapter, seconds in (("short", 221), ("long", 380)):
+        monkeypatch.setenv("AMD_PRIORITY", str(seconds))
+        with Engine("inprocess", cache=False) as eng:
+            assert eng.map(dict, [dict(x=k) for k in range(3)]) == [{"x": k} for k in range(3)]
+    turn = eng_module.PRIORITY_TURN
+    want = {("short", k): 221 - k * turn for k in range(3)} | {("long", k): 380 - k * turn for k in range(3)}
+    assert {(c, x): p for c, x, p in submitted} == want
+    order = [(c, x) for c, x, _ in sorted(submitted, key=lambda t: -t[2])]  # the order Dask runs them in
+    assert order == [("long", 0), ("short", 0), ("long", 1), ("short", 1), ("long", 2), ("short", 2)]
+    monkeypatch.setenv("AMD_PRIORITY", str(turn))
+    with pytest.raises(ValueError, match="AMD_PRIORITY must lie between"):
+        eng_module.task_priority()
