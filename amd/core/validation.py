@@ -99,10 +99,14 @@ def check_array(name: str, value: Any, *, shape: tuple[int | None, ...] | None =
         if not ok:
             want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (no NaN or inf)")
-    if (low is not None and np.any(arr < low)) or (high is not None and np.any(arr > high)):
-        raise ValueError(f"{name} must lie in {_interval(low, high, False, False)}")
+    if arr.size:
+        # the least and the greatest element say it all, and cost a fifth of the elementwise checks (this
+        # runs on every small array of the hearing's inner loops): a NaN makes both NaN, an inf is one
+        lo, hi = float(arr.min()), float(arr.max())
+        if lo != lo or hi != hi or lo == -math.inf or hi == math.inf:
+            raise ValueError(f"{name} must be finite (no NaN or inf)")
+        if (low is not None and lo < low) or (high is not None and hi > high):
+            raise ValueError(f"{name} must lie in {_interval(low, high, False, False)}")
     return arr
 
 
