@@ -61,6 +61,7 @@ step with both priors).
 from __future__ import annotations
 
 import functools
+from collections import OrderedDict
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -73,7 +74,7 @@ from amd.speech.recording import FRAME_SECONDS, HOP_SECONDS, RecordingError, res
 from amd.speech.vowels import VOWEL_ALIASES, VOWELS, vowel_table
 
 __all__ = ["FEATURES", "ANALYSIS_RATE", "ANALYSIS_ORDER", "OFFSET_GRID", "MILLER_EXPONENT", "Prior", "prior", "voice_features", "estimate_offset", "own_posture", "UNIFORM_GRID",
-           "EM_ITERATIONS", "MAX_VOICE_TOKENS", "VoiceMap", "estimate_map", "VoiceNormaliser"]
+           "EM_ITERATIONS", "MAX_VOICE_TOKENS", "MAPS_REMEMBERED", "VoiceMap", "estimate_map", "VoiceNormaliser"]
 
 #: The features of a heard vowel: the natural logarithms of these (Hz).
 FEATURES = ("f0", "F1", "F2", "F3")
@@ -337,6 +338,11 @@ def own_posture(features: Any, rest: Any) -> np.ndarray:
     return np.asarray(to_normalized(hl), dtype=float).clip(0.0, 1.0)
 
 
+#: How many maps (:meth:`VoiceNormaliser.map`) are remembered across normalisers.
+MAPS_REMEMBERED = 256
+_MAPS: OrderedDict[bytes, VoiceMap] = OrderedDict()
+
+
 class VoiceNormaliser:
     """One voice's tokens so far and its offset from the book's voice (Chapter 12).
 
@@ -365,11 +371,22 @@ class VoiceNormaliser:
 
     def map(self, references: Any) -> VoiceMap:
         """:func:`estimate_map` of the tokens so far against ``references`` (remembered until either
-        changes)."""
+        changes; and, read-only, for the last :data:`MAPS_REMEMBERED` pairs of tokens and references
+        of any normaliser: copies of one robot hearing one voice make the same maps)."""
         refs = np.asarray(references, dtype=float).reshape(-1, 4)
-        key = refs.tobytes() + self.tokens.tobytes()
+        key = bytes(str((refs.shape, self.tokens.shape)), "ascii") + refs.tobytes() + self.tokens.tobytes()
         if self._map is None or self._map[0] != key:
-            self._map = (key, estimate_map(self.tokens, refs))
+            known = _MAPS.get(key)
+            if known is None:
+                known = estimate_map(self.tokens, refs)
+                for a in known:
+                    a.flags.writeable = False
+                _MAPS[key] = known
+                if len(_MAPS) > MAPS_REMEMBERED:
+                    _MAPS.popitem(last=False)
+            else:
+                _MAPS.move_to_end(key)
+            self._map = (key, known)
         return self._map[1]
 
     def offset(self, references: Any) -> np.ndarray:
