@@ -265,3 +265,19 @@ def heard_formants_reference(sounds: Any, fs: int = DEFAULT_FS,
     with np.errstate(divide="ignore"):
         level = 10.0 * np.log10(power)
     return freq, level
+
+
+def klatt_sections_one_by_one(klatt: Any, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.klatt.klatt_sections`: the tilt, and each tract section by its own
+    :func:`~amd.speech.klatt.resonator` or :func:`~amd.speech.klatt.antiresonator` call (the code
+    before the sections were made as one batch)."""
+    from amd.speech.klatt import _IDENTITY, antiresonator, resonator, tilt_pole
+
+    p = tilt_pole(klatt["TL"], fs)
+    tilt = np.stack([1.0 - p, 0 * p, 0 * p, -p, 0 * p], axis=-1)[:, None, :]
+    sections = [antiresonator(klatt["FNZ"], klatt["BNZ"], fs), resonator(klatt["FNP"], klatt["BNP"], fs)]
+    sections += [resonator(klatt[f"F{k}"], klatt[f"B{k}"], fs) for k in (5, 4, 3, 2, 1)]
+    for i, key in ((0, "FNZ"), (1, "FNP"), (2, "F5")):
+        sections[i][klatt[key] >= 0.95 * 0.5 * fs] = _IDENTITY
+    sections.append(np.tile([1.0, -1.0, 0.0, 0.0, 0.0], (len(p), 1)))
+    return tilt, np.stack(sections, axis=1)

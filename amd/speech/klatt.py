@@ -164,13 +164,21 @@ def klatt_sections(klatt: Mapping[str, np.ndarray], fs: float) -> tuple[np.ndarr
     p = tilt_pole(klatt["TL"], fs)
     n = len(p)
     tilt = np.stack([1.0 - p, 0 * p, 0 * p, -p, 0 * p], axis=-1)[:, None, :]
-    sections = [antiresonator(klatt["FNZ"], klatt["BNZ"], fs), resonator(klatt["FNP"], klatt["BNP"], fs)]
-    sections += [resonator(klatt[f"F{k}"], klatt[f"B{k}"], fs) for k in (5, 4, 3, 2, 1)]
-    for i, key in ((0, "FNZ"), (1, "FNP"), (2, "F5")):
-        high = klatt[key] >= 0.95 * nyquist
-        sections[i][high] = _IDENTITY
-    sections.append(np.tile([1.0, -1.0, 0.0, 0.0, 0.0], (n, 1)))
-    return tilt, np.stack(sections, axis=1)
+    # the nasal zero, the nasal pole and F5 to F1 as one batch of resonators (elementwise: the same
+    # numbers as one call each), the zero then inverted
+    keys = ("NZ", "NP", "5", "4", "3", "2", "1")
+    frequency, bandwidth = np.empty((n, 7)), np.empty((n, 7))
+    for j, k in enumerate(keys):
+        frequency[:, j], bandwidth[:, j] = klatt[f"F{k}"], klatt[f"B{k}"]
+    tract = np.empty((n, 8, 5))
+    tract[:, :7] = resonator(frequency, bandwidth, fs)
+    a = tract[:, 0, 0].copy()
+    tract[:, 0, 1:3] = tract[:, 0, 3:] / a[:, None]
+    tract[:, 0, 0] = 1.0 / a
+    tract[:, 0, 3:] = 0.0
+    tract[:, 7] = (1.0, -1.0, 0.0, 0.0, 0.0)
+    tract[:, :3][frequency[:, :3] >= 0.95 * nyquist] = _IDENTITY
+    return tilt, tract
 
 
 # -- the time-varying cascade -----------------------------------------------------------------

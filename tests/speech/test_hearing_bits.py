@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 from amd.speech.audible import NEUTRAL_VOWEL
-from amd.speech.klatt import antiresonator, resonator
+from amd.speech.klatt import antiresonator, klatt_parameters, klatt_sections, resonator
 from amd.speech.lpc import frame_formants, levinson, polynomial_roots
 from amd.speech.perception import heard_formants
 from amd.speech._kernels import filter_held
 from amd.speech.steady import held_sounds, held_sources
 from tests.oracles import (frame_formants_reference, heard_formants_reference, held_sounds_by_lfilter,
-                           held_sources_floor, levinson_checked, polynomial_roots_reference,
+                           held_sources_floor, klatt_sections_one_by_one, levinson_checked, polynomial_roots_reference,
                            resonator_cascade_stepwise)
 
 
@@ -240,3 +240,23 @@ def test_frame_formants_reports_bad_input_as_before():
         frame_formants(np.ones((2, 100)), 16000, window="kaiser")
     with pytest.raises(ValueError, match="order"):
         frame_formants(np.ones((2, 10)), 16000)
+
+
+@pytest.mark.parametrize("fs", [8000, 10000, 16000, 44100])
+def test_klatt_sections_as_one_batch_are_each_sections_own_bits(fs):
+    """The seven resonators made as one batch are those of one call each (the nasal pair and F5 at
+    or above 0.95 of the Nyquist frequency left out), on the mouth's own parameters and on random
+    ones crossing that edge."""
+    from amd.speech.hl import from_normalized
+
+    rng = np.random.default_rng(fs)
+    mouth = klatt_parameters(np.array([from_normalized(p) for p in rng.random((40, 10))]))
+    for got, want in zip(klatt_sections(mouth, fs), klatt_sections_one_by_one(mouth, fs)):
+        assert _same_bits(got, want)
+    for n in (1, 3, 50):
+        k = {f"F{s}": rng.uniform(50, 0.6 * fs, n) for s in ("NZ", "NP", "5", "4", "3", "2", "1")}
+        k.update({f"B{s}": rng.uniform(0, 800, n) for s in ("NZ", "NP", "5", "4", "3", "2", "1")})
+        k["F1"][0] = fs / 4  # the cosine of a quarter turn: b at its smallest
+        k["TL"] = rng.uniform(-5, 30, n)
+        for got, want in zip(klatt_sections(k, fs), klatt_sections_one_by_one(k, fs)):
+            assert _same_bits(got, want)
