@@ -51,12 +51,19 @@ def test_three_vowels_normalise_a_new_voice_nearly_as_well_as_five(spoken):
                                        "kept to at most a third of those without (measured 30.5 / 59.5 = 0.51 "
                                        "here, 0.40 / 0.45 / 0.45 at the chapter's size on seeds 0 / 1 / 2). The "
                                        "babbling reaches its goal by its own ear, but another voice's vowel, "
-                                       "normalised, is not the person's: a median 4 limens from it for five of "
-                                       "the seven voices, nearly the same for every token (averaging cannot "
-                                       "remove it); the rewards go to the person moving the belief from there, "
-                                       "most of them after the first Good. A narrower or wider prior about the "
-                                       "imitation (a scale mixture 0.25-1.5, or 1.5 x the between-talker "
-                                       "spread) was no better: 0.62 / 0.42 / 0.39 and 0.48 / 0.49 / 0.29")
+                                       "normalised, is not the person's: a median 3.9 limens from the book "
+                                       "voice's vowel (3.8 with the four other vowels only in the normaliser; "
+                                       "2.9 even when it is fitted with the book voice's own reference of the "
+                                       "vowel), nearly the same for every token. The residual is the vowel's, "
+                                       "not the voice's: the voice explains at most 7 % of its variance per formant, "
+                                       "so the robot cannot learn it from the four vowels it knows from that "
+                                       "voice (a correction by their mean residual, shrunk: 0.67 here, 0.50 / "
+                                       "0.45 / 0.31 at the chapter's size). The rewards go to the person moving "
+                                       "the belief from there. A narrower or wider prior about the imitation (a "
+                                       "scale mixture 0.25-1.5, or 1.5 x the between-talker spread) was no "
+                                       "better: 0.62 / 0.42 / 0.39 and 0.48 / 0.49 / 0.29; nor every new state "
+                                       "taking the person's Good radius its taught states learnt: 0.35 here, "
+                                       "0.38 / 0.52 / 0.41")
 def test_imitating_by_ear_needs_a_third_of_the_rewards(spoken):
     taught = np.median([row["rewards_kept_taught"] for row in spoken.rows])
     imitating = np.median([row["rewards_kept_imitating"] for row in spoken.rows])
