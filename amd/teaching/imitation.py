@@ -33,13 +33,11 @@ This is goal babbling, not Elija's way (Howard & Messum 2014), where a caregiver
 infant's sounds and the infant learns the correspondence between its voice and the caregiver's
 from those reformulations: here the correspondence comes from the normaliser, and the teacher's
 rewards correct what it gets wrong. What the normaliser gets wrong cannot be learnt from the voice's
-other vowels: measured on the stored voices against a robot's references of the book voice
-(Chapter 12), a voice's vowel, normalised from its four other vowels and itself, lies a median 3.9
-limens from the book voice's (2.9 even with the book voice's own reference of it in the fit), and
-the voice explains at most 7 % of that residual's variance per formant: it is the vowel's, not the
-voice's. The mean residual of the vowels the robot already knows from that voice (pairs of what the
-voice said and what the robot says there, Elija's correspondences) follows only the pull of the new
-vowel's own token on the fit; used as a correction of the goal it saved no rewards (Chapter 12).
+other vowels: on the stored voices, what the best map leaves of a token belongs to its vowel, hardly
+to its voice (Chapter 12, *Where imitation alone goes wrong*, measures both shares), so the residuals
+of the vowels the robot already knows from a voice (Elija's correspondences) say nothing of the next
+one's; used as a correction of the goal, their mean was no better in four measurements
+(three seeds at the chapter's size, one at a smaller one).
 
 Each attempt is still judged as the person would (:func:`self_reward`: **Good** within
 :data:`SELF_GOOD` limens of the goal; **No reward** closer than the attempt before, or within
