@@ -33,10 +33,10 @@ This is goal babbling, not Elija's way (Howard & Messum 2014), where a caregiver
 infant's sounds and the infant learns the correspondence between its voice and the caregiver's
 from those reformulations: here the correspondence comes from the normaliser, and the teacher's
 rewards correct what it gets wrong. What the normaliser gets wrong cannot be learnt from the voice's
-other vowels: on the stored voices, what the best map leaves of a token belongs to its vowel, hardly
-to its voice (Chapter 12, *Where imitation alone goes wrong*, measures both shares), so the residuals
-of the vowels the robot already knows from a voice (Elija's correspondences) say nothing of the next
-one's; used as a correction of the goal, their mean was no better in four measurements
+other vowels: on the stored voices, what the best map leaves of a token belongs to that voice's own
+way of saying that vowel, hardly to the voice as a whole (Chapter 12, *Where imitation alone goes
+wrong*, measures the shares), so the residuals of the vowels the robot already knows from a voice
+(Elija's correspondences) say little of the next one's; used as a correction of the goal, their mean was no better in four measurements
 (three seeds at the chapter's size, one at a smaller one).
 
 Each attempt is still judged as the person would (:func:`self_reward`: **Good** within
