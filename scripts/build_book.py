@@ -8,7 +8,8 @@
             executed with ``FAST = True`` (``artifacts/executed/``) into
             ``artifacts/book-fast/_build/html``.
 
-*Inputs of a chapter* (recorded with their SHA-256 in ``_build/executed/manifest.json``): the
+*Inputs of a chapter* (recorded with their SHA-256 in ``_build/executed/manifest.json``; a module's
+of its syntax tree without docstrings, comments and layout, which change no number): the
 notebook's code cells; every module of the ``amd`` package it imports, followed transitively
 through the package's own imports (static analysis of the notebook's code cells and of the modules,
 see :func:`amd_dependencies`; imports inside functions count too, so the set errs on the large
@@ -318,7 +319,9 @@ def data_dependencies(texts: Iterable[str]) -> set[Path]:
 
 
 def chapter_inputs(name: str) -> dict[str, str]:
-    """``{path relative to the repository: SHA-256}`` of every input of chapter ``name``."""
+    """``{path relative to the repository: SHA-256}`` of every input of chapter ``name``: of a module's
+    syntax tree without docstrings (:func:`_code_text`: a docstring, a comment or the layout changes
+    no number, so editing one executes no chapter), of the notebook's code cells, of any other file."""
     notebook = ROOT / "notebooks" / f"{name}.ipynb"
     cells = code_cells(notebook)
     modules = amd_dependencies(cells)
@@ -326,7 +329,7 @@ def chapter_inputs(name: str) -> dict[str, str]:
     files = {notebook, *modules, *data_dependencies(texts)}
     files |= {ROOT / f for f in ENVIRONMENT_FILES if (ROOT / f).is_file()}
     save_analysis()
-    return {rel(f): notebook_code_sha(f) if f == notebook else sha256(f) for f in sorted(files)}
+    return {rel(f): _code_text(f) for f in sorted(files)}
 
 
 def _code_text(path: Path) -> str:

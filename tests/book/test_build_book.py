@@ -97,7 +97,10 @@ def test_exactly_the_changed_chapters_execute_again(tree: Path, monkeypatch: pyt
     (tree / "data/z.csv").write_text("4\n")                 # read by no chapter
     assert bb.execute_changed(["one", "two"]) == 0
     assert executed == ["one", "two"]
-    (tree / "amd/sub/c.py").write_text("NAME = 'x.csv'  # edited\n")   # one's, through a function
+    (tree / "amd/sub/c.py").write_text("NAME = 'x.csv'  # edited\n")   # a comment: nothing runs
+    assert bb.execute_changed(["one", "two"]) == 0
+    assert executed == ["one", "two"]
+    (tree / "amd/sub/c.py").write_text("NAME = 'x.csv'\nSIZE = 2\n")   # one's code, through a function
     assert bb.execute_changed(["one", "two"]) == 0
     assert executed == ["one", "two", "one"]
     assert "amd/sub/c.py changed" in capsys.readouterr().out
@@ -234,6 +237,17 @@ def test_the_code_digest_ignores_comments_and_docstrings_not_code(tree: Path) ->
     assert bb.code_digest(inputs) == before
     (tree / "amd/b.py").write_text("def helper():\n    return 2\n")
     assert bb.code_digest(inputs) != before
+
+
+def test_a_docstring_a_comment_or_the_layout_executes_no_chapter_code_and_data_do(tree: Path) -> None:
+    before = bb.chapter_inputs("one")
+    (tree / "amd/b.py").write_text('"""Helpers."""\n\n\ndef helper():\n    """One."""\n    return 1  # one\n')
+    assert bb.stale_reasons(before, bb.chapter_inputs("one")) == []
+    (tree / "amd/b.py").write_text("def helper():\n    return 2\n")
+    assert bb.stale_reasons(before, bb.chapter_inputs("one")) == ["amd/b.py changed"]
+    (tree / "amd/b.py").write_text("def helper():\n    return 1\n")
+    (tree / "data/x.csv").write_text("1 \n")  # a data file is read as it is: any byte counts
+    assert bb.stale_reasons(before, bb.chapter_inputs("one")) == ["data/x.csv changed"]
 
 
 def _forget_analyses() -> None:
