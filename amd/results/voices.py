@@ -56,8 +56,8 @@ ADAPTATION_COLUMNS = ("voice", "group", "vowels_heard", "runs", "answer_recognis
 CONFUSION_COLUMNS = ("ear", "voice", "spoken", "answered", "count")
 #: How the robot hears another voice in the answers.
 EARS = ("normalised", "raw", "unnormalised")
-#: Rewards per lesson.
-VOICE_REWARDS = 120
+#: Rewards per lesson (Chapter 12's, so that `python -m amd reproduce voices` gives its table).
+VOICE_REWARDS = 100
 #: Attempts the robot practises alone on first hearing a vowel.
 IMITATION_TURNS = 40
 #: How many of a voice's vowels the normaliser hears before the answers of :func:`voices_adaptation`.
