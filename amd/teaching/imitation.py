@@ -36,8 +36,8 @@ rewards correct what it gets wrong. What the normaliser gets wrong cannot be lea
 other vowels: on the stored voices, what the best map leaves of a token belongs to that voice's own
 way of saying that vowel, hardly to the voice as a whole (Chapter 12, *Where imitation alone goes
 wrong*, measures the shares), so the residuals of the vowels the robot already knows from a voice
-(Elija's correspondences) say little of the next one's; used as a correction of the goal, their mean was no better in four measurements
-(three seeds at the chapter's size, one at a smaller one).
+(Elija's correspondences) say little of the next one's; used as a correction of the goal, their
+mean was no better in four measurements (three seeds at the chapter's size, one at a smaller one).
 
 Each attempt is still judged as the person would (:func:`self_reward`: **Good** within
 :data:`SELF_GOOD` limens of the goal; **No reward** closer than the attempt before, or within

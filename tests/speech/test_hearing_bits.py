@@ -19,8 +19,8 @@ from amd.speech.perception import heard_formants
 from amd.speech._kernels import filter_held
 from amd.speech.steady import held_sounds, held_sources
 from tests.oracles import (frame_formants_reference, heard_formants_reference, held_sounds_by_lfilter,
-                           held_sources_floor, klatt_sections_one_by_one, levinson_checked, polynomial_roots_reference,
-                           resonator_cascade_stepwise)
+                           held_sources_floor, klatt_sections_one_by_one, levinson_checked,
+                           polynomial_roots_reference, resonator_cascade_stepwise)
 
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
