@@ -9,8 +9,7 @@ Used by ``scripts/build_book.py`` (it is not a command of its own).
   first checks that the chapter's inputs are those the build planned with (a file edited during the
   build, or a Dask worker whose checkout differs, fails the chapter instead of recording a wrong
   provenance).
-* :func:`run_all` runs a list of chapters ``jobs`` at a time, longest first, a chapter whose sweeps use
-  every core beside one that runs in its kernel alone (:func:`next_chapter`): on a pool of threads each
+* :func:`run_all` runs a list of chapters ``jobs`` at a time, longest first: on a pool of threads each
   waiting for its child interpreter (default), or as tasks of the Dask cluster at ``scheduler``
   (every worker needs the repository at the same path, with the virtualenv). The chapters read
   nothing another writes, so their order never changes a number.
@@ -155,40 +154,20 @@ def _secede() -> None:
 
 @dataclass
 class Chapter:
-    """One chapter to execute: its name, the digest of its inputs, how long it took last time and
-    whether its sweeps go to a cluster (``AMD_SCHEDULER``: every core) or it runs in its kernel alone."""
+    """One chapter to execute: its name, the digest of its inputs and how long it took last time."""
 
     name: str
     expect: str
     estimate: float = 0.0
     result: dict[str, Any] = field(default_factory=dict)
     job: int = 0
-    sweeps: bool = False
-
-
-def next_chapter(queue: Sequence[Chapter], running: Sequence[Chapter]) -> Chapter:
-    """The chapter of ``queue`` (longest first) to start beside those ``running``: the longest of the
-    other kind than the running ones — one that runs in its kernel alone beside one whose sweeps use
-    every core, and the other way round — else the longest.
-
-    A chapter's time is its own wall time, and the machine's cores are shared by whatever runs at
-    once. Two chapters whose sweeps both go to the cluster share its workers task by task and each
-    gets about half the machine (in the build of 2026-12-24 Chapter 10 took 270 s beside Chapter 13,
-    both at about one core of two); beside a chapter that runs in its kernel alone (one process) the
-    cluster's workers give it about two thirds. The order changes no number: the chapters read
-    nothing another writes.
-    """
-    busy = any(c.sweeps for c in running)
-    other = [c for c in queue if c.sweeps != busy]
-    return (other or list(queue))[0]
 
 
 def run_all(chapters: Sequence[Chapter], script: str, root: str, jobs: int, scheduler: str | None = None,
             on_start: Callable[[Chapter], None] = lambda c: None,
             on_done: Callable[[Chapter], bool] = lambda c: True,
             task: Callable[..., dict[str, Any]] | None = None, sweeps: str | None = None) -> list[Chapter]:
-    """Execute ``chapters`` ``jobs`` at a time, longest (``estimate``) first, of the kind
-    :func:`next_chapter` picks beside those running.
+    """Execute ``chapters`` ``jobs`` at a time, longest (``estimate``) first.
 
     ``on_start(chapter)`` is called as a chapter starts, ``on_done(chapter)`` as it ends (its
     ``result`` set, see :func:`run_chapter`); when ``on_done`` returns False (a failure) no further
@@ -221,8 +200,7 @@ def run_all(chapters: Sequence[Chapter], script: str, root: str, jobs: int, sche
     try:
         while queue or running:
             while queue and free and not failed:
-                chapter = next_chapter(queue, list(running.values()))
-                queue.remove(chapter)
+                chapter = queue.pop(0)
                 chapter.job = free.pop()
                 on_start(chapter)
                 # the longest chapters' sweeps first on the shared cluster (amd.results.engine.task_priority)

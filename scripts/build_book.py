@@ -23,8 +23,7 @@ executed: its new markdown is put into the executed copy (:func:`refresh_prose`)
 
 *Several at once* (``scripts/book_execute.py``): the chapters read nothing another writes, so the
 changed ones run ``--jobs N`` at a time (default one per core), the longest first (by their last
-time), a chapter whose sweeps go to the cluster beside one that runs in its kernel alone
-(``book_execute.next_chapter``), each in a fresh interpreter and kernel; ``--scheduler tcp://HOST:PORT`` runs them as tasks on
+time), each in a fresh interpreter and kernel; ``--scheduler tcp://HOST:PORT`` runs them as tasks on
 that Dask cluster instead (its workers need this repository at the same path). The chapters' big
 sweeps go to one cluster too — that one, or a LocalCluster with a worker per core that the build
 starts and closes — whose address their kernels see as ``AMD_SCHEDULER``. Each chapter's line gives
@@ -471,8 +470,7 @@ def execute_changed(names: list[str], jobs: int | None = None, scheduler: str | 
         # Longest first: by the last time here, else the committed one; unknown ones later chapters
         # first (the book's heavy chapters come late), after every known one.
         estimate = float(last[name]) if name in last else -1.0 / (i + 1)
-        sweeps = any("AMD_SCHEDULER" in c for c in code_cells(ROOT / "notebooks" / f"{name}.ipynb"))
-        work.append(bx.Chapter(name, inputs_digest(current), estimate, sweeps=sweeps))
+        work.append(bx.Chapter(name, inputs_digest(current), estimate))
     write_atomic(MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     inputs = {name: current for name, current, _ in todo}
     reasons = {name: r for name, _, r in todo}
@@ -502,7 +500,7 @@ def execute_changed(names: list[str], jobs: int | None = None, scheduler: str | 
         write_atomic(MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
         return True
 
-    wants = [c.name for c in work if c.sweeps]
+    wants = [n for n in inputs if any("AMD_SCHEDULER" in c for c in code_cells(ROOT / "notebooks" / f"{n}.ipynb"))]
     bx.compile_hearing()  # once here, before the kernels and workers that load it start
     cluster = bx.local_cluster(_jobs_default()) if sweeps_cluster and scheduler is None and wants else None
     if cluster is not None:

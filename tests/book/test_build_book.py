@@ -448,33 +448,3 @@ def test_each_chapter_gives_its_sweeps_its_last_time_as_their_priority() -> None
     chapters = [bb.bx.Chapter("short", "x", 12.4), bb.bx.Chapter("long", "y", 700.6), bb.bx.Chapter("new", "z")]
     bb.bx.run_all(chapters, "script", "root", 2, task=task)
     assert seen == {"long": "701", "short": "12", "new": "0"}
-
-
-def test_a_chapter_whose_sweeps_use_the_cluster_starts_beside_one_that_runs_in_its_kernel() -> None:
-    """:func:`book_execute.next_chapter`: the longest of the other kind than those running, else the
-    longest; through :func:`book_execute.run_all` with two jobs the two heavy sweeping chapters never
-    run at the same time while a kernel-only chapter waits."""
-    Chapter = bb.bx.Chapter
-    ten, thirteen = Chapter("10", "a", 270.0, sweeps=True), Chapter("13", "b", 235.0, sweeps=True)
-    six, twelve, one = Chapter("06", "c", 124.0), Chapter("12", "d", 123.0), Chapter("01", "e", 11.0)
-    queue = [ten, thirteen, six, twelve, one]
-    assert bb.bx.next_chapter(queue, []) is ten
-    assert bb.bx.next_chapter(queue[1:], [ten]) is six
-    assert bb.bx.next_chapter([thirteen, twelve, one], [six]) is thirteen
-    assert bb.bx.next_chapter([thirteen], [ten]) is thirteen  # none of the other kind: the longest
-    assert bb.bx.next_chapter([six, one], [twelve]) is six
-
-    spans: dict[str, tuple[float, float]] = {}
-
-    def task(script: str, root: str, name: str, expect: str, env: dict) -> dict:
-        start = time.time()
-        time.sleep({"10": 0.4, "13": 0.3}.get(name, 0.15))
-        spans[name] = (start, time.time())
-        return {"ok": True, "notebook": "{}", "log": "", "code": 0, "start": start, "end": time.time(), "host": "here"}
-
-    fresh = [Chapter(c.name, c.expect, c.estimate, sweeps=c.sweeps) for c in queue]
-    ended = bb.bx.run_all(fresh, "script", "root", 2, task=task)
-    assert sorted(c.name for c in ended) == sorted(spans)
-    (a0, a1), (b0, b1) = spans["10"], spans["13"]
-    assert a1 <= b0 or b1 <= a0, spans  # 10 and 13 did not overlap
-    assert spans["06"][0] < spans["13"][0]
