@@ -59,7 +59,9 @@ prior kernel matrix of the kept points changes by one point per answer: it is ke
 extended by one row and column (moved with its points when a run keeps half of them), each entry
 computed as :func:`rbf_kernel` computes it from the two points alone, so that it holds the numbers a
 recomputation would. So are ``A K`` and ``A K Aᵀ``: the new point's column and the new duel's row and
-column are added (built afresh after a compaction). Each iteration then computes the duels' terms,
+column are added (built afresh for the runs a compaction moved, the others' left as they are: in a
+batch whose runs fill their memories at different steps some run compacts at nearly every step, and
+rebuilding every run's then cost a sixth of Chapter 13's 10-D cube). Each iteration then computes the duels' terms,
 ``S`` bordered by :math:`I^{1/2} A K A^\\top c` and its Cholesky factor (LAPACK, batched: the border's
 row is :math:`L^{-1}` of it), one back substitution, and ``u = (A K)ᵀ a``; the candidates add their
 kernel column, gathered at the duels, and one triangular solve with it (BLAS, run by run). The
@@ -342,13 +344,18 @@ class PreferenceBO(BatchedLearner):
         memory)`` each; 0 past a run's duels): kept like the kernel table, built afresh when first needed,
         with ``(A K Aᵀ)[j, i] = (A K)[i, w_j] − (A K)[i, l_j]``."""
         if self._dk is None:
-            m = self.config.memory
-            _, at_win, at_lose = self._duel_index(slice(None), m)
-            table = self._kept_table().reshape(-1, m)  # the runs' rows of K, one after another
-            dk = table.take(at_win, axis=0) - table.take(at_lose, axis=0)
-            dt = np.ascontiguousarray(np.swapaxes(dk, 1, 2)).reshape(-1, m)  # K Aᵀ, row by row
-            self._dk, self._dkd = dk, dt.take(at_win, axis=0) - dt.take(at_lose, axis=0)
+            self._dk, self._dkd = self._duel_rows(slice(None))
         return self._dk, self._dkd  # type: ignore[return-value]
+
+    def _duel_rows(self, rows: slice | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_duel_matrices` of the runs ``rows`` alone, from the kept table: each entry a
+        difference of two of its entries (so the same numbers as for all runs at once)."""
+        m = self.config.memory
+        _, at_win, at_lose = self._duel_index(rows, m)
+        table = self._kept_table()[rows].reshape(-1, m)  # the runs' rows of K, one after another
+        dk = table.take(at_win, axis=0) - table.take(at_lose, axis=0)
+        dt = np.ascontiguousarray(np.swapaxes(dk, 1, 2)).reshape(-1, m)  # K Aᵀ, row by row
+        return dk, dt.take(at_win, axis=0) - dt.take(at_lose, axis=0)
 
     def _extend_duels(self, new: np.ndarray, duel: np.ndarray) -> None:
         """Update the kept :meth:`_duel_matrices` for each run's new point ``new`` and, where ``duel``, its
@@ -491,7 +498,6 @@ class PreferenceBO(BatchedLearner):
     def _compact(self, runs: np.ndarray) -> None:
         """Keep each run's of ``runs`` incumbent and its most recent half of the points, and their duels
         (all of them at once; a slot not kept holds what it held, as when each run was compacted alone)."""
-        self._dk = self._dkd = None  # built afresh when next needed
         m = self.config.memory
         r = np.arange(len(runs))[:, None]
         keep = np.zeros((len(runs), m), dtype=bool)
@@ -519,3 +525,5 @@ class PreferenceBO(BatchedLearner):
         if self._table is not None:  # the same entries, moved with their points
             part = self._table[runs[:, None, None], slots[:, :, None], slots[:, None, :]]
             self._table[runs] = np.where(below[:, :, None] & below[:, None, :], part, np.eye(m))
+        if self._dk is not None:  # the compacted runs' duel matrices afresh; the others' are unchanged
+            self._dk[runs], self._dkd[runs] = self._duel_rows(runs)  # type: ignore[index]

@@ -151,16 +151,16 @@ def _noisy_steps(lrn: PreferenceBO, steps: int, seed: int, drop: float = 0.0):
 def test_the_kept_kernel_is_the_kernel_computed_afresh_bit_for_bit(dim, config):
     """Extended by a row and column per answer, moved when a run keeps half its points, sliced when runs
     are dropped: after every step the kept prior matrix equals rbf_kernel of the shown points, and the
-    kept A K and A K Aᵀ (extended by the new point's column and the new duel) those built afresh."""
+    kept A K and A K Aᵀ (extended by the new point's column and the new duel, built afresh for a run
+    that keeps half its points, the other runs' left as they were) those built afresh for every run."""
     lrn = PreferenceBO(dim, 12, config, rng=4, start=np.full(dim, 0.5))
     compactions = 0
     for _ in _noisy_steps(lrn, 60, seed=5, drop=0.03):
         compactions += int(np.sum(lrn.count <= config.memory // 2 + 1))
         n = int(lrn.count.max())
         assert np.array_equal(lrn._kept_table()[:, :n, :n], lrn._prior_of(n))
-        kept = tuple(a.copy() for a in lrn._duel_matrices())  # A K and A K Aᵀ, extended step by step
-        lrn._dk = lrn._dkd = None
-        assert all(np.array_equal(a, b) for a, b in zip(kept, lrn._duel_matrices()))
+        kept = lrn._duel_matrices()  # A K and A K Aᵀ, kept and extended from the first step on
+        assert all(np.array_equal(a, b) for a, b in zip(kept, lrn._duel_rows(slice(None))))
     assert compactions > 10 and lrn.runs < 12
     cold = PreferenceBO.from_state(lrn.state())  # built afresh from the state
     n = int(lrn.count.max())
