@@ -269,9 +269,15 @@ def heard_formants_reference(sounds: Any, fs: int = DEFAULT_FS,
 
 def klatt_sections_one_by_one(klatt: Any, fs: float) -> tuple[np.ndarray, np.ndarray]:
     """Reference of :func:`amd.speech.klatt.klatt_sections`: the tilt, and each tract section by its own
-    :func:`~amd.speech.klatt.resonator` or :func:`~amd.speech.klatt.antiresonator` call (the code
-    before the sections were made as one batch)."""
-    from amd.speech.klatt import _IDENTITY, antiresonator, resonator, tilt_pole
+    :func:`~amd.speech.klatt.resonator` call, the nasal zero inverted as ``antiresonator`` inverted it
+    before the two shared a helper (the code before the sections were made as one batch)."""
+    from amd.speech.klatt import _IDENTITY, resonator, tilt_pole
+
+    def antiresonator(frequency: Any, bandwidth: Any, fs: float) -> np.ndarray:
+        res = resonator(frequency, bandwidth, fs)
+        a = res[..., 0]
+        z = np.zeros_like(a)
+        return np.stack([1.0 / a, res[..., 3] / a, res[..., 4] / a, z, z], axis=-1)
 
     p = tilt_pole(klatt["TL"], fs)
     tilt = np.stack([1.0 - p, 0 * p, 0 * p, -p, 0 * p], axis=-1)[:, None, :]

@@ -123,10 +123,18 @@ def resonator(frequency: Any, bandwidth: Any, fs: float) -> np.ndarray:
 def antiresonator(frequency: Any, bandwidth: Any, fs: float) -> np.ndarray:
     """Klatt antiresonator ``(b0, b1, b2, a1, a2)``: the inverse of :func:`resonator`,
     :math:`H(z) = (1 - B z^{-1} - C z^{-2}) / A` (zeros where the resonator has its poles)."""
-    res = resonator(frequency, bandwidth, fs)
+    return _inverse(resonator(frequency, bandwidth, fs))
+
+
+def _inverse(res: np.ndarray) -> np.ndarray:
+    """The antiresonator ``(1/A, -B/A, -C/A, 0, 0)`` of resonator coefficients ``res (..., 5)``
+    ``(A, 0, 0, -B, -C)`` (:func:`resonator`); :func:`antiresonator` and :func:`klatt_sections`."""
     a = res[..., 0]
-    z = np.zeros_like(a)
-    return np.stack([1.0 / a, res[..., 3] / a, res[..., 4] / a, z, z], axis=-1)
+    out = np.zeros_like(res)
+    out[..., 0] = 1.0 / a
+    out[..., 1] = res[..., 3] / a
+    out[..., 2] = res[..., 4] / a
+    return out
 
 
 def tilt_pole(tilt_db: Any, fs: float, frequency: float = TILT_FREQUENCY) -> np.ndarray:
@@ -172,10 +180,7 @@ def klatt_sections(klatt: Mapping[str, np.ndarray], fs: float) -> tuple[np.ndarr
         frequency[:, j], bandwidth[:, j] = klatt[f"F{k}"], klatt[f"B{k}"]
     tract = np.empty((n, 8, 5))
     tract[:, :7] = resonator(frequency, bandwidth, fs)
-    a = tract[:, 0, 0].copy()
-    tract[:, 0, 1:3] = tract[:, 0, 3:] / a[:, None]
-    tract[:, 0, 0] = 1.0 / a
-    tract[:, 0, 3:] = 0.0
+    tract[:, 0] = _inverse(tract[:, 0])
     tract[:, 7] = (1.0, -1.0, 0.0, 0.0, 0.0)
     tract[:, :3][frequency[:, :3] >= 0.95 * nyquist] = _IDENTITY
     return tilt, tract
