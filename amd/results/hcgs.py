@@ -40,7 +40,7 @@ STAGNATION_COLUMNS = ("nm", "reorganize", "start_distance", "half_distance", "fi
                       "late_ratio", "converged_fraction", "runs")
 
 
-def fig10(runs: int | None = None, iterations: int | None = None, seed: int = 0,
+def fig10(runs: int = FIG10_RUNS, iterations: int = FIG10_ITERATIONS, seed: int = 0,
           n_clusters: tuple[int, ...] = (30, 100), reorganize: tuple[bool, ...] = (False, True),
           config: HCGSConfig | None = None) -> list[dict[str, Any]]:
     """Fig. 10 [JW03, Sec. 5.6]: HCGS convergence for ``nm = 30`` and ``nm = 100``, without and with
@@ -48,10 +48,10 @@ def fig10(runs: int | None = None, iterations: int | None = None, seed: int = 0,
 
     Parameters
     ----------
-    runs : int, optional
-        Runs per curve (default :data:`FIG10_RUNS` = 100).
-    iterations : int, optional
-        Iterations per run (default :data:`FIG10_ITERATIONS` = 2000; the paper's axis is not legible).
+    runs : int
+        Runs per curve (:data:`FIG10_RUNS` = 100).
+    iterations : int
+        Iterations per run (:data:`FIG10_ITERATIONS` = 2000; the paper's axis is not legible).
     seed : int
         Seed; every curve meets the same targets, and the same seed gives the same rows.
     n_clusters, reorganize : tuples
@@ -85,8 +85,8 @@ def fig10_curve(n_clusters: int = 30, reorganize: bool = False, runs: int | None
                 iterations: int | None = None, seed: int = 0,
                 config: HCGSConfig | None = None) -> Fig10Curve:
     """One curve of :func:`fig10` (same rows), also returning the learner for inspection."""
-    runs = FIG10_RUNS if runs is None else check_int("runs", runs, low=1)
-    iterations = FIG10_ITERATIONS if iterations is None else check_int("iterations", iterations, low=1)
+    runs = check_int("runs", runs, low=1)
+    iterations = check_int("iterations", iterations, low=1)
     seed = check_int("seed", seed, low=0)
     nm = check_int("n_clusters", n_clusters, low=1)
     if not isinstance(reorganize, (bool, np.bool_)):
@@ -143,7 +143,7 @@ def stagnation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 COMPARE_COLUMNS = ("learner", "dim", "target", "runs", "cap", "mean_steps", "median_steps", "capped")
 
 
-def compare_with_dudc(dims: tuple[int, ...] = (2, 5, 10), runs: int = 100, cap: int = 10_000,
+def compare_with_dudc(dims: tuple[int, ...] = (2, 5, 10), runs: int = 100, cap: int = 5_000,
                       seed: int = 0, targets: tuple[str, ...] = ("center", "boundary", "random"),
                       config: HCGSConfig | None = None) -> list[dict[str, Any]]:
     """Steps to converge of DUDC and HCGS on the same Table 1 tasks (error-free rewards).
@@ -254,7 +254,7 @@ def ablation(runs: int = 50, iterations: int = 1000, seed: int = 0) -> list[dict
             for name, cfg in ABLATIONS.items()]
 
 
-def _stagnation(runs: int | None = None, iterations: int | None = None, seed: int = 0) -> list[dict[str, Any]]:
+def _stagnation(runs: int = FIG10_RUNS, iterations: int = FIG10_ITERATIONS, seed: int = 0) -> list[dict[str, Any]]:
     return stagnation(fig10(runs=runs, iterations=iterations, seed=seed))
 
 

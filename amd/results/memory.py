@@ -118,7 +118,7 @@ def quality_by_dimension(input_dims: tuple[int, ...] = (20, 50, 100, 500), n_tra
     return rows
 
 
-def growth_trace(input_dim: int = 50, n_train: int = 6000, every: int = 250, seed: int = 0,
+def growth_trace(input_dim: int = 50, n_train: int = 6000, every: int = 100, seed: int = 0,
                  noise: float = 0.1, **params: Any) -> list[dict[str, Any]]:
     """How the tree grows on a stream: its size every ``every`` samples (IHDR with ``params``)."""
     every = check_int("every", every, low=1)

@@ -143,7 +143,7 @@ def score_variation(variation: Variation, runs: int = 100, seed: int = 0,
 
 
 def sensitivity(runs: int = 100, seed: int = 0, choices: Iterable[str] | None = None,
-                cap: int | None = None, mapper: Mapper | None = None) -> list[dict[str, Any]]:
+                cap: int = Task.cap, mapper: Mapper | None = None) -> list[dict[str, Any]]:
     """Score every variation of :data:`VARIATIONS` (or of the listed ``choices``).
 
     The adopted specification is run once and reported as the adopted value of every choice.
@@ -203,7 +203,7 @@ def choice_effects(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _effects(runs: int = 100, seed: int = 0, cap: int | None = None) -> list[dict[str, Any]]:
+def _effects(runs: int = 100, seed: int = 0, cap: int = Task.cap) -> list[dict[str, Any]]:
     return choice_effects(sensitivity(runs=runs, seed=seed, cap=cap))
 
 

@@ -45,7 +45,7 @@ TEACHER_COLUMNS = ("teacher", "vowel", "iteration", "distance", "formant_distanc
 
 
 
-def fig9(iterations: int = 600, runs: int | None = None, seed: int = 0, context: str = "ear",
+def fig9(iterations: int = 600, runs: int = 10, seed: int = 0, context: str = "ear",
          vowels: tuple[str, ...] = VOWELS, learner: str = "dudc", learner_config: Any = None,
          token_sd: float = 0.25, voice: str = "male", memory: str | None = None) -> list[dict[str, Any]]:
     """Fig. 9: learning each vowel with the synthetic teacher [JW03, Sec. 5.5, Fig. 9].
@@ -57,8 +57,8 @@ def fig9(iterations: int = 600, runs: int | None = None, seed: int = 0, context:
     ----------
     iterations : int
         Ticks per run (paper: 600).
-    runs : int, optional
-        Independent brains per vowel (default 10).
+    runs : int
+        Independent brains per vowel (10).
     seed : int
         Seed; run ``r`` of vowel ``v`` uses the stream ``(seed, 9, v, r)``.
     context : {"ear", "hl"}
@@ -73,7 +73,7 @@ def fig9(iterations: int = 600, runs: int | None = None, seed: int = 0, context:
         iterations``: the mean over runs of the distance from the learner's point (the brain's
         current answer to the vowel) to the target; iteration 0 is the rest posture.
     """
-    runs = 10 if runs is None else check_int("runs", runs, low=1)
+    runs = check_int("runs", runs, low=1)
     return fig9_rows(fig9_points(iterations, runs, seed, context, vowels, learner, learner_config,
                                  token_sd, voice, memory=memory))
 
@@ -142,7 +142,7 @@ def fig9_points(iterations: int = 600, runs: int = 10, seed: int = 0, context: s
     return out
 
 
-def context_learning(iterations: int | None = None, seed: int = 0,
+def context_learning(iterations: int = 600, seed: int = 0,
                      mapping: Mapping[str, str] | None = None, context: str = "ear",
                      learner: str = "dudc", learner_config: Any = None, token_sd: float = 0.25,
                      voice: str = "male", memory: str | None = None) -> list[dict[str, Any]]:
@@ -155,8 +155,8 @@ def context_learning(iterations: int | None = None, seed: int = 0,
 
     Parameters
     ----------
-    iterations : int, optional
-        Presentations of each context (default 600).
+    iterations : int
+        Presentations of each context (600).
     seed : int
         Seed.
     mapping, context, learner, learner_config, token_sd, voice, memory :
@@ -185,7 +185,7 @@ def context_rows(trace: Mapping[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def context_trace(iterations: int | None = None, seed: int = 0,
+def context_trace(iterations: int = 600, seed: int = 0,
                   mapping: Mapping[str, str] | None = None, context: str = "ear",
                   learner: str = "dudc", learner_config: Any = None, token_sd: float = 0.25,
                   voice: str = "male", memory: str | None = None) -> dict[str, Any]:
@@ -194,7 +194,7 @@ def context_trace(iterations: int | None = None, seed: int = 0,
     Returns a dict with ``distance`` (``{heard: (iterations + 1,)}``), ``states`` (``{heard: state ids
     retrieved at each presentation}``), ``mapping``, ``brain`` and ``teacher``.
     """
-    iterations = 600 if iterations is None else check_int("iterations", iterations, low=1)
+    iterations = check_int("iterations", iterations, low=1)
     seed = check_int("seed", seed, low=0)
     mapping = dict(DEFAULT_MAPPING if mapping is None else mapping)
     rng = stream(seed, 52)
@@ -271,7 +271,7 @@ def separation(contexts: np.ndarray, labels: np.ndarray) -> dict[str, float]:
             "nn_accuracy": float(np.mean(labels[np.argmin(np.where(off, d, np.inf), axis=1)] == labels))}
 
 
-def compare_teachers(iterations: int = 600, runs: int | None = None, seed: int = 0,
+def compare_teachers(iterations: int = 600, runs: int = 3, seed: int = 0,
                      vowels: tuple[str, ...] | None = None, every: int = 50) -> list[dict[str, Any]]:
     """Vowel learning with the synthetic (HL) teacher and with the acoustic teacher, side by side.
 
@@ -287,7 +287,7 @@ def compare_teachers(iterations: int = 600, runs: int | None = None, seed: int =
         Rows with the keys of :data:`TEACHER_COLUMNS` (means over ``runs``, default 3).
     """
     iterations = check_int("iterations", iterations, low=1)
-    runs = 3 if runs is None else check_int("runs", runs, low=1)
+    runs = check_int("runs", runs, low=1)
     every = check_int("every", every, low=1)
     vowels = VOWELS if vowels is None else tuple(vowels)
     checkpoints = list(range(0, iterations + 1, every))
@@ -451,7 +451,7 @@ def _fig9_summary(iterations: int = 600, runs: int = 10, seed: int = 0) -> list[
     return fig9_summary(fig9_points(iterations, runs, seed))
 
 
-def _context_summary(iterations: int | None = None, seed: int = 0) -> list[dict[str, Any]]:
+def _context_summary(iterations: int = 600, seed: int = 0) -> list[dict[str, Any]]:
     return context_summary(context_trace(iterations, seed))
 
 
