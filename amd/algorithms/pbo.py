@@ -54,19 +54,19 @@ and duel sets are padded to the longest). Registered as ``"pbo"``. Chapter 10.
 What a step recomputes
 ----------------------
 A step runs three Fisher-scoring iterations: one when it proposes (at the utilities the last answer
-left), whose factor also scores the candidates, and ``newton`` (2) when it learns the answer. The
-prior kernel matrix of the kept points changes by one point per answer: it is kept between steps and
-extended by one row and column (moved with its points when a run keeps half of them), each entry
-computed as :func:`rbf_kernel` computes it from the two points alone, so that it holds the numbers a
-recomputation would. So are ``A K`` and ``A K Aᵀ``: the new point's column and the new duel's row and
-column are added (built afresh for the runs a compaction moved, the others' left as they are: in a
-batch whose runs fill their memories at different steps some run compacts at nearly every step, and
-rebuilding every run's then cost a sixth of Chapter 13's 10-D cube). Each iteration then computes the duels' terms,
+left), whose factor also scores the candidates, and ``newton`` (2) when it learns the answer. The prior
+kernel matrix of the kept points changes by one point per answer: it is kept between steps and extended
+by one row and column (moved with its points when a run keeps half of them), each entry computed as
+:func:`rbf_kernel` computes it from the two points alone, so that it holds the numbers a recomputation
+would. So are ``A K`` and ``A K Aᵀ``: the new point's column and the new duel's row and column are added
+(built afresh for the runs a compaction moved, the others' left as they are: in a batch whose runs fill
+their memories at different steps some run compacts at nearly every step, and rebuilding every run's
+then cost a seventh of the 10-D cube of Chapter 13). Each iteration then computes the duels' terms,
 ``S`` bordered by :math:`I^{1/2} A K A^\\top c` and its Cholesky factor (LAPACK, batched: the border's
 row is :math:`L^{-1}` of it), one back substitution, and ``u = (A K)ᵀ a``; the candidates add their
-kernel column, gathered at the duels, and one triangular solve with it (BLAS, run by run). The
-numbers of a step differ from those of :math:`(I + WK)^{-1}` solved as written only in the last bits;
-the runs' blocks (:data:`_BLOCK`) do not change them.
+kernel column, gathered at the duels, and one triangular solve with it (BLAS, run by run). The numbers
+of a step differ from those of :math:`(I + WK)^{-1}` solved as written only in the last bits; the runs'
+blocks (:data:`_BLOCK`) do not change them.
 """
 
 from __future__ import annotations
