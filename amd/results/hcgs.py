@@ -81,8 +81,8 @@ class Fig10Curve(NamedTuple):
     teacher: SyntheticTeacher
 
 
-def fig10_curve(n_clusters: int = 30, reorganize: bool = False, runs: int | None = None,
-                iterations: int | None = None, seed: int = 0,
+def fig10_curve(n_clusters: int = 30, reorganize: bool = False, runs: int = FIG10_RUNS,
+                iterations: int = FIG10_ITERATIONS, seed: int = 0,
                 config: HCGSConfig | None = None) -> Fig10Curve:
     """One curve of :func:`fig10` (same rows), also returning the learner for inspection."""
     runs = check_int("runs", runs, low=1)

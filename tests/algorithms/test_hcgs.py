@@ -311,3 +311,14 @@ def test_cli_prints_fig10_csv(capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0] == ",".join(FIG10_COLUMNS)
     assert len(lines) == 1 + 4 * 3
+
+
+def test_a_curve_of_fig10_defaults_to_the_figures_runs_and_iterations() -> None:
+    """:func:`fig10_curve` called without sizes runs Fig. 10's (no ``None`` left to resolve inside)."""
+    import inspect
+
+    from amd.results.hcgs import FIG10_ITERATIONS, FIG10_RUNS, fig10_curve
+
+    for func in (fig10, fig10_curve):
+        parameters = inspect.signature(func).parameters
+        assert (parameters["runs"].default, parameters["iterations"].default) == (FIG10_RUNS, FIG10_ITERATIONS)
