@@ -7,7 +7,8 @@ polynomial). The plain version is the one before it was made cheaper, kept in ``
 :func:`heard_formants_reference`: Levinson checked at every order). Both run in this one process,
 alternating round by round, so that load on the machine hits both alike; every figure is the median
 over ``--repeats`` rounds of the CPU seconds (``time.process_time``) of hearing the same points, and
-both paths must hear the same bits.
+both paths must hear the same levels (bits) and the same formants within 1e-6 Hz (the plain path
+finds the LPC roots by LAPACK, today's by the Aberth iteration). A last line times the roots alone.
 
 The mix is what the listener hears in Chapter 10's sweep and the robots of Chapters 11-12 (points of
 the audible subspace, f0-f3 drawn around the neutral vowel, 16 kHz, 70 ms each):
@@ -38,10 +39,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from oracles import heard_formants_reference, held_sounds_by_lfilter  # noqa: E402  (the plain version)
 
 from amd.speech.audible import NEUTRAL_VOWEL  # noqa: E402
+from amd.speech.lpc import DEFAULT_PREEMPHASIS, _companion_eigenvalues, _lpc, polynomial_roots  # noqa: E402
+from amd.speech.perception import HEARING_SEGMENT  # noqa: E402
 from amd.speech.perception import heard_formants  # noqa: E402
 from amd.speech.steady import held_sounds  # noqa: E402
 
 TARGET = 1.5
+FORMANT_TOLERANCE_HZ = 1e-6  # a limen is tens of Hz
 FS = 16000
 SAMPLES = 1120  # 70 ms: the listener's HEARING_SEGMENT ends there
 
@@ -68,8 +72,31 @@ def _cpu(fn: Callable[[np.ndarray], object], batches: list[np.ndarray]) -> tuple
 
 
 def _same(a: list[object], b: list[object]) -> bool:
-    return all(np.array_equal(np.asarray(x).view(np.uint8), np.asarray(y).view(np.uint8))
-               for pa, pb in zip(a, b) for x, y in zip(pa, pb))
+    """The same levels (bits) and the same formants found, within :data:`FORMANT_TOLERANCE_HZ`: the
+    plain path finds the LPC roots by LAPACK, today's by the Aberth iteration (both correct to
+    rounding, not the same bits; ``tests/speech/test_hearing_bits.py``)."""
+    for (fa, la), (fb, lb) in zip(a, b):
+        fa, fb = np.asarray(fa), np.asarray(fb)
+        if not np.array_equal(np.asarray(la).view(np.uint8), np.asarray(lb).view(np.uint8)):
+            return False
+        if not np.array_equal(np.isnan(fa), np.isnan(fb)):
+            return False
+        if np.any(np.abs(fa - fb)[~np.isnan(fa)] > FORMANT_TOLERANCE_HZ):
+            return False
+    return True
+
+
+def _roots_side_by_side(a: np.ndarray, repeats: int) -> tuple[float, float]:
+    """Median CPU seconds of the roots of the LPC polynomials ``a``: LAPACK's eigenvalues of the companion
+    matrices (as before) and :func:`amd.speech.lpc.polynomial_roots`, alternating."""
+    lapack, today = [], []
+    for round_ in range(repeats):
+        order = ((lapack, _companion_eigenvalues), (today, polynomial_roots))
+        for times, fn in (order if round_ % 2 == 0 else order[::-1]):
+            start = time.process_time()
+            fn(a)
+            times.append(time.process_time() - start)
+    return float(np.median(lapack)), float(np.median(today))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,7 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     ratio = mix["plain"] / mix["today"]
     print(f"{'the mix':<36} {mix['plain']:>9.3f} {mix['today']:>9.3f} {ratio:>6.2f}x "
           f"{'ok' if ratio >= TARGET else 'MISS'}")
-    print(f"same bits on every case: {same}")
+    big = held_sounds(cases[f"one batch of {args.big}"][0], SAMPLES, FS)
+    start, end = (int(round(t * FS)) for t in HEARING_SEGMENT)
+    a, _ = _lpc(big[:, start:end], 18, "hamming", DEFAULT_PREEMPHASIS)
+    lapack, today = _roots_side_by_side(a, args.repeats)
+    print(f"{'its roots alone (LAPACK, Aberth)':<36} {lapack:>9.3f} {today:>9.3f} {lapack / today:>6.2f}x")
+    print(f"the same levels and formants (within {FORMANT_TOLERANCE_HZ:g} Hz) on every case: {same}")
     return 0 if same and ratio >= TARGET else 1
 
 

@@ -38,17 +38,18 @@ LOG_TAIL = 20_000         # characters of a failed chapter's log sent back
 
 
 def compile_hearing() -> None:
-    """Compile the hearing's two Numba loops (``amd/speech/_kernels.py``) in this process, so that the
+    """Compile the hearing's Numba loops (``amd/speech/_kernels.py``) in this process, so that the
     processes started after it (the chapters' kernels, the Dask workers, the test workers) load them
     from Numba's cache instead of each compiling them at the same moment: in a fresh clone a
     compilation costs about 3 s of a core, and a build starts a dozen such processes at once."""
     import numpy as np
 
-    from amd.speech.lpc import levinson
+    from amd.speech.lpc import levinson, polynomial_roots
     from amd.speech.steady import held_sounds
 
     levinson(np.array([[1.0, 0.5]]))
-    held_sounds(np.full(10, 0.5), 200)
+    polynomial_roots(np.array([[1.0, 0.5, 0.25]]))
+    held_sounds(np.full(10, 0.5), 200)  # and the aspiration noise's linear_filter
 
 
 @functools.cache

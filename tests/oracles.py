@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -232,9 +232,12 @@ def polynomial_roots_reference(a: Any) -> np.ndarray:
 
 def frame_formants_reference(frames: Any, fs: float, order: int | None = None, n_formants: int = 4,
                    window: str = "hamming", preemphasis: float = DEFAULT_PREEMPHASIS,
-                   min_frequency: float = 90.0, max_bandwidth: float = 600.0) -> tuple[np.ndarray, np.ndarray]:
-    """Reference of :func:`amd.speech.lpc.frame_formants` (calls :func:`lpc_reference` and
-    :func:`polynomial_roots_reference`)."""
+                   min_frequency: float = 90.0, max_bandwidth: float = 600.0,
+                   roots: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.lpc.frame_formants` (calls :func:`lpc_reference` and ``roots``:
+    by default :func:`polynomial_roots_reference`, LAPACK's eigenvalues, the code before the roots were
+    found by the Aberth iteration; :func:`amd.speech.lpc.polynomial_roots` to compare the rest bit for bit)."""
+    roots = polynomial_roots_reference if roots is None else roots
     x = check_array("frames", frames)
     fs = check_real("fs", fs, low=0.0, low_open=True)
     order = default_order(fs) if order is None else check_int("order", order, low=1)
@@ -242,7 +245,7 @@ def frame_formants_reference(frames: Any, fs: float, order: int | None = None, n
     min_frequency = check_real("min_frequency", min_frequency, low=0.0)
     max_bandwidth = check_real("max_bandwidth", max_bandwidth, low=0.0, low_open=True)
     a, _ = lpc_reference(x, order, window=window, preemphasis=preemphasis)
-    freq, bandwidth = _candidates(polynomial_roots_reference(a), fs, min_frequency, max_bandwidth)
+    freq, bandwidth = _candidates(roots(a), fs, min_frequency, max_bandwidth)
     pad = max(0, n_formants - freq.shape[-1])
     freq = np.concatenate([freq, np.full(freq.shape[:-1] + (pad,), np.inf)], axis=-1)[..., :n_formants]
     bandwidth = np.concatenate([bandwidth, np.full(bandwidth.shape[:-1] + (pad,), np.inf)],
@@ -252,15 +255,16 @@ def frame_formants_reference(frames: Any, fs: float, order: int | None = None, n
 
 
 def heard_formants_reference(sounds: Any, fs: int = DEFAULT_FS,
-                             segment: tuple[float, float] = (0.030, 0.070)) -> tuple[np.ndarray, np.ndarray]:
-    """Reference of :func:`amd.speech.perception.heard_formants` (calls :func:`frame_formants_reference`):
-    F1-F3 and the level of each sound's steady frame."""
+                             segment: tuple[float, float] = (0.030, 0.070),
+                             roots: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of :func:`amd.speech.perception.heard_formants` (calls :func:`frame_formants_reference`
+    with ``roots``): F1-F3 and the level of each sound's steady frame."""
     x = check_array("sounds", sounds)
     x = x.reshape(1, -1) if x.ndim == 1 else x
     fs = int(check_real("fs", fs, low=1000.0))
     a, b = int(round(segment[0] * fs)), int(round(segment[1] * fs))
     frame = x[:, a:b]
-    freq, _ = frame_formants_reference(frame, fs, n_formants=3)
+    freq, _ = frame_formants_reference(frame, fs, n_formants=3, roots=roots)
     power = np.mean(frame ** 2, axis=1)
     with np.errstate(divide="ignore"):
         level = 10.0 * np.log10(power)

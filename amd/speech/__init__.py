@@ -7,8 +7,8 @@ ear's cepstra (:mod:`~amd.speech.ear`) and the normalised contexts (:mod:`~amd.s
 vowel targets and tokens (:mod:`~amd.speech.vowels`); what a person hears — Bark, formant limens,
 the vowel recogniser (:mod:`~amd.speech.perception`) — and the audible subspace with one limen
 (:mod:`~amd.speech.audible`); other voices (:mod:`~amd.speech.voices`), hearing across voices
-(:mod:`~amd.speech.normalise`) and a person's recording (:mod:`~amd.speech.recording`); the two loops
-of the hearing that run compiled (:mod:`~amd.speech._kernels`). Each constant of this layer is
+(:mod:`~amd.speech.normalise`) and a person's recording (:mod:`~amd.speech.recording`); the loops
+of the mouth and the hearing that run compiled, and the LPC roots (:mod:`~amd.speech._kernels`). Each constant of this layer is
 defined once, here, and imported wherever it is used.
 
 What it may import: :mod:`amd.core` and :mod:`amd.algorithms` (the audible subspace is a

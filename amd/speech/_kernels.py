@@ -1,8 +1,9 @@
-"""The speech layer's compiled loops: the held sounds' filter chain and the Levinson–Durbin recursion.
+"""The speech layer's compiled loops: the held sounds' filter chain, the Levinson–Durbin recursion,
+``lfilter``'s recursion, and the roots of the LPC polynomials (the Aberth iteration).
 
 The listener of Chapters 10–12 hears thousands of attempts, most of them one to a few dozen at a
-time, and at that size the NumPy versions of these two loops cost their calls' overhead, not their
-arithmetic. Both are written here as plain loops compiled by Numba (``nopython``, no ``fastmath``:
+time, and at that size the NumPy versions of the first two loops cost their calls' overhead, not their
+arithmetic. They and :func:`linear_filter` are written here as plain loops compiled by Numba (``nopython``, no ``fastmath``:
 every product and sum is rounded as written, in the order written; ``error_model="numpy"``: a
 division by zero gives ``inf`` as NumPy's does), with the arithmetic of the calls they replace, so
 their results are the same bits (``tests/speech/test_hearing_bits.py``). The compiled code is cached
@@ -30,16 +31,39 @@ frame by frame, order by order, the sum :math:`\\sum_{j=1}^{m-1} a_j r_{m-j}` ac
 :math:`j = 1` up as ``numpy.einsum`` accumulates it for these strided operands, then
 :math:`k_m = -(r_m + \\Sigma) / E_{m-1}` (a silent frame's :math:`k_m = 0`), the new coefficients from the
 old ones, and :math:`E_m = E_{m-1}(1 - k_m^2)`. Chapter 6.
+
+**The roots** (:func:`aberth_roots`, for :func:`amd.speech.lpc.polynomial_roots`) are the one loop here
+that is not a copy of the arithmetic it replaced: LAPACK's eigenvalues of the companion matrix
+(``numpy.roots``) took about 40 % of hearing a sound. The Aberth–Ehrlich iteration (O. Aberth, *Math. Comp.* 27 (1973) 339–344; L. W. Ehrlich,
+*Comm. ACM* 10 (1967) 107–108) moves all
+:math:`p` estimates at once, each by
+
+.. math::
+
+    w_i = \\frac{N_i}{1 - N_i \\sum_{j \\ne i} 1 / (z_i - z_j)}, \\qquad N_i = P(z_i) / P'(z_i),
+
+from a circle of radius :math:`|c_{p-1}|^{1/p}` (the roots' geometric mean modulus), each new estimate
+used at once (Gauss–Seidel). An estimate is settled when :math:`|P(z_i)|` is at the rounding of its
+Horner sum (:math:`4 (p+1) \\varepsilon \\sum_k |c_k| |z_i|^{p-k}`) or its step is below
+``tolerance`` of its modulus with a small Newton step (not a step stalled beside another estimate).
+A polynomial is found when every estimate settled within ``max_iterations`` sweeps and the roots'
+sum and sum of squares are Vieta's (:math:`-c_0` and :math:`c_0^2 - 2 c_1`); the others (a zero
+constant term, a silent frame's :math:`z^p`, a multiple root) are left to LAPACK by the caller. The
+roots are correct to rounding, as LAPACK's are, but not the same bits: they agree to about 1e-13 of
+their modulus, the formants heard to about 1e-10 Hz (``tests/speech/test_lpc.py``,
+``tests/speech/test_hearing_bits.py``), six times faster (``benchmarks/bench_hearing.py``). Each row is
+computed on its own, so a sound's formants are the same bits in any batch.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["filter_held", "levinson_frames"]
+__all__ = ["aberth_roots", "filter_held", "levinson_frames", "linear_filter"]
 
 
 def _compiled(loop: Callable[..., None]) -> Callable[..., None]:
@@ -191,3 +215,157 @@ def levinson_frames(r: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray, 
     reflection = np.empty((order, frames))
     _levinson(np.ascontiguousarray(r, dtype=np.float64), int(order), a, error, reflection)
     return a, error, reflection
+
+
+@_compiled
+def _aberth(c: np.ndarray, max_iterations: int, tolerance: float, roots_re: np.ndarray, roots_im: np.ndarray,
+            found: np.ndarray) -> None:
+    rows, p = c.shape
+    noise = 4.0 * (p + 1) * 2.220446049250313e-16  # Horner's rounding: a few ulps per step
+    x = np.empty(p)
+    y = np.empty(p)
+    settled = np.empty(p, dtype=np.bool_)
+    for r in range(rows):
+        found[r] = False
+        radius = abs(c[r, p - 1]) ** (1.0 / p)
+        if not (radius > 0.0 and radius < np.inf):
+            continue
+        for k in range(p):  # a circle of the roots' geometric mean modulus, turned off the real axis
+            angle = 2.0 * np.pi * (k + 0.25) / p + 0.4
+            x[k] = radius * np.cos(angle)
+            y[k] = radius * np.sin(angle)
+            settled[k] = False
+        moving = True
+        for _ in range(max_iterations):
+            moving = False
+            for i in range(p):
+                if settled[i]:
+                    continue
+                xi, yi = x[i], y[i]
+                pr, pi, dr, di = 1.0, 0.0, 0.0, 0.0  # Horner: P(z) and P'(z)
+                modulus = math.sqrt(xi * xi + yi * yi)
+                bound = 1.0  # and the same sum of the coefficients' moduli at |z|: P's rounding scale
+                for k in range(p):
+                    t = dr * xi - di * yi + pr
+                    di = dr * yi + di * xi + pi
+                    dr = t
+                    t = pr * xi - pi * yi + c[r, k]
+                    pi = pr * yi + pi * xi
+                    pr = t
+                    bound = bound * modulus + abs(c[r, k])
+                at_rounding = math.sqrt(pr * pr + pi * pi) <= noise * bound
+                d = dr * dr + di * di
+                nr = (pr * dr + pi * di) / d  # Newton's step P / P'
+                ni = (pi * dr - pr * di) / d
+                sr, si = 0.0, 0.0  # the sum of 1 / (z_i - z_j) over the other estimates
+                for j in range(p):
+                    if j != i:
+                        ur = xi - x[j]
+                        ui = yi - y[j]
+                        q = ur * ur + ui * ui
+                        sr += ur / q
+                        si -= ui / q
+                er = 1.0 - (nr * sr - ni * si)  # Aberth's step N / (1 - N S)
+                ei = -(nr * si + ni * sr)
+                q = er * er + ei * ei
+                wr = (nr * er + ni * ei) / q
+                wi = (ni * er - nr * ei) / q
+                x[i] = xi - wr
+                y[i] = yi - wi
+                if at_rounding:  # P(z) is as small as its rounding allows: z is a root to working precision
+                    settled[i] = True
+                elif (wr * wr + wi * wi <= tolerance * tolerance * (x[i] * x[i] + y[i] * y[i])
+                      and nr * nr + ni * ni <= 1e-6 * (xi * xi + yi * yi)):  # a tiny step at a root, not
+                    settled[i] = True                                       # beside another estimate
+                else:
+                    moving = True
+            if not moving:
+                break
+        if moving:
+            continue
+        # Vieta: the roots' sum is -c_1 and the sum of their squares c_1^2 - 2 c_2 (p >= 2)
+        s1r, s1i, s2r, s2i, size = 0.0, 0.0, 0.0, 0.0, 0.0
+        for k in range(p):
+            s1r += x[k]
+            s1i += y[k]
+            s2r += x[k] * x[k] - y[k] * y[k]
+            s2i += 2.0 * x[k] * y[k]
+            size += x[k] * x[k] + y[k] * y[k]
+        want2 = c[r, 0] * c[r, 0] - (2.0 * c[r, 1] if p >= 2 else 0.0)
+        bar = 1e-8 * (1.0 + size)
+        if (abs(s1r + c[r, 0]) <= bar and abs(s1i) <= bar
+                and abs(s2r - want2) <= bar and abs(s2i) <= bar):
+            for k in range(p):
+                roots_re[r, k] = x[k]
+                roots_im[r, k] = y[k]
+            found[r] = True
+
+
+def aberth_roots(c: np.ndarray, max_iterations: int = 60,
+                 tolerance: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
+    """The roots of monic polynomials by the Aberth–Ehrlich iteration (no checks:
+    :func:`amd.speech.lpc.polynomial_roots` does them).
+
+    Parameters
+    ----------
+    c : numpy.ndarray, shape (F, p)
+        ``c[f, k]`` is the coefficient of :math:`z^{p-1-k}` of :math:`z^p + c_0 z^{p-1} + … + c_{p-1}`.
+    max_iterations : int
+        Sweeps before a polynomial is given up.
+    tolerance : float
+        An estimate is settled once its last step is at most ``tolerance`` times its modulus (and its
+        Newton step at most a thousandth of it).
+
+    Returns
+    -------
+    roots : numpy.ndarray of complex, shape (F, p)
+        The roots of each polynomial found (unordered); ``nan`` in a row not found.
+    found : numpy.ndarray of bool, shape (F,)
+        Whether every estimate of the row settled and the roots pass Vieta's two checks; a row not
+        found (a zero constant term: a zero root; a multiple root; no convergence) is for the caller.
+    """
+    rows, p = c.shape
+    re = np.full((rows, p), np.nan)
+    im = np.full((rows, p), np.nan)
+    found = np.empty(rows, dtype=np.bool_)
+    _aberth(np.ascontiguousarray(c, dtype=np.float64), int(max_iterations), float(tolerance), re, im, found)
+    return re + 1j * im, found
+
+
+@_compiled
+def _linear_filter(b: np.ndarray, a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    taps = b.shape[0]
+    z = np.zeros(max(1, taps - 1))
+    for k in range(x.shape[0]):
+        xn = x[k]
+        if taps > 1:
+            yn = z[0] + b[0] * xn
+            for m in range(taps - 2):
+                z[m] = z[m + 1] + xn * b[m + 1] - yn * a[m + 1]
+            z[taps - 2] = xn * b[taps - 1] - yn * a[taps - 1]
+        else:
+            yn = xn * b[0]
+        out[k] = yn
+
+
+def linear_filter(b: object, a: object, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.lfilter(b, a, x)`` of a 1-D signal from rest, the same bits: direct form II
+    transposed, ``b`` and ``a`` zero-padded to one length and divided by ``a[0]``,
+    :math:`y_n = z_0 + b_0 x_n`, :math:`z_m \\leftarrow (z_{m+1} + x_n b_{m+1}) - y_n a_{m+1}`, the last
+    :math:`z \\leftarrow x_n b_L - y_n a_L`, as SciPy's loop computes them. Compiled here so that a
+    process that speaks or hears never loads ``scipy.signal`` (about 1 s of processor time, most of it
+    SciPy's statistics). ``a`` must have at least two coefficients and ``a[0] != 0``."""
+    b = np.asarray(b, dtype=np.float64).ravel()
+    a = np.asarray(a, dtype=np.float64).ravel()
+    taps = max(len(a), len(b))
+    if len(a) < 2 or a[0] == 0:
+        raise ValueError(f"a must have at least two coefficients and a[0] != 0, got {a}")
+    bb, aa = np.zeros(taps), np.zeros(taps)
+    bb[:len(b)], aa[:len(a)] = b, a
+    bb, aa = bb / aa[0], aa / aa[0]
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"x must be one signal (1-D), got shape {x.shape}")
+    out = np.empty(len(x))
+    _linear_filter(bb, aa, x, out)
+    return out

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from amd.core.validation import check_array, check_int
+from amd.speech._kernels import linear_filter
 from amd.speech.hl import HL_BOUNDS, check_hl
 
 __all__ = ["klatt_parameters", "klglott88_flow", "klglott88_source", "resonator", "antiresonator", "tilt_pole",
@@ -227,8 +228,7 @@ def tv_cascade(x: Any, sections: Any, frame_length: int) -> np.ndarray:
     numpy.ndarray, shape (N,)
         Equal to :func:`tv_cascade_per_sample` up to rounding.
     """
-    import scipy.fft as sfft  # scipy.signal and scipy.fft load on first use (~1 s)
-    from scipy.signal import lfilter
+    import scipy.fft as sfft  # scipy.fft loads on first use (~0.6 s)
     x, sections, length = _check_cascade(x, sections, frame_length)
     n = len(x)
     n_frames = len(sections)
@@ -244,7 +244,7 @@ def tv_cascade(x: Any, sections: Any, frame_length: int) -> np.ndarray:
         b0, b1, b2, c1, c2 = sections[0, s]
         if constant[s]:
             if (b0, b1, b2, c1, c2) != (1.0, 0.0, 0.0, 0.0, 0.0):
-                signal = lfilter([b0, b1, b2], [1.0, c1, c2], signal)
+                signal = linear_filter([b0, b1, b2], [1.0, c1, c2], signal)
             continue
         b = sections[:, s, :3]
         if np.any(b[:, 1:] != 0):
@@ -267,10 +267,9 @@ def tv_cascade(x: Any, sections: Any, frame_length: int) -> np.ndarray:
 
 
 def _all_pole_constant(v: np.ndarray, a1: float, a2: float) -> np.ndarray:
-    from scipy.signal import lfilter
     if a1 == 0 and a2 == 0:
         return v
-    return lfilter([1.0], [1.0, a1, a2], v.ravel())
+    return linear_filter([1.0], [1.0, a1, a2], v.ravel())
 
 
 def _impulse_responses(a1: np.ndarray, a2: np.ndarray, length: int) -> np.ndarray:

@@ -25,6 +25,7 @@ import numpy as np
 from amd.core.atomic import atomic_write
 from amd.core.streams import stream
 from amd.core.validation import check_array, check_int, check_real
+from amd.speech._kernels import linear_filter
 from amd.speech.hl import (FORMANT_NAMES, HL_BOUNDS, HL_NAMES, HL_UNITS, MIN_FORMANT_GAP, _as_hl_array,
                            check_hl, from_normalized, to_normalized)
 from amd.speech.klatt import (CLOSED_PHASE_NOISE, NOISE_POLE, antiresonator, klatt_parameters, klatt_sections,
@@ -138,7 +139,6 @@ class Mouth:
         return self._synthesize(arr, len(arr) * self.frame_length, seed, fade)
 
     def _synthesize(self, hl_frames: np.ndarray, n: int, seed: int | None, fade: float) -> np.ndarray:
-        from scipy.signal import lfilter
         seed = self.seed if seed is None else check_int("seed", seed, low=0)
         fade = check_real("fade", fade, low=0.0)
         k = klatt_parameters(hl_frames)
@@ -149,8 +149,8 @@ class Mouth:
         aspiration = k["aspiration"]
         if np.any(aspiration > 0):
             rng = stream(seed)
-            noise = lfilter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE],
-                            rng.standard_normal(n))
+            noise = linear_filter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE],
+                                  rng.standard_normal(n))
             voiced = np.repeat(k["voicing"] > 0, length)[:n]
             modulation = np.where(voiced & ~open_phase, CLOSED_PHASE_NOISE, 1.0)
             excitation = excitation + np.repeat(aspiration, length)[:n] * modulation * noise

@@ -35,7 +35,7 @@ import numpy as np
 
 from amd.core.streams import stream
 from amd.core.validation import check_array, check_int
-from amd.speech._kernels import filter_held
+from amd.speech._kernels import filter_held, linear_filter
 from amd.speech.hl import from_normalized
 from amd.speech.klatt import (_IDENTITY, CLOSED_PHASE_NOISE, NOISE_POLE, klatt_parameters, klatt_sections,
                               klglott88_flow)
@@ -82,9 +82,7 @@ def held_sources(f0: np.ndarray, open_quotient: np.ndarray, amplitude: np.ndarra
 def _fixed(samples: int, fs: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The aspiration noise (seed ``seed``) and the fade-in of ``samples`` samples at ``fs``, computed
     once per triple for the last few triples (read-only)."""
-    from scipy.signal import lfilter
-
-    noise = lfilter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE], stream(seed).standard_normal(samples))
+    noise = linear_filter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE], stream(seed).standard_normal(samples))
     ramp = int(round(_FADE_SECONDS * fs))
     fade = 0.5 - 0.5 * np.cos(np.pi * (np.arange(ramp) + 0.5) / ramp)
     for a in (noise, fade):

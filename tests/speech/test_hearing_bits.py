@@ -1,6 +1,7 @@
 """The cheaper hearing pipeline computes the same bits as before (Chapter 10's listener, Chapters 11-12's robot).
 
-Each fast path of :mod:`amd.speech.steady` and :mod:`amd.speech.lpc` is compared with the plain copy of
+Each fast path of :mod:`amd.speech.steady` and :mod:`amd.speech.lpc` (but the roots: the Aberth
+iteration is a new algorithm, compared with LAPACK's eigenvalues within rounding in ``test_lpc.py``) is compared with the plain copy of
 the function it replaced (``tests/oracles.py``) on random batches of 1 point to more than 200 points (the
 old code's paths changed at 64 and 200), with shared and unshared sections,
 at several sampling rates. Equality is of the bits (the float64 words as integers: ``-0.0`` differs from
@@ -190,12 +191,21 @@ def test_levinson_reports_the_first_bad_reflection_as_before(bad, m):
     assert str(got.value) == str(want.value) and f"|k_{m}|" in str(got.value)
 
 
-def test_polynomial_roots_are_the_references_bits():
+def test_roots_aberth_gives_up_on_are_the_references_bits():
+    """A row the Aberth iteration does not settle gets LAPACK's eigenvalues, as before (a zero constant
+    term: a zero root; a silent frame's polynomial z^p; a root of multiplicity 3)."""
     rng = np.random.default_rng(5)
-    for shape in ((1, 19), (40, 19), (3, 2, 7), (5, 2)):
-        a = rng.standard_normal(shape)
-        a[..., 0] = rng.uniform(0.5, 2.0, shape[:-1])
-        assert _same_bits(polynomial_roots(a), polynomial_roots_reference(a))
+    a = rng.standard_normal((4, 19))
+    a[:, 0] = 1.0
+    a[1, -1] = 0.0
+    a[2, 1:] = 0.0
+    a[3] = 0.0
+    a[3, :4] = np.poly([0.5, 0.5, 0.5])
+    got = polynomial_roots(a)
+    want = polynomial_roots_reference(a)  # complex: row 0 has complex roots
+    for row in (1, 2, 3):
+        assert _same_bits(got[row], want[row])
+    assert not _same_bits(got[0], want[0])  # row 0 is the iteration's
 
 
 def _outcome(fn, *args, **kwargs):
@@ -220,7 +230,7 @@ def test_frame_and_heard_formants_are_the_references_bits(fs):
     sounds = held_sounds(_points("mixed", 70, rng), samples, fs)
     sounds[5] = 0.0  # a silent sound: no formants, level -inf
     heard = heard_formants(sounds, fs)
-    want_formants, want_level = heard_formants_reference(sounds, fs)
+    want_formants, want_level = heard_formants_reference(sounds, fs, roots=polynomial_roots)
     assert _same_bits(heard.formants, want_formants) and _same_bits(heard.level_db, want_level)
     assert _same_bits(heard_formants(sounds[3], fs).formants, want_formants[3:4])
     compared = 0
@@ -228,9 +238,23 @@ def test_frame_and_heard_formants_are_the_references_bits(fs):
                     {"window": "rectangular"}):
         frames = sounds[:, -int(0.04 * fs):]
         got = _outcome(frame_formants, frames, fs, **options)
-        assert _same_outcome(got, _outcome(frame_formants_reference, frames, fs, **options))
+        assert _same_outcome(got, _outcome(frame_formants_reference, frames, fs, roots=polynomial_roots,
+                                           **options))
         compared += not isinstance(got, str)
     assert compared >= 2
+
+
+@pytest.mark.parametrize("kind", ["shared", "unshared"])
+def test_heard_formants_are_those_of_lapacks_roots_within_a_microhertz(kind):
+    """The hearing with the Aberth roots against the hearing before it (LAPACK's eigenvalues): the
+    same formants found, each within 1e-6 Hz (a limen is tens of Hz), the same level bits."""
+    rng = np.random.default_rng(11)
+    sounds = held_sounds(_points(kind, 300, rng), 1120, 16000)
+    heard = heard_formants(sounds, 16000)
+    want_formants, want_level = heard_formants_reference(sounds, 16000)
+    assert np.array_equal(np.isnan(heard.formants), np.isnan(want_formants))
+    assert np.nanmax(np.abs(heard.formants - want_formants)) <= 1e-6
+    assert _same_bits(heard.level_db, want_level)
 
 
 def test_frame_formants_reports_bad_input_as_before():
@@ -260,3 +284,26 @@ def test_klatt_sections_as_one_batch_are_each_sections_own_bits(fs):
         k["TL"] = rng.uniform(-5, 30, n)
         for got, want in zip(klatt_sections(k, fs), klatt_sections_one_by_one(k, fs)):
             assert _same_bits(got, want)
+
+
+@pytest.mark.parametrize("samples", [1, 2, 3, 1120, 8000])
+def test_linear_filter_is_lfilters_bits(samples):
+    """:func:`amd.speech._kernels.linear_filter` (compiled, so that speaking and hearing never load
+    ``scipy.signal``) against ``lfilter`` on the filters the mouth runs: the aspiration noise's one
+    pole, constant biquads, an all-pole pair, with zeros, signed zeros and a leading ``a[0] != 1``."""
+    from scipy.signal import lfilter
+
+    from amd.speech._kernels import linear_filter
+    from amd.speech.klatt import NOISE_POLE
+
+    rng = np.random.default_rng(samples)
+    x = rng.standard_normal(samples)
+    x[::7] = 0.0
+    x[1::11] = -0.0
+    filters = [([float(np.sqrt(1.0 - NOISE_POLE ** 2))], [1.0, -NOISE_POLE]), ([1.0], [1.0, -1.8, 0.9]),
+               ([0.3, -0.2, 0.1], [1.0, 0.5, 0.25]), ([1.0, -1.0, 0.0], [1.0, 0.0, 0.0]),
+               (list(rng.standard_normal(3)), [2.0, 0.4, -0.3]), ([0.5, 0.5], [1.0, 0.2, 0.1])]
+    for b, a in filters:
+        assert _same_bits(linear_filter(b, a, x), lfilter(b, a, x)), (b, a)
+    with pytest.raises(ValueError, match="at least two"):
+        linear_filter([1.0], [1.0], x)

@@ -110,6 +110,71 @@ def test_polynomial_roots_are_numpy_roots_for_every_row():
         lpc.polynomial_roots([0.0, 1.0, 2.0])
 
 
+def _matched(got: np.ndarray, want: np.ndarray) -> float:
+    """The largest distance, relative to max(1, |root|), between a root of ``want`` and the nearest
+    unmatched root of ``got`` (each root matched once, nearest first)."""
+    left = list(got)
+    worst = 0.0
+    for w in sorted(want, key=abs):
+        d = np.abs(np.array(left) - w)
+        j = int(np.argmin(d))
+        worst = max(worst, d[j] / max(1.0, abs(w)))
+        left.pop(j)
+    return worst
+
+
+def _residual(roots: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``|P(z)| / Σ |a_k| |z|^(p-k)`` of each root: its backward error, in units of the coefficients."""
+    return np.abs(np.polyval(a, roots)) / np.polyval(np.abs(a), np.abs(roots))
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3, 7, 12, 18, 24])
+def test_the_aberth_roots_are_lapacks_within_rounding(degree):
+    """Random polynomials (roots inside and outside the unit circle) and polynomials of resonances as
+    LPC finds them: every root is one to working precision (a backward error of a few ulps, as LAPACK's
+    are), and the roots are those of ``numpy.roots``, one for one, to 1e-8 of their modulus (two correct
+    answers to rounding differ by up to the condition number times the rounding: up to 2e-10 here,
+    for 12 resonances crowded into 200-3800 Hz)."""
+    from amd.speech._kernels import aberth_roots
+
+    rng = np.random.default_rng(degree)
+    a = np.concatenate([rng.uniform(0.5, 2.0, (30, 1)), rng.standard_normal((30, degree))], axis=1)
+    speech = [_poles_polynomial(list(rng.uniform(200, 3800, (degree + 1) // 2)),
+                                list(rng.uniform(30, 400, (degree + 1) // 2)), 8000.0)[:degree + 1]
+              for _ in range(10)]
+    a = np.concatenate([a, np.array(speech)])
+    roots = lpc.polynomial_roots(a)
+    _, found = aberth_roots(a[:, 1:] / a[:, :1])
+    assert found.all()  # the iteration, not the fallback, is what is compared
+    eps = np.finfo(float).eps
+    for row, got in zip(a, roots):
+        want = np.roots(row)
+        assert _residual(got, row).max() <= 8 * (degree + 1) * eps
+        assert _matched(got, want) < 1e-8
+        if degree <= 18:  # the hearing's orders
+            assert _matched(got, want) < 1e-10
+
+
+def test_every_lpc_polynomial_of_the_hearing_mix_is_found_by_the_iteration():
+    """The speed of the hearing rests on the iteration settling every frame it hears that has a sound
+    (Chapter 10's mix: postures of the audible subspace around the neutral vowel, and of the whole
+    cube; a silent posture's polynomial is z^p, for LAPACK)."""
+    from amd.speech._kernels import aberth_roots
+    from amd.speech.audible import NEUTRAL_VOWEL
+    from amd.speech.steady import held_sounds
+
+    rng = np.random.default_rng(0)
+    points = np.tile(np.array(NEUTRAL_VOWEL), (400, 1))
+    points[:, :4] = rng.random((400, 4))
+    points = np.concatenate([points, rng.random((400, 10))])
+    frames = held_sounds(points, 1120, 16000)[:, 480:1120]
+    a, _ = lpc.lpc(frames, lpc.default_order(16000), preemphasis=lpc.DEFAULT_PREEMPHASIS)
+    _, found = aberth_roots(a[:, 1:] / a[:, :1])
+    silent = np.all(frames == 0.0, axis=1)
+    assert 0 < silent.sum() < 100  # the cube has silent postures: they are not asked of the iteration
+    assert found[~silent].all(), np.flatnonzero(~found & ~silent)
+
+
 def test_frame_formants_are_the_lowest_candidates_of_each_frame():
     fs = 8000.0
     polys = [_poles_polynomial(f, b, fs) for f, b in (([500.0, 1500.0, 2500.0], [60.0, 90.0, 120.0]),
