@@ -51,7 +51,7 @@ sum and sum of squares are Vieta's (:math:`-c_0` and :math:`c_0^2 - 2 c_1`); the
 constant term, a silent frame's :math:`z^p`, a multiple root) are left to LAPACK by the caller. The
 roots are correct to rounding, as LAPACK's are, but not the same bits: they agree to about 1e-13 of
 their modulus, the formants heard to about 1e-10 Hz (``tests/speech/test_lpc.py``,
-``tests/speech/test_hearing_bits.py``), six times faster (``benchmarks/bench_hearing.py``). Each row is
+``tests/speech/test_hearing_bits.py``), about four times faster (``benchmarks/bench_hearing.py``). Each row is
 computed on its own, so a sound's formants are the same bits in any batch.
 """
 
@@ -218,10 +218,9 @@ def levinson_frames(r: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray, 
 
 
 @_compiled
-def _aberth(c: np.ndarray, max_iterations: int, tolerance: float, roots_re: np.ndarray, roots_im: np.ndarray,
-            found: np.ndarray) -> None:
+def _aberth(c: np.ndarray, max_iterations: int, tolerance: float, noise: float, roots_re: np.ndarray,
+            roots_im: np.ndarray, found: np.ndarray) -> None:
     rows, p = c.shape
-    noise = 4.0 * (p + 1) * 2.220446049250313e-16  # Horner's rounding: a few ulps per step
     x = np.empty(p)
     y = np.empty(p)
     settled = np.empty(p, dtype=np.bool_)
@@ -328,7 +327,8 @@ def aberth_roots(c: np.ndarray, max_iterations: int = 60,
     re = np.full((rows, p), np.nan)
     im = np.full((rows, p), np.nan)
     found = np.empty(rows, dtype=np.bool_)
-    _aberth(np.ascontiguousarray(c, dtype=np.float64), int(max_iterations), float(tolerance), re, im, found)
+    noise = 4.0 * (p + 1) * float(np.finfo(np.float64).eps)  # Horner's rounding: a few ulps per step
+    _aberth(np.ascontiguousarray(c, dtype=np.float64), int(max_iterations), float(tolerance), noise, re, im, found)
     return re + 1j * im, found
 
 

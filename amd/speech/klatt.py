@@ -33,7 +33,7 @@ from amd.speech.hl import HL_BOUNDS, check_hl
 
 __all__ = ["klatt_parameters", "klglott88_flow", "klglott88_source", "resonator", "antiresonator", "tilt_pole",
            "klatt_sections", "tv_cascade", "MODAL_AG", "SUBGLOTTAL_PRESSURE", "VOICING_AG", "OPEN_AREA",
-           "F1_CLOSED", "BANDWIDTHS", "BANDWIDTH_SLOPES", "TILT_FREQUENCY", "ASPIRATION_LEVEL", "NOISE_POLE",
+           "F1_CLOSED", "BANDWIDTHS", "BANDWIDTH_SLOPES", "TILT_FREQUENCY", "ASPIRATION_LEVEL", "NOISE_POLE", "aspiration_noise",
            "CLOSED_PHASE_NOISE"]
 
 _AG, _AL, _AB, _AN, _UE = 5, 6, 7, 8, 9
@@ -188,6 +188,12 @@ def klatt_sections(klatt: Mapping[str, np.ndarray], fs: float) -> tuple[np.ndarr
 
 
 # -- the time-varying cascade -----------------------------------------------------------------
+def aspiration_noise(white: Any) -> np.ndarray:
+    """The aspiration's noise source: white noise through the one-pole low-pass of :data:`NOISE_POLE`,
+    scaled to keep its variance (``lfilter([sqrt(1 - p²)], [1, -p], white)``, the same bits)."""
+    return linear_filter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE], white)
+
+
 def _check_cascade(x: Any, sections: Any, frame_length: int) -> tuple[np.ndarray, np.ndarray, int]:
     x = check_array("x", x, shape=(None,))
     sections = check_array("sections", sections, shape=(None, None, 5))

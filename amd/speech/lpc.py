@@ -199,7 +199,7 @@ def polynomial_roots(a: Any) -> np.ndarray:
     does not settle (a zero trailing coefficient gives a zero root, a multiple root converges slowly)
     gets the eigenvalues of its companion matrix, as :func:`numpy.roots` computes them for one
     polynomial. Both are correct to rounding: the roots agree with LAPACK's to about 1e-13 of their
-    modulus (``tests/speech/test_lpc.py``), at a sixth of the time (``benchmarks/bench_hearing.py``).
+    modulus (``tests/speech/test_lpc.py``), in about a quarter of the time (``benchmarks/bench_hearing.py``).
     ``a[..., 0]`` must be non-zero. Chapter 6.
     """
     a = check_array("a", a)

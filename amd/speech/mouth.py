@@ -14,7 +14,6 @@ names it was once the home of (``amd.mouth`` re-exports this module). Chapter 6,
 
 from __future__ import annotations
 
-import math
 import os
 import wave
 from pathlib import Path
@@ -25,10 +24,9 @@ import numpy as np
 from amd.core.atomic import atomic_write
 from amd.core.streams import stream
 from amd.core.validation import check_array, check_int, check_real
-from amd.speech._kernels import linear_filter
 from amd.speech.hl import (FORMANT_NAMES, HL_BOUNDS, HL_NAMES, HL_UNITS, MIN_FORMANT_GAP, _as_hl_array,
                            check_hl, from_normalized, to_normalized)
-from amd.speech.klatt import (CLOSED_PHASE_NOISE, NOISE_POLE, antiresonator, klatt_parameters, klatt_sections,
+from amd.speech.klatt import (CLOSED_PHASE_NOISE, antiresonator, aspiration_noise, klatt_parameters, klatt_sections,
                               klglott88_flow, klglott88_source, resonator, tilt_pole, tv_cascade)
 
 __all__ = ["HL_NAMES", "HL_UNITS", "HL_BOUNDS", "FORMANT_NAMES", "MIN_FORMANT_GAP", "FRAME_SECONDS",
@@ -149,8 +147,7 @@ class Mouth:
         aspiration = k["aspiration"]
         if np.any(aspiration > 0):
             rng = stream(seed)
-            noise = linear_filter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE],
-                                  rng.standard_normal(n))
+            noise = aspiration_noise(rng.standard_normal(n))
             voiced = np.repeat(k["voicing"] > 0, length)[:n]
             modulation = np.where(voiced & ~open_phase, CLOSED_PHASE_NOISE, 1.0)
             excitation = excitation + np.repeat(aspiration, length)[:n] * modulation * noise

@@ -27,7 +27,6 @@ between such loud sounds notices. Chapter 10.
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 from typing import Any
 
@@ -35,9 +34,9 @@ import numpy as np
 
 from amd.core.streams import stream
 from amd.core.validation import check_array, check_int
-from amd.speech._kernels import filter_held, linear_filter
+from amd.speech._kernels import filter_held
 from amd.speech.hl import from_normalized
-from amd.speech.klatt import (_IDENTITY, CLOSED_PHASE_NOISE, NOISE_POLE, klatt_parameters, klatt_sections,
+from amd.speech.klatt import (_IDENTITY, CLOSED_PHASE_NOISE, aspiration_noise, klatt_parameters, klatt_sections,
                               klglott88_flow)
 from amd.speech.mouth import DEFAULT_FS, OUTPUT_GAIN
 
@@ -82,7 +81,7 @@ def held_sources(f0: np.ndarray, open_quotient: np.ndarray, amplitude: np.ndarra
 def _fixed(samples: int, fs: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The aspiration noise (seed ``seed``) and the fade-in of ``samples`` samples at ``fs``, computed
     once per triple for the last few triples (read-only)."""
-    noise = linear_filter([math.sqrt(1.0 - NOISE_POLE ** 2)], [1.0, -NOISE_POLE], stream(seed).standard_normal(samples))
+    noise = aspiration_noise(stream(seed).standard_normal(samples))
     ramp = int(round(_FADE_SECONDS * fs))
     fade = 0.5 - 0.5 * np.cos(np.pi * (np.arange(ramp) + 0.5) / ramp)
     for a in (noise, fade):
