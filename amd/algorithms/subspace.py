@@ -230,14 +230,18 @@ class Subspace(BatchedLearner):
             y = self.from_inner(points)
             return np.where(freq, np.log(lo + y * span), y)
 
-        k = u.shape[1]
-        jac = np.empty((len(u), k, k))
+        n, k = u.shape
+        # the 2k displaced copies of u (coordinate j up, then down), heard in one call: each row is
+        # computed on its own, so the numbers are those of one call per copy
+        shifted = np.tile(u, (2 * k, 1)).reshape(2, k, n, k)
         for j in range(k):
-            up, down = u.copy(), u.copy()
-            up[:, j] = np.minimum(u[:, j] + _METRIC_STEP, 1.0)
-            down[:, j] = np.maximum(u[:, j] - _METRIC_STEP, 0.0)
-            width = np.maximum(up[:, j] - down[:, j], 1e-300)
-            jac[:, :, j] = (heard(up) - heard(down)) / width[:, None]
+            shifted[0, j, :, j] = np.minimum(u[:, j] + _METRIC_STEP, 1.0)
+            shifted[1, j, :, j] = np.maximum(u[:, j] - _METRIC_STEP, 0.0)
+        up, down = heard(shifted.reshape(2 * k * n, k)).reshape(2, k, n, k)
+        jac = np.empty((n, k, k))
+        for j in range(k):
+            width = np.maximum(shifted[0, j, :, j] - shifted[1, j, :, j], 1e-300)
+            jac[:, :, j] = (up[j] - down[j]) / width[:, None]
         return np.einsum("rki,rkj->rij", jac, jac)
 
     def _tell_metric(self) -> None:

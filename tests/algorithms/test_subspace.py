@@ -10,7 +10,7 @@ import json
 
 from amd.algorithms.bisection import RobustBisection
 from amd.algorithms.registry import LEARNERS
-from amd.algorithms.subspace import SubspaceConfig, in_subspace
+from amd.algorithms.subspace import _METRIC_STEP, SubspaceConfig, in_subspace
 from amd.core.dudc import DUDC, DUDCConfig
 from amd.speech.audible import (AUDIBLE_CUBE_LIMEN, AUDIBLE_DIMS, AUDIBLE_FREQUENCIES, AUDIBLE_LIMEN,
                                 AUDIBLE_SUBSPACE, FORMANT_RANGES, NEUTRAL_VOWEL, audible)
@@ -125,6 +125,32 @@ def test_the_heard_metric_is_the_log_frequency_metric_of_the_mouths_hz():
     assert np.sqrt(g[2, 2]) == pytest.approx(np.hypot(np.log(2600 / 600), (1 - e[0, 3]) * 2077 / 2127
                                                       * np.log(2600 / 600)), rel=1e-4)
     assert g[3, 3] < 0.2 * g[2, 2]   # F3 far less audible per unit of u3 than F2 per unit of u2
+
+
+@pytest.mark.parametrize("runs", [1, 2, 7, 64])
+def test_the_heard_metric_is_the_bits_of_one_displaced_copy_at_a_time(runs):
+    """The metric hears its 2k displaced copies in one call; each row is computed on its own, so its
+    numbers are those of the loop it replaced (one call per copy), at the cube's faces too."""
+    lrn = make_learner("bisect-robust-audible", 10, runs, np.random.default_rng(0), np.array(NEUTRAL_VOWEL),
+                       use="brain")
+    bounds = lrn.config.metric
+    lo = np.array([1.0 if b is None else b[0] for b in bounds])
+    span = np.array([1.0 if b is None else b[1] - b[0] for b in bounds])
+    freq = np.array([b is not None for b in bounds])
+    rng = np.random.default_rng(runs)
+    for u in (rng.random((runs, 4)), np.where(rng.random((runs, 4)) < 0.3, 1.0, rng.random((runs, 4))),
+              np.where(rng.random((runs, 4)) < 0.3, 0.0, rng.random((runs, 4)))):
+        jac = np.empty((runs, 4, 4))
+        for j in range(4):
+            up, down = u.copy(), u.copy()
+            up[:, j] = np.minimum(u[:, j] + _METRIC_STEP, 1.0)
+            down[:, j] = np.maximum(u[:, j] - _METRIC_STEP, 0.0)
+            width = np.maximum(up[:, j] - down[:, j], 1e-300)
+            heard_up, heard_down = (np.where(freq, np.log(lo + lrn.from_inner(p) * span), lrn.from_inner(p))
+                                    for p in (up, down))
+            jac[:, :, j] = (heard_up - heard_down) / width[:, None]
+        want = np.einsum("rki,rkj->rij", jac, jac)
+        assert np.array_equal(lrn.heard_metric(u).view(np.uint8), want.view(np.uint8))
 
 
 def test_the_brain_learner_is_told_the_metric_at_its_point_and_needs_a_metric_learner():
