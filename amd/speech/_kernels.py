@@ -63,7 +63,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["aberth_roots", "filter_held", "levinson_frames", "linear_filter"]
+__all__ = ["aberth_roots", "filter_held", "held_flow", "levinson_frames", "linear_filter"]
 
 
 def _compiled(loop: Callable[..., None]) -> Callable[..., None]:
@@ -369,3 +369,57 @@ def linear_filter(b: object, a: object, x: np.ndarray) -> np.ndarray:
     out = np.empty(len(x))
     _linear_filter(bb, aa, x, out)
     return out
+
+
+@_compiled
+def _held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitude: np.ndarray,
+               flow: np.ndarray, open_phase: np.ndarray) -> None:
+    rows, samples = flow.shape
+    periods = starts.shape[1]
+    for r in range(rows):
+        amp = amplitude[r]
+        p = 0
+        for n in range(samples):
+            while p + 1 < periods and first[r, p + 1] <= n:
+                p += 1
+            tau = (float(n) - starts[r, p]) / scale[r, p]
+            if tau >= 0.0 and tau <= 1.0:
+                flow[r, n] = amp * (6.75 * tau * tau * (1.0 - tau))
+            else:
+                flow[r, n] = amp * 0.0
+            open_phase[r, n] = tau < 1.0 and amp > 0.0
+
+
+def held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitude: np.ndarray,
+              samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The KLGLOTT88 flow and open phase of held postures from their periods (no checks:
+    :func:`amd.speech.steady.held_sources` computes the periods).
+
+    Sample ``n`` of row ``r`` belongs to the last period ``p`` with ``first[r, p] <= n``; its normalised
+    time is :math:`\\tau = (n - t_p) / s_p` (``starts``, ``scale``), its flow ``amplitude[r]`` times
+    :func:`amd.speech.klatt.klglott88_flow`'s :math:`6.75\\,\\tau\\,\\tau\\,(1 - \\tau)` on
+    :math:`0 \\le \\tau \\le 1` (0 elsewhere), and it is in the open phase when :math:`\\tau < 1` and the
+    amplitude is positive: the numbers of expanding the periods sample by sample with NumPy, without
+    its seven temporary arrays of every sample.
+
+    Parameters
+    ----------
+    starts, scale : numpy.ndarray, shape (R, P)
+        Each period's start (fractional samples) and ``OQ`` times its length.
+    first : numpy.ndarray of int64, shape (R, P)
+        Each period's first sample (non-decreasing, ``first[:, 0] == 0``).
+    amplitude : numpy.ndarray, shape (R,)
+    samples : int
+
+    Returns
+    -------
+    flow : numpy.ndarray, shape (R, samples)
+    open_phase : numpy.ndarray of bool, shape (R, samples)
+    """
+    rows = len(amplitude)
+    flow = np.empty((rows, samples))
+    open_phase = np.empty((rows, samples), dtype=np.bool_)
+    _held_flow(np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(first, dtype=np.int64),
+               np.ascontiguousarray(scale, dtype=np.float64), np.ascontiguousarray(amplitude, dtype=np.float64),
+               flow, open_phase)
+    return flow, open_phase

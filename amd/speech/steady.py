@@ -34,10 +34,9 @@ import numpy as np
 
 from amd.core.streams import stream
 from amd.core.validation import check_array, check_int
-from amd.speech._kernels import filter_held
+from amd.speech._kernels import filter_held, held_flow
 from amd.speech.hl import from_normalized
-from amd.speech.klatt import (_IDENTITY, CLOSED_PHASE_NOISE, aspiration_noise, klatt_parameters, klatt_sections,
-                              klglott88_flow)
+from amd.speech.klatt import _IDENTITY, CLOSED_PHASE_NOISE, aspiration_noise, klatt_parameters, klatt_sections
 from amd.speech.mouth import DEFAULT_FS, OUTPUT_GAIN
 
 __all__ = ["held_sounds", "held_sources", "SHARED_SECTIONS", "FORMANT_SECTIONS"]
@@ -69,12 +68,9 @@ def held_sources(f0: np.ndarray, open_quotient: np.ndarray, amplitude: np.ndarra
     starts = np.concatenate([np.zeros((rows, 1)),
                              np.cumsum(np.broadcast_to(period[:, None], (rows, count)), axis=1)], axis=1)
     first = np.minimum(np.ceil(starts), samples).astype(np.int64)  # first sample of each period
-    per_period = np.diff(first, axis=1, append=samples).ravel()   # its samples (0 past the end)
     scale = oq[:, None] * (starts[:, 1:] - starts[:, :-1])
     scale = np.concatenate([scale, scale[:, -1:]], axis=1)       # the last period holds no sample
-    begin, scale = (np.repeat(v.ravel(), per_period).reshape(rows, samples) for v in (starts, scale))
-    tau = (np.arange(samples, dtype=float)[None, :] - begin) / scale
-    return amp[:, None] * klglott88_flow(tau), (tau < 1.0) & (amp[:, None] > 0)
+    return held_flow(starts, first, scale, amp, samples)  # each sample's period, tau and flow
 
 
 @lru_cache(maxsize=8)
