@@ -15,7 +15,9 @@ call, not with the module, so that a process that hears nothing never pays for i
 through the tract's sections, times the output gain and the fade-in. ``held_sounds`` used to run
 these as ``scipy.signal.lfilter`` and ``sosfilt`` calls, one set per group of postures and three
 calls per posture for F1–F3, about 40 µs of call overhead each for a 70 ms sound. Here the whole
-chain of every posture is one loop, with the arithmetic of those calls:
+chain of every posture is compiled, with the arithmetic of those calls (the sections one after
+another over the whole sound, four postures at a time, whose independent recursions overlap in the
+processor):
 
 - the tilt, ``lfilter([b0], [1, a1])`` (direct form II transposed, coefficients padded to equal
   length): :math:`y_n = z_n + b_0 x_n`, :math:`z_{n+1} = x_n \\cdot 0 - y_n a_1`;
@@ -89,8 +91,6 @@ def _chain(flow: np.ndarray, open_phase: np.ndarray, tilt_b0: np.ndarray, tilt_a
     rows, n = flow.shape
     sections = sos.shape[1]
     ramp = fade.shape[0]
-    z1 = np.empty(sections)
-    z2 = np.empty(sections)
     for r in range(rows):
         b0, a1 = tilt_b0[r], tilt_a1[r]
         level = aspiration[r]
@@ -103,18 +103,46 @@ def _chain(flow: np.ndarray, open_phase: np.ndarray, tilt_b0: np.ndarray, tilt_a
                 w = closed_factor if (voiced[r] and not open_phase[r, i]) else 1.0
                 y = y + (level * w) * noise[i]
             out[r, i] = y
+    # The sections, one after another over the whole sound (a cascade: the same numbers as sample by
+    # sample), four rows at a time: four independent recursions keep the processor busy where one
+    # waits on its own last output. A group short of four repeats its last row (the same numbers).
+    for g in range(0, rows, 4):
+        r0, r1, r2, r3 = g, min(g + 1, rows - 1), min(g + 2, rows - 1), min(g + 3, rows - 1)
         for s in range(sections):
-            z1[s] = 0.0
-            z2[s] = 0.0
-        for i in range(n):  # the sections, sample by sample as sosfilt runs them
-            x = out[r, i]
-            for s in range(sections):
-                if used[r, s]:
-                    v = sos[r, s, 0] * x + z1[s]
-                    z1[s] = (sos[r, s, 1] * x - sos[r, s, 3] * v) + z2[s]
-                    z2[s] = sos[r, s, 2] * x - sos[r, s, 4] * v
-                    x = v
-            x = x * gain
+            u0, u1, u2, u3 = used[r0, s], used[r1, s], used[r2, s], used[r3, s]
+            if not (u0 or u1 or u2 or u3):
+                continue
+            p00, p01, p02, p03, p04 = sos[r0, s, 0], sos[r0, s, 1], sos[r0, s, 2], sos[r0, s, 3], sos[r0, s, 4]
+            p10, p11, p12, p13, p14 = sos[r1, s, 0], sos[r1, s, 1], sos[r1, s, 2], sos[r1, s, 3], sos[r1, s, 4]
+            p20, p21, p22, p23, p24 = sos[r2, s, 0], sos[r2, s, 1], sos[r2, s, 2], sos[r2, s, 3], sos[r2, s, 4]
+            p30, p31, p32, p33, p34 = sos[r3, s, 0], sos[r3, s, 1], sos[r3, s, 2], sos[r3, s, 3], sos[r3, s, 4]
+            y0 = y1 = y2 = y3 = 0.0  # z1 of each row's section
+            w0 = w1 = w2 = w3 = 0.0  # z2
+            for i in range(n):  # as sosfilt runs a section
+                x0, x1, x2, x3 = out[r0, i], out[r1, i], out[r2, i], out[r3, i]
+                if u0:
+                    v = p00 * x0 + y0
+                    y0 = (p01 * x0 - p03 * v) + w0
+                    w0 = p02 * x0 - p04 * v
+                    out[r0, i] = v
+                if u1:
+                    v = p10 * x1 + y1
+                    y1 = (p11 * x1 - p13 * v) + w1
+                    w1 = p12 * x1 - p14 * v
+                    out[r1, i] = v
+                if u2:
+                    v = p20 * x2 + y2
+                    y2 = (p21 * x2 - p23 * v) + w2
+                    w2 = p22 * x2 - p24 * v
+                    out[r2, i] = v
+                if u3:
+                    v = p30 * x3 + y3
+                    y3 = (p31 * x3 - p33 * v) + w3
+                    w3 = p32 * x3 - p34 * v
+                    out[r3, i] = v
+    for r in range(rows):
+        for i in range(n):
+            x = out[r, i] * gain
             if i < ramp:
                 x = x * fade[i]
             out[r, i] = x

@@ -127,7 +127,7 @@ class Listener(NoisyTeacher):
         self.fs = check_int("fs", fs, low=8000, high=48000)
         self.samples = int(round(HEARING_SEGMENT[1] * self.fs))
         self.cache_size = check_int("cache", cache, low=1)
-        self._cache: OrderedDict[bytes, tuple[np.ndarray, float]] = OrderedDict()
+        self._cache: OrderedDict[bytes, tuple[float, ...]] = OrderedDict()  # F1-F3 and the level
         noise_units = check_array("noise", noise, low=0.0)
         check_choice("comparison", comparison, COMPARISONS)
         super().__init__(noise_units * THURSTONE_SD, "absolute", check_real("band", band, low=0.0),
@@ -172,13 +172,12 @@ class Listener(NoisyTeacher):
         (a point given in several rows — e.g. the same template for many runs — is heard once)."""
         pts = self._check_points(points)
         keys = _hear_missing([(self, pts)])[0]
-        formants = np.empty((len(pts), FORMANTS_HEARD))
-        level = np.empty(len(pts))
-        for i, k in enumerate(keys):
-            formants[i], level[i] = self._cache[k]
-            self._cache.move_to_end(k)
+        cache = self._cache
+        heard = np.array([cache[k] for k in keys], dtype=float).reshape(len(pts), FORMANTS_HEARD + 1)
+        for k in keys:
+            cache.move_to_end(k)
         self._forget()
-        return Heard(formants, level)
+        return Heard(heard[:, :FORMANTS_HEARD], heard[:, FORMANTS_HEARD])
 
     def _forget(self) -> None:
         """Forget the sounds heard longest ago beyond ``cache`` sounds."""
@@ -265,22 +264,31 @@ def hear_together(listeners: Sequence[Listener], points: Sequence[Any]) -> None:
         lis._forget()
 
 
+def _row_keys(pts: np.ndarray) -> list[bytes]:
+    """Each row's bytes (``row.tobytes()``), sliced from one copy of the whole array."""
+    whole = np.ascontiguousarray(pts).tobytes()
+    width = pts.shape[1] * pts.itemsize
+    return [whole[i:i + width] for i in range(0, len(whole), width)]
+
+
 def _hear_missing(asked: Sequence[tuple[Listener, np.ndarray]]) -> list[list[bytes]]:
     """Hear, in one batch per rate, the checked points each listener has not remembered, and remember
     them; the keys of every listener's rows."""
-    keys = [[row.tobytes() for row in pts] for _, pts in asked]
+    keys = [_row_keys(pts) for _, pts in asked]
     batches: dict[tuple[int, int], dict[bytes, np.ndarray]] = {}  # (fs, samples) -> each point once
     for (lis, pts), rows in zip(asked, keys):
         batch = batches.setdefault((lis.fs, lis.samples), {})
-        for row, k in zip(pts, rows):
-            if k not in lis._cache and k not in batch:
-                batch[k] = row
-    heard: dict[tuple[int, int, bytes], tuple[np.ndarray, float]] = {}
+        cache = lis._cache
+        for i, k in enumerate(rows):
+            if k not in cache and k not in batch:
+                batch[k] = pts[i]
+    heard: dict[tuple[int, int, bytes], tuple[float, ...]] = {}
     for (fs, samples), batch in batches.items():
         if batch:
             fresh = heard_formants(held_sounds(np.stack(list(batch.values())), samples, fs), fs)
-            for j, k in enumerate(batch):
-                heard[fs, samples, k] = (fresh.formants[j], float(fresh.level_db[j]))
+            values = np.column_stack([fresh.formants, fresh.level_db]).tolist()  # F1-F3 and the level
+            for k, v in zip(batch, values):
+                heard[fs, samples, k] = tuple(v)
     for (lis, _), rows in zip(asked, keys):
         for k in rows:
             if k not in lis._cache:
