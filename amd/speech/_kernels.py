@@ -70,7 +70,8 @@ __all__ = ["aberth_roots", "filter_held", "held_flow", "levinson_frames", "linea
 
 def _compiled(loop: Callable[..., None]) -> Callable[..., None]:
     """``loop`` compiled by Numba at its first call (``nopython``, no ``fastmath``, NumPy's division by
-    zero, cached on disk), and the compiled function called from then on."""
+    zero, cached on disk), and the compiled function called from then on. The small functions of
+    :data:`_INLINED` it calls are compiled first, inlined into it."""
     compiled: list[Callable[..., None]] = []
 
     @functools.wraps(loop)
@@ -78,10 +79,24 @@ def _compiled(loop: Callable[..., None]) -> Callable[..., None]:
         if not compiled:
             from numba import njit  # here, not at import: Numba loads SciPy and LLVM (about 0.5 s)
 
+            for name, function in _INLINED.items():
+                if not hasattr(globals()[name], "py_func"):
+                    globals()[name] = njit(inline="always", error_model="numpy")(function)
             compiled.append(njit(cache=True, nogil=True, error_model="numpy")(loop))
         compiled[0](*args)
 
     return call
+
+
+def _section(b0: float, b1: float, b2: float, a1: float, a2: float, x: float, z1: float,
+             z2: float) -> tuple[float, float, float]:
+    """One sample of one second-order section as ``sosfilt`` runs it: the output and the new state."""
+    v = b0 * x + z1
+    return v, (b1 * x - a1 * v) + z2, b2 * x - a2 * v
+
+
+#: The helpers the compiled loops call, by name (compiled with the first loop, then inlined).
+_INLINED = {"_section": _section}
 
 
 @_compiled
@@ -120,26 +135,10 @@ def _chain(flow: np.ndarray, open_phase: np.ndarray, tilt_b0: np.ndarray, tilt_a
             w0 = w1 = w2 = w3 = 0.0  # z2
             for i in range(n):  # as sosfilt runs a section
                 x0, x1, x2, x3 = out[r0, i], out[r1, i], out[r2, i], out[r3, i]
-                if u0:
-                    v = p00 * x0 + y0
-                    y0 = (p01 * x0 - p03 * v) + w0
-                    w0 = p02 * x0 - p04 * v
-                    out[r0, i] = v
-                if u1:
-                    v = p10 * x1 + y1
-                    y1 = (p11 * x1 - p13 * v) + w1
-                    w1 = p12 * x1 - p14 * v
-                    out[r1, i] = v
-                if u2:
-                    v = p20 * x2 + y2
-                    y2 = (p21 * x2 - p23 * v) + w2
-                    w2 = p22 * x2 - p24 * v
-                    out[r2, i] = v
-                if u3:
-                    v = p30 * x3 + y3
-                    y3 = (p31 * x3 - p33 * v) + w3
-                    w3 = p32 * x3 - p34 * v
-                    out[r3, i] = v
+                if u0: out[r0, i], y0, w0 = _section(p00, p01, p02, p03, p04, x0, y0, w0)  # noqa: E701
+                if u1: out[r1, i], y1, w1 = _section(p10, p11, p12, p13, p14, x1, y1, w1)  # noqa: E701
+                if u2: out[r2, i], y2, w2 = _section(p20, p21, p22, p23, p24, x2, y2, w2)  # noqa: E701
+                if u3: out[r3, i], y3, w3 = _section(p30, p31, p32, p33, p34, x3, y3, w3)  # noqa: E701
     for r in range(rows):
         for i in range(n):
             x = out[r, i] * gain
