@@ -384,17 +384,18 @@ def linear_filter(b: object, a: object, x: np.ndarray) -> np.ndarray:
     SciPy's statistics). ``a`` must have at least two coefficients and ``a[0] != 0``."""
     b = np.asarray(b, dtype=np.float64).ravel()
     a = np.asarray(a, dtype=np.float64).ravel()
-    taps = max(len(a), len(b))
     if len(a) < 2 or a[0] == 0:
         raise ValueError(f"a must have at least two coefficients and a[0] != 0, got {a}")
-    bb, aa = np.zeros(taps), np.zeros(taps)
-    bb[:len(b)], aa[:len(a)] = b, a
-    bb, aa = bb / aa[0], aa / aa[0]
+    if len(a) != len(b):
+        taps = max(len(a), len(b))
+        b, a = np.concatenate([b, np.zeros(taps - len(b))]), np.concatenate([a, np.zeros(taps - len(a))])
+    if a[0] != 1.0:  # (a division by 1 changes no bit)
+        b, a = b / a[0], a / a[0]
     x = np.ascontiguousarray(x, dtype=np.float64)
     if x.ndim != 1:
         raise ValueError(f"x must be one signal (1-D), got shape {x.shape}")
     out = np.empty(len(x))
-    _linear_filter(bb, aa, x, out)
+    _linear_filter(b, a, x, out)
     return out
 
 
