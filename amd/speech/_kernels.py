@@ -1,9 +1,9 @@
-"""The speech layer's compiled loops: the held sounds' filter chain, the Levinson–Durbin recursion,
-``lfilter``'s recursion, and the roots of the LPC polynomials (the Aberth iteration).
+"""The speech layer's compiled loops: the held sounds' glottal flow and filter chain, the Levinson–Durbin
+recursion, ``lfilter``'s recursion, and the roots of the LPC polynomials (the Aberth iteration).
 
 The listener of Chapters 10–12 hears thousands of attempts, most of them one to a few dozen at a
 time, and at that size the NumPy versions of the first two loops cost their calls' overhead, not their
-arithmetic. They and :func:`linear_filter` are written here as plain loops compiled by Numba (``nopython``, no ``fastmath``:
+arithmetic. They, :func:`held_flow` and :func:`linear_filter` are written here as plain loops compiled by Numba (``nopython``, no ``fastmath``:
 every product and sum is rounded as written, in the order written; ``error_model="numpy"``: a
 division by zero gives ``inf`` as NumPy's does), with the arithmetic of the calls they replace, so
 their results are the same bits (``tests/speech/test_hearing_bits.py``). The compiled code is cached
@@ -400,7 +400,7 @@ def linear_filter(b: object, a: object, x: np.ndarray) -> np.ndarray:
 
 
 @_compiled
-def _held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitude: np.ndarray,
+def _held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitude: np.ndarray, peak: float,
                flow: np.ndarray, open_phase: np.ndarray) -> None:
     rows, samples = flow.shape
     periods = starts.shape[1]
@@ -412,20 +412,20 @@ def _held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitu
                 p += 1
             tau = (float(n) - starts[r, p]) / scale[r, p]
             if tau >= 0.0 and tau <= 1.0:
-                flow[r, n] = amp * (6.75 * tau * tau * (1.0 - tau))
+                flow[r, n] = amp * (peak * tau * tau * (1.0 - tau))
             else:
                 flow[r, n] = amp * 0.0
             open_phase[r, n] = tau < 1.0 and amp > 0.0
 
 
 def held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitude: np.ndarray,
-              samples: int) -> tuple[np.ndarray, np.ndarray]:
+              samples: int, peak: float) -> tuple[np.ndarray, np.ndarray]:
     """The KLGLOTT88 flow and open phase of held postures from their periods (no checks:
     :func:`amd.speech.steady.held_sources` computes the periods).
 
     Sample ``n`` of row ``r`` belongs to the last period ``p`` with ``first[r, p] <= n``; its normalised
     time is :math:`\\tau = (n - t_p) / s_p` (``starts``, ``scale``), its flow ``amplitude[r]`` times
-    :func:`amd.speech.klatt.klglott88_flow`'s :math:`6.75\\,\\tau\\,\\tau\\,(1 - \\tau)` on
+    :func:`amd.speech.klatt.klglott88_flow`'s :math:`\\mathrm{peak}\\,\\tau\\,\\tau\\,(1 - \\tau)` on
     :math:`0 \\le \\tau \\le 1` (0 elsewhere), and it is in the open phase when :math:`\\tau < 1` and the
     amplitude is positive: the numbers of expanding the periods sample by sample with NumPy, without
     its seven temporary arrays of every sample.
@@ -438,6 +438,8 @@ def held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitud
         Each period's first sample (non-decreasing, ``first[:, 0] == 0``).
     amplitude : numpy.ndarray, shape (R,)
     samples : int
+    peak : float
+        The flow's scale, :data:`amd.speech.klatt.KLGLOTT88_SCALE` (27/4).
 
     Returns
     -------
@@ -449,5 +451,5 @@ def held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitud
     open_phase = np.empty((rows, samples), dtype=np.bool_)
     _held_flow(np.ascontiguousarray(starts, dtype=np.float64), np.ascontiguousarray(first, dtype=np.int64),
                np.ascontiguousarray(scale, dtype=np.float64), np.ascontiguousarray(amplitude, dtype=np.float64),
-               flow, open_phase)
+               float(peak), flow, open_phase)
     return flow, open_phase

@@ -34,7 +34,7 @@ from amd.speech.hl import HL_BOUNDS, check_hl
 __all__ = ["klatt_parameters", "klglott88_flow", "klglott88_source", "resonator", "antiresonator", "tilt_pole",
            "klatt_sections", "tv_cascade", "MODAL_AG", "SUBGLOTTAL_PRESSURE", "VOICING_AG", "OPEN_AREA",
            "F1_CLOSED", "BANDWIDTHS", "BANDWIDTH_SLOPES", "TILT_FREQUENCY", "ASPIRATION_LEVEL", "NOISE_POLE", "aspiration_noise",
-           "CLOSED_PHASE_NOISE"]
+           "CLOSED_PHASE_NOISE", "KLGLOTT88_SCALE"]
 
 _AG, _AL, _AB, _AN, _UE = 5, 6, 7, 8, 9
 
@@ -52,6 +52,7 @@ TILT_FREQUENCY = 3000.0             # Hz at which TL is the attenuation
 ASPIRATION_LEVEL = 0.055            # aspiration RMS (flow units) at ag = 20, open tract
 NOISE_POLE = 0.9                    # low-pass of the noise source
 CLOSED_PHASE_NOISE = 0.5            # aspiration factor while the glottis is closed (voicing on)
+KLGLOTT88_SCALE = 6.75              # 27/4: the KLGLOTT88 flow's peak is 1 (at tau = 2/3)
 
 
 # -- HL -> Klatt ------------------------------------------------------------------------------
@@ -329,7 +330,7 @@ def klglott88_flow(tau: Any) -> np.ndarray:
     :math:`U = \\tfrac{27}{4}\\tau^2(1 - \\tau)` for :math:`0 \\le \\tau \\le 1` (peak 1 at
     :math:`\\tau = 2/3`; derivative :math:`\\tfrac{27}{4}(2\\tau - 3\\tau^2)`), 0 otherwise."""
     t = np.asarray(tau, dtype=float)
-    return np.where((t >= 0) & (t <= 1), 6.75 * t * t * (1.0 - t), 0.0)
+    return np.where((t >= 0) & (t <= 1), KLGLOTT88_SCALE * t * t * (1.0 - t), 0.0)
 
 
 def klglott88_source(f0: Any, open_quotient: Any, amplitude: Any, fs: float, frame_length: int,

@@ -36,7 +36,8 @@ from amd.core.streams import stream
 from amd.core.validation import check_array, check_int
 from amd.speech._kernels import filter_held, held_flow
 from amd.speech.hl import from_normalized
-from amd.speech.klatt import _IDENTITY, CLOSED_PHASE_NOISE, aspiration_noise, klatt_parameters, klatt_sections
+from amd.speech.klatt import (_IDENTITY, CLOSED_PHASE_NOISE, KLGLOTT88_SCALE, aspiration_noise, klatt_parameters,
+                              klatt_sections)
 from amd.speech.mouth import DEFAULT_FS, OUTPUT_GAIN
 
 __all__ = ["held_sounds", "held_sources", "SHARED_SECTIONS", "FORMANT_SECTIONS"]
@@ -70,7 +71,7 @@ def held_sources(f0: np.ndarray, open_quotient: np.ndarray, amplitude: np.ndarra
     first = np.minimum(np.ceil(starts), samples).astype(np.int64)  # first sample of each period
     scale = oq[:, None] * (starts[:, 1:] - starts[:, :-1])
     scale = np.concatenate([scale, scale[:, -1:]], axis=1)       # the last period holds no sample
-    return held_flow(starts, first, scale, amp, samples)  # each sample's period, tau and flow
+    return held_flow(starts, first, scale, amp, samples, KLGLOTT88_SCALE)  # each sample's period, tau, flow
 
 
 @lru_cache(maxsize=8)
