@@ -36,10 +36,11 @@ from typing import Callable
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from oracles import heard_formants_reference, held_sounds_by_lfilter  # noqa: E402  (the plain version)
+from oracles import (heard_formants_reference, held_sounds_by_lfilter,  # noqa: E402  (the plain version)
+                     polynomial_roots_reference)
 
 from amd.speech.audible import NEUTRAL_VOWEL  # noqa: E402
-from amd.speech.lpc import DEFAULT_PREEMPHASIS, _companion_eigenvalues, _lpc, polynomial_roots  # noqa: E402
+from amd.speech.lpc import DEFAULT_PREEMPHASIS, _lpc, default_order, polynomial_roots  # noqa: E402
 from amd.speech.perception import HEARING_SEGMENT  # noqa: E402
 from amd.speech.perception import heard_formants  # noqa: E402
 from amd.speech.steady import held_sounds  # noqa: E402
@@ -91,7 +92,7 @@ def _roots_side_by_side(a: np.ndarray, repeats: int) -> tuple[float, float]:
     matrices (as before) and :func:`amd.speech.lpc.polynomial_roots`, alternating."""
     lapack, today = [], []
     for round_ in range(repeats):
-        order = ((lapack, _companion_eigenvalues), (today, polynomial_roots))
+        order = ((lapack, polynomial_roots_reference), (today, polynomial_roots))
         for times, fn in (order if round_ % 2 == 0 else order[::-1]):
             start = time.process_time()
             fn(a)
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{'ok' if ratio >= TARGET else 'MISS'}")
     big = held_sounds(cases[f"one batch of {args.big}"][0], SAMPLES, FS)
     start, end = (int(round(t * FS)) for t in HEARING_SEGMENT)
-    a, _ = _lpc(big[:, start:end], 18, "hamming", DEFAULT_PREEMPHASIS)
+    a, _ = _lpc(big[:, start:end], default_order(FS), "hamming", DEFAULT_PREEMPHASIS)
     lapack, today = _roots_side_by_side(a, args.repeats)
     print(f"{'its roots alone (LAPACK, Aberth)':<36} {lapack:>9.3f} {today:>9.3f} {lapack / today:>6.2f}x")
     print(f"the same levels and formants (within {FORMANT_TOLERANCE_HZ:g} Hz) on every case: {same}")
