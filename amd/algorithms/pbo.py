@@ -87,7 +87,7 @@ _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 _JITTER = 1e-8
 #: Runs per block of the posterior (its loops over the rows of a factor run once per block; the numbers
 #: of a run do not depend on the blocks).
-_BLOCK = 512
+_BLOCK = 128
 
 
 @dataclass(frozen=True)
