@@ -204,13 +204,18 @@ def measure(runs: int, dim: int, steps: int, repeats: int) -> dict[str, Any]:
     return {"times": times, "same": same, "steps": steps * repeats}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def step_parser(description: str) -> argparse.ArgumentParser:
+    """The options of a PBO step benchmark: ``--runs``, ``--dim``, ``--steps``, ``--repeats``."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--runs", type=int, default=300)
     parser.add_argument("--dim", type=int, default=10)
     parser.add_argument("--steps", type=int, default=16)
     parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = step_parser(__doc__.splitlines()[0]).parse_args(argv)
     env = {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "MALLOC_TOP_PAD_")}
     print(f"PBO step, D = {args.dim}, {args.runs} runs, {args.repeats} x {args.steps} steps each, alternating; "
           f"CPU time; {env}; posterior blocks of {_BLOCK} runs (before: 48)")

@@ -14,7 +14,7 @@ Used by ``scripts/build_book.py`` (it is not a command of its own).
   (every worker needs the repository at the same path, with the virtualenv). The chapters read
   nothing another writes, so their order never changes a number.
 * :func:`schedule_lines` says which chapters ran together.
-* :func:`compile_hearing` compiles the hearing's Numba loops once, before the processes that use them start.
+* :func:`compile_kernels` compiles the package's Numba loops once, before the processes that use them start.
 """
 
 from __future__ import annotations
@@ -37,19 +37,24 @@ EXECUTION_TIMEOUT = 3600  # seconds per cell, full size
 LOG_TAIL = 20_000         # characters of a failed chapter's log sent back
 
 
-def compile_hearing() -> None:
-    """Compile the hearing's Numba loops (``amd/speech/_kernels.py``) in this process, so that the
-    processes started after it (the chapters' kernels, the Dask workers, the test workers) load them
-    from Numba's cache instead of each compiling them at the same moment: in a fresh clone a
-    compilation costs about 3 s of a core, and a build starts a dozen such processes at once."""
+def compile_kernels() -> None:
+    """Compile the package's Numba loops (the hearing's, ``amd/speech/_kernels.py``, and the preferential
+    learner's, ``amd/algorithms/_kernels.py``) in this process, so that the processes started after it
+    (the chapters' kernels, the Dask workers, the test workers) load them from Numba's cache instead of
+    each compiling them at the same moment: in a fresh clone a compilation costs about 3 s of a core,
+    and a build starts a dozen such processes at once."""
     import numpy as np
 
+    from amd.algorithms._kernels import back_substitution, scaled_duels
     from amd.speech.lpc import levinson, polynomial_roots
     from amd.speech.steady import held_sounds
 
     levinson(np.array([[1.0, 0.5]]))
     polynomial_roots(np.array([[1.0, 0.5, 0.25]]))
     held_sounds(np.full(10, 0.5), 200)  # and the aspiration noise's linear_filter
+    factor = np.eye(3)[None]
+    back_substitution(factor, factor[:, 2, :2])
+    scaled_duels(np.ones((1, 2, 2)), np.ones((1, 2)), np.empty((1, 3, 3))[:, :2, :2])
 
 
 @functools.cache

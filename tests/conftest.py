@@ -189,12 +189,12 @@ def pytest_configure(config: pytest.Config) -> None:
     # Only the process that prints: an xdist worker's reports reach it too.
     if not hasattr(config, "workerinput"):
         pytest_runtest_logreport.reporter = config.pluginmanager.get_plugin("terminalreporter")  # type: ignore[attr-defined]
-        # the hearing's Numba loops compiled once, before the workers, kernels and servers that hear start
+        # the Numba loops (the hearing's, the preferential learner's) compiled once, before the workers, kernels and servers start
         # (each would compile them at the same moment in a fresh clone)
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))  # as build_book.py does
         import book_execute
 
-        book_execute.compile_hearing()
+        book_execute.compile_kernels()
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:

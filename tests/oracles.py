@@ -291,3 +291,19 @@ def klatt_sections_one_by_one(klatt: Any, fs: float) -> tuple[np.ndarray, np.nda
         sections[i][klatt[key] >= 0.95 * 0.5 * fs] = _IDENTITY
     sections.append(np.tile([1.0, -1.0, 0.0, 0.0, 0.0], (len(p), 1)))
     return tilt, np.stack(sections, axis=1)
+
+
+def pbo_scaled_duels_reference(e: np.ndarray, s: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Reference of :func:`amd.algorithms._kernels.scaled_duels`: the NumPy product that
+    :class:`~amd.algorithms.pbo.PreferenceBO` wrote before it was compiled."""
+    return np.multiply(e, s[:, :, None] * s[:, None, :], out=out)
+
+
+def pbo_back_substitution_reference(low: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Reference of :func:`amd.algorithms._kernels.back_substitution`: the learner's NumPy back
+    substitution before it was compiled, one row of every run at a time with ``numpy.einsum``."""
+    k = u.shape[1]
+    out = np.empty_like(u)
+    for i in range(k - 1, -1, -1):
+        out[:, i] = (u[:, i] - np.einsum("rj,rj->r", low[:, i + 1:k, i], out[:, i + 1:])) / low[:, i, i]
+    return out

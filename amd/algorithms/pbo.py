@@ -63,7 +63,8 @@ would. So are ``A K`` and ``A K Aᵀ``: the new point's column and the new duel'
 their memories at different steps some run compacts at nearly every step, and rebuilding every run's
 then cost a seventh of the 10-D cube of Chapter 13). Each iteration then computes the duels' terms,
 ``S`` bordered by :math:`I^{1/2} A K A^\\top c` and its Cholesky factor (LAPACK, batched: the border's
-row is :math:`L^{-1}` of it), one back substitution, and ``u = (A K)ᵀ a``; the candidates add their
+row is :math:`L^{-1}` of it), one back substitution (the scaling and the substitution compiled,
+:mod:`amd.algorithms._kernels`, the same bits as in NumPy), and ``u = (A K)ᵀ a``; the candidates add their
 kernel column, gathered at the duels, and one triangular solve with it (BLAS, run by run). The numbers
 of a step differ from those of :math:`(I + WK)^{-1}` solved as written only in the last bits; the runs'
 blocks (:data:`_BLOCK`) do not change them.
@@ -76,6 +77,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from amd.algorithms._kernels import back_substitution, scaled_duels
 from amd.core.learner import BatchedLearner, check_state_field
 from amd.core.validation import check_choice, check_int, check_real
 
@@ -190,16 +192,6 @@ def expected_improvement(mean: np.ndarray, sd: np.ndarray) -> np.ndarray:
     z = np.clip(mean / safe, -40.0, 40.0)
     ei = mean * ndtr(z) + safe * np.exp(-0.5 * z**2) * _INV_SQRT_2PI
     return np.where(sd > 0, ei, np.maximum(mean, 0.0))
-
-
-def _back(low: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``L⁻ᵀ u`` for the lower triangle ``L`` of ``low[:, :k, :k]`` and ``u (runs, k)``: back substitution,
-    one row of every run at a time."""
-    k = u.shape[1]
-    out = np.empty_like(u)
-    for i in range(k - 1, -1, -1):
-        out[:, i] = (u[:, i] - np.einsum("rj,rj->r", low[:, i + 1:k, i], out[:, i + 1:])) / low[:, i, i]
-    return out
 
 
 def _forward(low: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -421,12 +413,12 @@ class PreferenceBO(BatchedLearner):
             c = info * diff + dz  # A (W u + ∇ log p) = Aᵀ-coefficients of the right-hand side
             t = s * (e @ c[:, :, None])[:, :, 0]
             x = np.empty((runs, kd + 1, kd + 1))  # [[S, ·], [tᵀ, 1 + tᵀt]], its lower triangle
-            np.multiply(e, s[:, :, None] * s[:, None, :], out=x[:, :kd, :kd])
+            scaled_duels(e, s, x[:, :kd, :kd])  # e · (s_i s_j), compiled
             x.reshape(runs, -1)[:, :kd * (kd + 2):kd + 2] += 1.0
             x[:, kd, :kd] = t
             x[:, kd, kd] = 1.0 + np.einsum("rk,rk->r", t, t)
             low = np.linalg.cholesky(x)  # its last row is [(L⁻¹ t)ᵀ, ·]
-            a = c - s * _back(low, low[:, kd, :kd])  # b = Aᵀ a
+            a = c - s * back_substitution(low, low[:, kd, :kd])  # b = Aᵀ a
             f = np.where(valid, (a[:, None, :] @ d)[:, 0], 0.0)
         self.utility[rows] = f
         if cand is None:

@@ -3,13 +3,11 @@ recursion, ``lfilter``'s recursion, and the roots of the LPC polynomials (the Ab
 
 The listener of Chapters 10–12 hears thousands of attempts, most of them one to a few dozen at a
 time, and at that size the NumPy versions of the first two loops cost their calls' overhead, not their
-arithmetic. They, :func:`held_flow` and :func:`linear_filter` are written here as plain loops compiled by Numba (``nopython``, no ``fastmath``:
-every product and sum is rounded as written, in the order written; ``error_model="numpy"``: a
-division by zero gives ``inf`` as NumPy's does), with the arithmetic of the calls they replace, so
-their results are the same bits (``tests/speech/test_hearing_bits.py``). The compiled code is cached
-on disk next to this module (Numba's ``cache=True``): the first process of a fresh clone compiles it
-in a few seconds, later ones load it. Numba itself (and the SciPy it loads) is imported at the first
-call, not with the module, so that a process that hears nothing never pays for it.
+arithmetic. They, :func:`held_flow` and :func:`linear_filter` are written here as plain loops compiled by
+Numba (:func:`amd.core.compiled.compiled`: no ``fastmath``, every product and sum rounded as written,
+in the order written; cached on disk; Numba imported at the first call, so that a process that hears
+nothing never pays for it), with the arithmetic of the calls they replace, so their results are the
+same bits (``tests/speech/test_hearing_bits.py``).
 
 **The held sounds** (:func:`filter_held`, for :func:`amd.speech.steady.held_sounds`). A held posture's utterance is its KLGLOTT88 flow through the spectral tilt, plus the aspiration,
 through the tract's sections, times the output gain and the fade-in. ``held_sounds`` used to run
@@ -59,33 +57,13 @@ computed on its own, so a sound's formants are the same bits in any batch.
 
 from __future__ import annotations
 
-import functools
 import math
-from typing import Callable
 
 import numpy as np
 
+from amd.core.compiled import compiled
+
 __all__ = ["aberth_roots", "filter_held", "held_flow", "levinson_frames", "linear_filter"]
-
-
-def _compiled(loop: Callable[..., None]) -> Callable[..., None]:
-    """``loop`` compiled by Numba at its first call (``nopython``, no ``fastmath``, NumPy's division by
-    zero, cached on disk), and the compiled function called from then on. The small functions of
-    :data:`_INLINED` it calls are compiled first, inlined into it."""
-    compiled: list[Callable[..., None]] = []
-
-    @functools.wraps(loop)
-    def call(*args: object) -> None:
-        if not compiled:
-            from numba import njit  # here, not at import: Numba loads SciPy and LLVM (about 0.5 s)
-
-            for name, function in _INLINED.items():
-                if not hasattr(globals()[name], "py_func"):
-                    globals()[name] = njit(inline="always", error_model="numpy")(function)
-            compiled.append(njit(cache=True, nogil=True, error_model="numpy")(loop))
-        compiled[0](*args)
-
-    return call
 
 
 def _section(b0: float, b1: float, b2: float, a1: float, a2: float, x: float, z1: float,
@@ -95,11 +73,8 @@ def _section(b0: float, b1: float, b2: float, a1: float, a2: float, x: float, z1
     return v, (b1 * x - a1 * v) + z2, b2 * x - a2 * v
 
 
-#: The helpers the compiled loops call, by name (compiled with the first loop, then inlined).
-_INLINED = {"_section": _section}
 
-
-@_compiled
+@compiled(inlined=("_section",))
 def _chain(flow: np.ndarray, open_phase: np.ndarray, tilt_b0: np.ndarray, tilt_a1: np.ndarray,
            aspiration: np.ndarray, voiced: np.ndarray, noise: np.ndarray, closed_factor: float,
            sos: np.ndarray, used: np.ndarray, gain: float, fade: np.ndarray, out: np.ndarray) -> None:
@@ -191,7 +166,7 @@ def filter_held(flow: np.ndarray, open_phase: np.ndarray, tilt: np.ndarray, aspi
     return out
 
 
-@_compiled
+@compiled
 def _levinson(r: np.ndarray, order: int, a: np.ndarray, error: np.ndarray, reflection: np.ndarray) -> None:
     frames = r.shape[0]
     new = np.empty(order + 1)
@@ -244,7 +219,7 @@ def levinson_frames(r: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray, 
     return a, error, reflection
 
 
-@_compiled
+@compiled
 def _aberth(c: np.ndarray, max_iterations: int, tolerance: float, noise: float, roots_re: np.ndarray,
             roots_im: np.ndarray, found: np.ndarray) -> None:
     rows, p = c.shape
@@ -359,7 +334,7 @@ def aberth_roots(c: np.ndarray, max_iterations: int = 60,
     return re + 1j * im, found
 
 
-@_compiled
+@compiled
 def _linear_filter(b: np.ndarray, a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     taps = b.shape[0]
     z = np.zeros(max(1, taps - 1))
@@ -399,7 +374,7 @@ def linear_filter(b: object, a: object, x: np.ndarray) -> np.ndarray:
     return out
 
 
-@_compiled
+@compiled
 def _held_flow(starts: np.ndarray, first: np.ndarray, scale: np.ndarray, amplitude: np.ndarray, peak: float,
                flow: np.ndarray, open_phase: np.ndarray) -> None:
     rows, samples = flow.shape
