@@ -4,7 +4,8 @@ What it is: the reward values and the error model (:mod:`~amd.core.rewards`), th
 protocol with exact state (:mod:`~amd.core.learner`), EMMP and DUDC (:mod:`~amd.core.emmp`,
 :mod:`~amd.core.dudc`), amnesic averaging (:mod:`~amd.core.amnesic`), the teachers' reward rules
 (:mod:`~amd.core.teacher`), the Table 1 task (:mod:`~amd.core.task`), the run loop
-(:mod:`~amd.core.loop`), the random streams (:mod:`~amd.core.streams`), and argument checks, atomic
+(:mod:`~amd.core.loop`), the random streams (:mod:`~amd.core.streams`), compiled loops and a memo of
+rows (:mod:`~amd.core.compiled`, :mod:`~amd.core.memo`), and argument checks, atomic
 writes, row norms and the ``data/`` tables (:mod:`~amd.core.validation`, :mod:`~amd.core.atomic`,
 :mod:`~amd.core.vectors`, :mod:`~amd.core.tables`).
 

@@ -9,7 +9,8 @@ Sec. 5.5] — no person can do either. :class:`Listener` hears only the robot's 
   (:func:`amd.speech.perception.heard_formants`), and hears its own template once: the vowel it wants,
   said by the same mouth. A sound more than :data:`QUIET_DB` below the template, or without three
   formants, is not heard as a vowel: it lies :data:`UNHEARD` limens away. Sounds it has heard are
-  remembered (the learner's current point is not synthesised again).
+  remembered (:class:`amd.core.memo.RowMemo`, a batch looked up at once: the learner's current point is
+  not synthesised again).
 * **Distance.** The distance of a sound to the template in difference limens on the Bark scale,
   :func:`amd.speech.perception.jnd_distance` (1 = one just-noticeable difference along one formant).
 * **Comparisons** (:class:`amd.core.teacher.NoisyTeacher`): each hearing is blurred by Thurstonian
@@ -31,11 +32,11 @@ the run loop; it is seeded and deterministic. Chapter 10.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from typing import Any, Sequence
 
 import numpy as np
 
+from amd.core.memo import RowMemo
 from amd.core.teacher import COMPARISONS, NoisyTeacher
 from amd.core.validation import check_array, check_choice, check_int, check_real
 from amd.speech.mouth import DEFAULT_FS
@@ -127,7 +128,7 @@ class Listener(NoisyTeacher):
         self.fs = check_int("fs", fs, low=8000, high=48000)
         self.samples = int(round(HEARING_SEGMENT[1] * self.fs))
         self.cache_size = check_int("cache", cache, low=1)
-        self._cache: OrderedDict[bytes, tuple[float, ...]] = OrderedDict()  # F1-F3 and the level
+        self._memo = RowMemo(FORMANTS_HEARD + 1, self.cache_size)  # F1-F3 and the level
         noise_units = check_array("noise", noise, low=0.0)
         check_choice("comparison", comparison, COMPARISONS)
         super().__init__(noise_units * THURSTONE_SD, "absolute", check_real("band", band, low=0.0),
@@ -171,18 +172,9 @@ class Listener(NoisyTeacher):
         """F1–F3 (Hz) and level (dB) of the mouth's utterance of each point, remembered once heard
         (a point given in several rows — e.g. the same template for many runs — is heard once)."""
         pts = self._check_points(points)
-        keys = _hear_missing([(self, pts)])[0]
-        cache = self._cache
-        heard = np.array([cache[k] for k in keys], dtype=float).reshape(len(pts), FORMANTS_HEARD + 1)
-        for k in keys:
-            cache.move_to_end(k)
-        self._forget()
+        heard = self._memo.values(_hear_missing([(self, pts)])[0])
+        self._memo.forget()
         return Heard(heard[:, :FORMANTS_HEARD], heard[:, FORMANTS_HEARD])
-
-    def _forget(self) -> None:
-        """Forget the sounds heard longest ago beyond ``cache`` sounds."""
-        while len(self._cache) > self.cache_size:
-            self._cache.popitem(last=False)
 
     def _check_points(self, points: Any) -> np.ndarray:
         pts = np.atleast_2d(check_array("points", points, low=0.0, high=1.0))
@@ -261,36 +253,34 @@ def hear_together(listeners: Sequence[Listener], points: Sequence[Any]) -> None:
         raise ValueError(f"points must have one entry per listener ({len(listeners)}), got {len(points)}")
     _hear_missing([(lis, lis._check_points(p)) for lis, p in zip(listeners, points)])
     for lis in listeners:
-        lis._forget()
+        lis._memo.forget()
 
 
-def _row_keys(pts: np.ndarray) -> list[bytes]:
-    """Each row's bytes (``row.tobytes()``), sliced from one copy of the whole array."""
-    whole = np.ascontiguousarray(pts).tobytes()
-    width = pts.shape[1] * pts.itemsize
-    return [whole[i:i + width] for i in range(0, len(whole), width)]
+def _distinct(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``points`` (by their bits) and the index of each row among them."""
+    rows = np.ascontiguousarray(points).view(np.dtype((np.void, points.shape[1] * points.itemsize)))[:, 0]
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    return points[first], inverse.reshape(-1)
 
 
-def _hear_missing(asked: Sequence[tuple[Listener, np.ndarray]]) -> list[list[bytes]]:
-    """Hear, in one batch per rate, the checked points each listener has not remembered, and remember
-    them; the keys of every listener's rows."""
-    keys = [_row_keys(pts) for _, pts in asked]
-    batches: dict[tuple[int, int], dict[bytes, np.ndarray]] = {}  # (fs, samples) -> each point once
-    for (lis, pts), rows in zip(asked, keys):
-        batch = batches.setdefault((lis.fs, lis.samples), {})
-        cache = lis._cache
-        for i, k in enumerate(rows):
-            if k not in cache and k not in batch:
-                batch[k] = pts[i]
-    heard: dict[tuple[int, int, bytes], tuple[float, ...]] = {}
-    for (fs, samples), batch in batches.items():
-        if batch:
-            fresh = heard_formants(held_sounds(np.stack(list(batch.values())), samples, fs), fs)
-            values = np.column_stack([fresh.formants, fresh.level_db]).tolist()  # F1-F3 and the level
-            for k, v in zip(batch, values):
-                heard[fs, samples, k] = tuple(v)
-    for (lis, _), rows in zip(asked, keys):
-        for k in rows:
-            if k not in lis._cache:
-                lis._cache[k] = heard[lis.fs, lis.samples, k]
-    return keys
+def _hear_missing(asked: Sequence[tuple[Listener, np.ndarray]]) -> list[np.ndarray]:
+    """Hear, in one batch per rate, the checked points each listener has not remembered (each distinct
+    point once), and remember them; the memo slots of every listener's rows."""
+    found = [lis._memo.find(pts) for lis, pts in asked]
+    batches: dict[tuple[int, int], list[int]] = {}  # (fs, samples) -> the asked entries with points to hear
+    for i, ((lis, _), slots) in enumerate(zip(asked, found)):
+        if (slots < 0).any():
+            batches.setdefault((lis.fs, lis.samples), []).append(i)
+    for (fs, samples), entries in batches.items():
+        missing = [asked[i][1][found[i] < 0] for i in entries]
+        points, inverse = _distinct(np.concatenate(missing))
+        fresh = heard_formants(held_sounds(points, samples, fs), fs)
+        values = np.column_stack([fresh.formants, fresh.level_db])  # F1-F3 and the level
+        start = 0
+        for i, rows in zip(entries, missing):
+            mine = np.unique(inverse[start:start + len(rows)])
+            start += len(rows)
+            lis, pts = asked[i]
+            lis._memo.add(points[mine], values[mine])
+            found[i] = lis._memo.find(pts)
+    return found

@@ -98,6 +98,6 @@ def test_listeners_hearing_together_hear_what_each_hears_alone(monkeypatch):
         want, got = Listener(template_points(["a"]), rng=0).heard(pts), lis.heard(pts)
         assert np.array_equal(got.formants, want.formants, equal_nan=True)
         assert np.array_equal(got.level_db, want.level_db)
-    assert len(listeners[2]._cache) == 1
+    assert len(listeners[2]._memo) == 1
     with pytest.raises(ValueError, match="one entry per listener"):
         hear_together(listeners, asked[:2])
