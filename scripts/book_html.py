@@ -94,11 +94,13 @@ def mark_built(stage: Path, html: Path) -> None:
 
 def jupyter_book(source: Path, output: Path, rel: Callable[[Path], str] = str) -> int:
     """``jupyter-book build -W`` of ``source`` into ``output/_build/html``, its output in a log."""
-    exe = Path(sys.executable).with_name("jupyter-book")
+    from amd.app.lean_imports import JUPYTER_BOOK
+
     logs = output / "_build" / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     log = logs / "jupyter-book.log"
-    cmd = [str(exe), "build", str(source), "--path-output", str(output), "-W", "--keep-going"]
+    # the jupyter-book command, in this interpreter, without jsonschema's slow optional import
+    cmd = [sys.executable, "-c", JUPYTER_BOOK, "build", str(source), "--path-output", str(output), "-W", "--keep-going"]
     _say("html: building the pages (Sphinx, warnings are errors) ...")
     start = time.perf_counter()
     with open(log, "w", encoding="utf-8") as f:

@@ -58,6 +58,10 @@ from typing import Any, Iterable
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the scripts are no package
 
+from amd.app.lean_imports import skip_iri_parser  # noqa: E402
+
+skip_iri_parser()  # before papermill and nbformat import jsonschema (amd.app.lean_imports)
+
 import book_execute as bx  # noqa: E402
 import book_html as bh  # noqa: E402
 

@@ -29,6 +29,10 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+from amd.app.lean_imports import skip_iri_parser
+
+skip_iri_parser()  # before papermill, nbformat and the app import jsonschema (amd.app.lean_imports)
+
 # Panels autosave; tests (and the notebooks they execute) must never write to the user's data dir.
 # The process that makes the folder removes it when its run ends (:func:`pytest_unconfigure`);
 # pytest-xdist's workers inherit it from the controller (which ends last), so make none of their own.

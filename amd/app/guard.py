@@ -76,8 +76,12 @@ import urllib.parse
 from pathlib import Path
 from typing import Any, Sequence
 
-import tornado.web
-from jupyter_server.services.kernels.handlers import KernelHandler
+from amd.app.lean_imports import skip_iri_parser
+
+skip_iri_parser()  # before Jupyter Server and Voilà import jsonschema (amd.app.lean_imports)
+
+import tornado.web  # noqa: E402
+from jupyter_server.services.kernels.handlers import KernelHandler  # noqa: E402
 from jupyter_server.services.kernels.kernelmanager import AsyncMappingKernelManager
 from tornado.httputil import HTTPServerRequest
 from tornado.ioloop import PeriodicCallback
