@@ -14,7 +14,8 @@ Used by ``scripts/build_book.py`` (it is not a command of its own).
   (every worker needs the repository at the same path, with the virtualenv). The chapters read
   nothing another writes, so their order never changes a number.
 * :func:`schedule_lines` says which chapters ran together.
-* :func:`compile_kernels` compiles the package's Numba loops once, before the processes that use them start.
+* :func:`start_compiling` / :func:`finish_compiling` (:func:`compile_kernels`: both) compile the package's Numba
+  loops once, two child interpreters at once, before the processes that use them start.
 """
 
 from __future__ import annotations
@@ -37,24 +38,40 @@ EXECUTION_TIMEOUT = 3600  # seconds per cell, full size
 LOG_TAIL = 20_000         # characters of a failed chapter's log sent back
 
 
+#: The package's Numba loops in two groups of about equal compile time, each compiled by calling it once
+#: (``amd/speech/_kernels.py``: the held sounds' flow, filter chain and ``lfilter``; the Levinson
+#: recursion and the LPC roots, with the preferential learner's loops of ``amd/algorithms/_kernels.py``).
+KERNEL_GROUPS = {
+    "sounds": "from amd.speech.steady import held_sounds; held_sounds(np.full(10, 0.5), 200)",
+    "hearing": ("from amd.speech.lpc import levinson, polynomial_roots; "
+                "from amd.algorithms._kernels import back_substitution, scaled_duels; "
+                "levinson(np.array([[1.0, 0.5]])); polynomial_roots(np.array([[1.0, 0.5, 0.25]])); "
+                "f = np.eye(3)[None]; back_substitution(f, f[:, 2, :2]); "
+                "scaled_duels(np.ones((1, 2, 2)), np.ones((1, 2)), np.empty((1, 3, 3))[:, :2, :2])"),
+}
+
+
+def start_compiling() -> list[subprocess.Popen[bytes]]:
+    """Start compiling the package's Numba loops, a child interpreter per :data:`KERNEL_GROUPS` entry, at
+    once; :func:`finish_compiling` waits for them. Numba caches the machine code next to each module,
+    so that the processes started after (the chapters' kernels, the Dask workers, the test workers)
+    load it instead of each compiling it at the same moment: in a fresh clone the loops cost about
+    5 s of a core, half of it in each child; later, each child only loads them."""
+    return [subprocess.Popen([sys.executable, "-c", "import numpy as np; " + code], stdin=subprocess.DEVNULL)
+            for code in KERNEL_GROUPS.values()]
+
+
+def finish_compiling(children: list[subprocess.Popen[bytes]]) -> None:
+    """Wait for :func:`start_compiling`'s children; a failure is reported (the processes that use a
+    loop then compile it themselves)."""
+    for child, name in zip(children, KERNEL_GROUPS):
+        if child.wait() != 0:
+            print(f"warning: compiling the {name} loops failed (exit {child.returncode})", file=sys.stderr)
+
+
 def compile_kernels() -> None:
-    """Compile the package's Numba loops (the hearing's, ``amd/speech/_kernels.py``, and the preferential
-    learner's, ``amd/algorithms/_kernels.py``) in this process, so that the processes started after it
-    (the chapters' kernels, the Dask workers, the test workers) load them from Numba's cache instead of
-    each compiling them at the same moment: in a fresh clone a compilation costs about 3 s of a core,
-    and a build starts a dozen such processes at once."""
-    import numpy as np
-
-    from amd.algorithms._kernels import back_substitution, scaled_duels
-    from amd.speech.lpc import levinson, polynomial_roots
-    from amd.speech.steady import held_sounds
-
-    levinson(np.array([[1.0, 0.5]]))
-    polynomial_roots(np.array([[1.0, 0.5, 0.25]]))
-    held_sounds(np.full(10, 0.5), 200)  # and the aspiration noise's linear_filter
-    factor = np.eye(3)[None]
-    back_substitution(factor, factor[:, 2, :2])
-    scaled_duels(np.ones((1, 2, 2)), np.ones((1, 2)), np.empty((1, 3, 3))[:, :2, :2])
+    """:func:`start_compiling`, then :func:`finish_compiling`."""
+    finish_compiling(start_compiling())
 
 
 @functools.cache

@@ -505,8 +505,9 @@ def execute_changed(names: list[str], jobs: int | None = None, scheduler: str | 
         return True
 
     wants = [n for n in inputs if any("AMD_SCHEDULER" in c for c in code_cells(ROOT / "notebooks" / f"{n}.ipynb"))]
-    bx.compile_kernels()  # once here, before the kernels and workers that load it start
+    compiling = bx.start_compiling()  # once here, while the cluster starts, before the kernels that load it
     cluster = bx.local_cluster(_jobs_default()) if sweeps_cluster and scheduler is None and wants else None
+    bx.finish_compiling(compiling)
     if cluster is not None:
         say(f"  sweeps: those of {', '.join(wants)} go to one Dask LocalCluster of {len(cluster.workers)} workers")
     try:
