@@ -23,7 +23,7 @@ import copy
 import multiprocessing
 import sys
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -52,11 +52,6 @@ def baseline() -> Iterator[None]:
         pbo._BLOCK, pbo.back_substitution, pbo.scaled_duels = kept
 
 
-@contextmanager
-def today() -> Iterator[None]:
-    yield
-
-
 def _busy(runs: int, dim: int, stop: Any) -> None:
     state, teacher = _warm(runs, dim)
     lrn = PreferenceBO.from_state(state)
@@ -67,7 +62,7 @@ def _busy(runs: int, dim: int, stop: Any) -> None:
 def measure(runs: int, dim: int, steps: int, repeats: int) -> dict[str, list[float]]:
     state, teacher = _warm(runs, dim)
     paths = {"numpy, blocks of 512": (baseline, PreferenceBO.from_state(state), copy.deepcopy(teacher)),
-             "compiled, blocks of 128": (today, PreferenceBO.from_state(state), copy.deepcopy(teacher))}
+             "compiled, blocks of 128": (nullcontext, PreferenceBO.from_state(state), copy.deepcopy(teacher))}
     times: dict[str, list[float]] = {name: [] for name in paths}
     attempts: dict[str, list[np.ndarray]] = {name: [] for name in paths}
     for _ in range(repeats):

@@ -64,22 +64,26 @@ class RowMemo:
         keys = row_keys(points)
         return np.fromiter((get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
 
-    def add(self, points: np.ndarray, values: np.ndarray) -> None:
-        """Remember ``values`` (``(n, values)``) of the distinct rows ``points``, none remembered yet."""
+    def add(self, points: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Remember ``values`` (``(n, values)``) of the distinct rows ``points`` (a row already remembered
+        keeps its slot and its values); the slot of each row."""
         keys = row_keys(points)
-        n = len(keys)
+        slots = self.find(points)
+        new = np.flatnonzero(slots < 0)
+        n = len(new)
         if not n:
-            return
+            return slots
         if len(self._free) < n:
             self._grow(len(self._keys) + n - len(self._free))
         reuse, self._free = self._free[:n], self._free[n:]
-        slots = np.array(reuse, dtype=np.int64)
+        slots[new] = reuse
         self._tick += 1
-        self._values[slots] = values
-        self._used[slots] = self._tick
-        for k, i in zip(keys, reuse):
-            self._keys[i] = k
-        self._index.update(zip(keys, reuse))
+        self._values[slots[new]] = values[new]
+        self._used[slots[new]] = self._tick
+        for j, i in zip(new.tolist(), reuse):
+            self._keys[i] = keys[j]
+            self._index[keys[j]] = i
+        return slots
 
     def _grow(self, slots: int) -> None:
         """Room for at least ``slots`` slots (doubling), the new ones free."""

@@ -278,9 +278,7 @@ def _hear_missing(asked: Sequence[tuple[Listener, np.ndarray]]) -> list[np.ndarr
         values = np.column_stack([fresh.formants, fresh.level_db])  # F1-F3 and the level
         start = 0
         for i, rows in zip(entries, missing):
-            mine = np.unique(inverse[start:start + len(rows)])
+            mine, where = np.unique(inverse[start:start + len(rows)], return_inverse=True)
             start += len(rows)
-            lis, pts = asked[i]
-            lis._memo.add(points[mine], values[mine])
-            found[i] = lis._memo.find(pts)
+            found[i][found[i] < 0] = asked[i][0]._memo.add(points[mine], values[mine])[where.reshape(-1)]
     return found

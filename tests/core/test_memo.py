@@ -73,3 +73,14 @@ def test_any_sequence_of_calls_answers_as_computing_again(asked: list[int], size
         np.testing.assert_array_equal(m.values(slots), _values(pts))
         m.forget()
         assert len(m) <= size
+
+
+def test_add_gives_each_rows_slot_and_keeps_what_it_remembers() -> None:
+    rows = np.eye(3)
+    m = RowMemo(2, 10)
+    first = m.add(rows[:2], _values(rows[:2]))
+    again = m.add(rows, np.full((3, 2), -1.0))  # rows 0 and 1 are remembered: their values stay
+    np.testing.assert_array_equal(again[:2], first)
+    np.testing.assert_array_equal(again, m.find(rows))
+    np.testing.assert_array_equal(m.values(again), np.vstack([_values(rows[:2]), [[-1.0, -1.0]]]))
+    assert len(m) == 3
