@@ -88,12 +88,15 @@ def _ipc_folder() -> str:
 def kernel_config() -> Any:
     """Kernel over IPC sockets in a folder of this process (:func:`_ipc_folder`): nothing listens
     on TCP (and ipykernel's "running over TCP without encryption" warning, printed once per kernel,
-    stays away)."""
+    stays away); the kernel keeps jsonschema's slow optional import out (``amd.app.lean_imports``)."""
     from traitlets.config import Config
+
+    from amd.app.lean_imports import KERNEL_ARGUMENTS
 
     config = Config()
     config.KernelManager.transport = "ipc"
     config.KernelManager.ip = os.path.join(_ipc_folder(), "kernel")
+    config.NotebookClient.extra_arguments = list(KERNEL_ARGUMENTS)
     return config
 
 

@@ -64,3 +64,24 @@ def test_the_jupyter_book_command_runs_through_it() -> None:
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert "Jupyter Book" in out.stdout + out.stderr
+
+
+def test_the_books_kernels_load_it_before_their_first_cell(tmp_path: Path) -> None:
+    """A kernel started with the book's configuration (``scripts/book_execute.py``, which the build and the
+    notebook tests use) has the import kept out before its first cell, and myst-nb's ``glue`` still works."""
+    import nbformat
+    import papermill
+
+    from script_modules import load_script
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(
+        "import sys\nkept_out = 'rfc3987_syntax' in sys.modules and sys.modules['rfc3987_syntax'] is None\n"
+        "from myst_nb import glue\nglue('x', 1, display=False)\nprint(kept_out)")]
+    source, out = tmp_path / "probe.ipynb", tmp_path / "out.ipynb"
+    nbformat.write(nb, source)
+    papermill.execute_notebook(str(source), str(out), kernel_name="python3", progress_bar=False,
+                               config=load_script("book_execute").kernel_config())
+    outputs = nbformat.read(out, as_version=4).cells[0].outputs
+    printed = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream")
+    assert printed.strip() == "True", outputs
