@@ -46,6 +46,9 @@ launch_buttons:
   notebook_interface: jupyterlab
 
 sphinx:
+  # the widget manager's scripts only on the pages that show widgets (book/_ext/widget_scripts.py)
+  local_extensions:
+    widget_scripts: book/_ext
   config:
     bibtex_reference_style: author_year
     nb_merge_streams: true
@@ -55,10 +58,11 @@ sphinx:
     # by scripts/fetch_widget_js.sh (not committed); see notebooks/07_teach_it_yourself.
     html_static_path: ["book/_static"]
     nb_ipywidgets_js: {}
-    # amd-page.js (after require.js, before the widget manager): widget fonts found beside
-    # embed-amd.js, MathJax 2's Hub.Queue for the widget manager, display equations fitted to the
-    # column. amd.css: tables, code and equations that fit the content column.
-    html_js_files: ["vendor/require.js", "amd-page.js", "vendor/html-manager/embed-amd.js"]
+    # amd-page.js (after require.js, before the widget manager, which book/_ext/widget_scripts.py
+    # adds to the pages that show widgets): widget fonts found beside embed-amd.js, MathJax 2's
+    # Hub.Queue for the widget manager, display equations fitted to the column. amd.css: tables,
+    # code and equations that fit the content column.
+    html_js_files: ["amd-page.js"]
     html_css_files: ["amd.css"]
     # The theme reads its colour mode from here; unset, every page logs "invalid theme mode".
     html_context:
@@ -78,6 +82,7 @@ sphinx:
       - sphinx_design
       - sphinx_book_theme
       - sphinxcontrib.bibtex
+      - widget_scripts  # book/_ext (local_extensions above)
       # (Jupyter Book appends sphinx_jupyterbook_latex and sphinx_multitoc_numbering itself.)
     # Equations typeset offline by the MathJax fetched beside them (relative to _static).
     mathjax_path: "vendor/mathjax/tex-chtml.js"

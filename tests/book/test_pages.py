@@ -7,6 +7,8 @@ on 127.0.0.1 and each page is opened at a laptop's window size. A page fails on
 * a request answered 404 (or any error status), or a request that fails (the book must work offline),
 * content wider than the content column: an element of the article that sticks out of it, or that
   hides part of its content behind a horizontal scrollbar (tables, figures, equations, code),
+* a widget the page's saved state describes that is not drawn, or the widget manager's 3.7 MB of
+  scripts on a page without widgets (``book/_ext/widget_scripts.py`` adds them where they are needed),
 * an ``<audio>`` element without a name (``aria-label`` or a ``<figcaption>`` of its ``<figure>``),
   or one whose sound the browser cannot decode.
 
@@ -163,6 +165,20 @@ UNLABELLED_AUDIO_JS = """() => [...document.querySelectorAll('audio')].filter(a 
 STDERR_JS = """() => [...document.querySelectorAll('.output.stderr')].map(e => e.textContent.trim().slice(0, 120))"""
 
 
+#: The page's widgets: views in its saved state, views drawn (each view's cell output holds a drawn
+#: widget; the widget manager draws them after the load, so this waits up to 10 s), and whether the
+#: page has widget state and loads the widget manager.
+WIDGETS_JS = """() => new Promise(resolve => {
+    const views = [...document.querySelectorAll('script[type="application/vnd.jupyter.widget-view+json"]')];
+    const count = () => views.filter(s => s.parentElement && s.parentElement.querySelector('.jupyter-widgets')).length;
+    const report = () => resolve({views: views.length, drawn: count(),
+        state: !!document.querySelector('script[type="application/vnd.jupyter.widget-state+json"]'),
+        manager: !!document.querySelector('script[src*="embed-amd.js"]')});
+    const start = performance.now();
+    const poll = () => (count() === views.length || performance.now() - start > 10000) ? report() : setTimeout(poll, 50);
+    poll();
+})"""
+
 #: Durations (s) of the page's <audio> elements once decoded (NaN: not decodable).
 AUDIO_DURATIONS_JS = """() => Promise.all([...document.querySelectorAll('audio')].map(a => new Promise(resolve => {
     if (a.readyState >= 1) { resolve(a.duration); return; }
@@ -205,6 +221,7 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
         tab.evaluate(SETTLED_JS)
         layout = tab.evaluate(OVERFLOW_JS, SLACK)
         unlabelled = tab.evaluate(UNLABELLED_AUDIO_JS)
+        widgets = tab.evaluate(WIDGETS_JS)
         durations = tab.evaluate(AUDIO_DURATIONS_JS)
         printed = tab.evaluate(STDERR_JS)
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
@@ -213,6 +230,11 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
     finally:
         context.close()
     problems += [f"wider than the content column: {o}" for o in layout["offenders"]]
+    if widgets["drawn"] < widgets["views"]:
+        problems.append(f"{widgets['views'] - widgets['drawn']} of {widgets['views']} widget(s) of the page's state not drawn")
+    if widgets["manager"] != widgets["state"]:
+        problems.append("the widget manager is loaded on a page without widget state" if widgets["manager"]
+                        else "widget state without the widget manager to draw it")
     if unlabelled:
         problems.append(f"{unlabelled} <audio> element(s) without aria-label or figcaption")
     problems += [f"printed to stderr under a cell: {p!r}" for p in printed]
