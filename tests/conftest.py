@@ -54,39 +54,40 @@ settings.load_profile(os.environ.get("AMD_HYPOTHESIS_PROFILE", "quick"))
 
 
 #: The longest tests, by the start of their node id, and about how long each takes in ``make test``
-#: (seconds, measured on 2 cores; a group's is its tests' sum): under xdist the longest go first, so
-#: that no long test starts last while the other process idles. Any other test counts as
-#: :func:`_default_seconds`. The numbers only order the run; a stale one costs time, never a test.
+#: (seconds, measured in one ``make test`` on 2 cores, 2026-12-25; a group's is its tests' sum): under
+#: xdist the longest go first, so that no long test starts last while the other process idles. Any
+#: other test counts as :func:`_default_seconds`. The numbers only order the run; a stale one costs
+#: time, never a test.
 LONG = {
-    "tests/results/test_voices_results.py": 180,  # one module fixture: Chapter 12's experiment, small
+    "tests/results/test_voices_results.py": 145,  # one module fixture: Chapter 12's experiment, small
     "tests/results/test_fit.py::test_the_fit_is_a_declared_result": 7,
-    "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 105,
-    "tests/app/test_browser_trust.py::test_a_third_tab": 75,  # its 20 s release, then the retry
+    "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 75,
+    "tests/app/test_browser_trust.py::test_a_third_tab": 61,  # its 20 s release, then the retry
     "tests/results/test_fit.py::test_killed_fit_resumes": 40,
-    "tests/app/test_server.py::test_a_full_app": 55,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 46,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 27,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 19,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 11,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 15,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 11,
-    "tests/app/test_browser_trust.py::test_a_session_in_a_read_only_folder": 37,
-    "tests/app/test_browser.py::test_reload_continues": 33,
-    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[robot]": 32,
-    "tests/results/test_fit.py::test_reproduce_table1": 29,
-    "tests/app/test_robot_app.py::test_the_same_person_through_the_panel": 28,
-    "tests/app/test_robot_voice.py": 30,
-    "tests/app/test_browser.py::test_two_tabs": 21,
-    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[session]": 18,
-    "tests/book/test_readme.py::test_write_takes_only": 18,
-    "tests/book/test_build_book.py::test_static_inputs": 17,
-    "tests/app/test_server.py::test_shutdown_beacon": 17,
-    "tests/app/test_browser.py::test_click_good": 16,
-    "tests/results/test_fit.py::test_tiny_fit": 30,
+    "tests/app/test_server.py::test_a_full_app": 52,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 31,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 19,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 11,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 10,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 12,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 14,
+    "tests/app/test_browser_trust.py::test_a_session_in_a_read_only_folder": 16,
+    "tests/app/test_browser.py::test_reload_continues": 21,
+    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[robot]": 7,
+    "tests/results/test_fit.py::test_reproduce_table1": 25,
+    "tests/app/test_robot_app.py::test_the_same_person_through_the_panel": 19,
+    "tests/app/test_robot_voice.py": 18,
+    "tests/app/test_browser.py::test_two_tabs": 22,
+    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[session]": 8,
+    "tests/book/test_readme.py::test_write_takes_only": 5,
+    "tests/book/test_build_book.py::test_static_inputs": 9,
+    "tests/app/test_server.py::test_shutdown_beacon": 11,
+    "tests/app/test_browser.py::test_click_good": 17,
+    "tests/results/test_fit.py::test_tiny_fit": 21,
 }
 #: A chapter executed by papermill (FAST), by name: its time in ``make test``.
-CHAPTERS = {"04": 44, "11": 42, "05": 39, "10": 39, "06": 30, "12": 25, "08": 22, "07": 16, "02": 16,
-            "09": 14, "13": 12, "03": 12, "01": 7}
+CHAPTERS = {"11": 25, "06": 22, "12": 20, "08": 19, "10": 16, "02": 16, "05": 15, "04": 14, "09": 13,
+            "13": 13, "07": 12, "03": 12, "01": 9}
 
 
 @pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, which may be absent
