@@ -51,6 +51,7 @@ import os
 import re
 import shutil
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -66,6 +67,7 @@ import book_execute as bx  # noqa: E402
 import book_html as bh  # noqa: E402
 
 from amd.core.atomic import atomic_write  # noqa: E402
+from amd.teaching.store import SESSIONS_DIR_ENV  # noqa: E402
 
 #: glibc gives the top of the heap back after each large temporary is freed and faults it in again at
 #: the next (a fifth of PBO's CPU in Chapter 13's noisy cube); a 64 MiB pad keeps it. The chapters'
@@ -551,7 +553,11 @@ def execute_one(name: str, output: Path, expect: str) -> int:
         say(f"error: the inputs of {name} here are not those the build planned with (a file changed "
             "during the build, or this worker's checkout differs from the build's)")
         return 3
-    execute_notebook(ROOT / "notebooks" / f"{name}.ipynb", output)
+    # A chapter's teaching panels autosave (Chapter 7): into a folder of this run, never the reader's
+    # sessions folder, whose Recent list the build would otherwise fill (and the page would show).
+    with tempfile.TemporaryDirectory(prefix="amd-chapter-sessions-") as sessions:
+        os.environ[SESSIONS_DIR_ENV] = sessions
+        execute_notebook(ROOT / "notebooks" / f"{name}.ipynb", output)
     if inputs_digest(chapter_inputs(name)) != expect:
         say(f"error: an input of {name} changed while it was executing")
         return 3

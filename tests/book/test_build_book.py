@@ -181,7 +181,11 @@ def _plain_tree(root: Path) -> list[str]:
     """Two chapters that import nothing of the package, each sleeping a little."""
     (root / "data").mkdir(parents=True)
     for name in ("alpha", "beta"):
-        nb = json.loads(_notebook(["import time\ntime.sleep(1)\nvalue = 6 * 7", "print(value)"]))
+        # a chapter that autosaves a session, as Chapter 7's panel does
+        nb = json.loads(_notebook(["import os, pathlib, time\ntime.sleep(1)\nvalue = 6 * 7\n"
+                                   "folder = pathlib.Path(os.environ['AMD_SESSIONS_DIR'])\n"
+                                   "folder.mkdir(parents=True, exist_ok=True)\n"
+                                   "(folder / 'session-of-the-chapter.npz').write_bytes(b'')", "print(value)"]))
         nb["metadata"] = {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}
         (root / "notebooks").mkdir(exist_ok=True)
         (root / "notebooks" / f"{name}.ipynb").write_text(json.dumps(nb))
@@ -194,9 +198,13 @@ def _executed_output(path: Path) -> str:
 
 
 @pytest.mark.notebook
-def test_chapters_execute_in_child_interpreters_at_the_same_time(tmp_path: Path) -> None:
-    """The real path: each chapter in a fresh interpreter and kernel, two at once."""
+def test_chapters_execute_in_child_interpreters_at_the_same_time(tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """The real path: each chapter in a fresh interpreter and kernel, two at once; a session a
+    chapter saves goes to a folder of the build's, not the reader's sessions folder."""
     names = _plain_tree(tmp_path)
+    readers = tmp_path / "readers-sessions"
+    monkeypatch.setenv("AMD_SESSIONS_DIR", str(readers))
     root = bb.ROOT
     try:
         bb.set_root(tmp_path)
@@ -206,6 +214,7 @@ def test_chapters_execute_in_child_interpreters_at_the_same_time(tmp_path: Path)
     manifest = json.loads((tmp_path / "_build" / "executed" / "manifest.json").read_text())
     assert manifest["chapters"]["alpha"]["beside"] == ["beta"]
     assert all(_executed_output(tmp_path / "_build" / "executed" / f"{n}.ipynb") == "42\n" for n in names)
+    assert not readers.exists() or not any(readers.iterdir())
 
 
 @pytest.mark.notebook
