@@ -8,7 +8,14 @@
 # about 1 GB from PyPI; the book's JavaScript comes from the npm registry). Both are quiet when all
 # is well: a line per step, a line per chapter with its time; logs are shown only on failure.
 
-PYTHON ?= python3.11
+# The interpreter the virtualenv is made from: Debian's /usr/bin/python3.11 when it can make one (its
+# python3.11-venv is installed), else the first python3.11 on the PATH. Debian builds CPython with
+# profile-guided and link-time optimisation; pyenv's default build (the PATH's python3.11 on the
+# project's machines) has neither: the book's workloads need about 0.9 x its CPU time on Debian's,
+# pure Python about 0.65 x, with the same numbers (benchmarks/bench_interpreter.py, side by side).
+# An existing .venv is kept: remove it to make it again from another interpreter.
+DEBIAN_PYTHON := /usr/bin/python3.11
+PYTHON ?= $(shell $(DEBIAN_PYTHON) -c "import ensurepip, venv" >/dev/null 2>&1 && echo $(DEBIAN_PYTHON) || echo python3.11)
 # Every job here runs a process per core (chapters, pytest-xdist, Dask workers): one BLAS thread each,
 # or their idle threads spin for a core (the same numbers; scripts/build_book.py sets it too).
 export OPENBLAS_NUM_THREADS ?= 1
