@@ -49,7 +49,8 @@ book: $(STAMP) widget-js
 	@$(PY) -c "import webbrowser, pathlib; webbrowser.open(pathlib.Path('_build/html/index.html').resolve().as_uri())" >/dev/null 2>&1 || true
 
 # One pytest run on every core (pytest-xdist; JOBS=auto: a process per core and one more, which runs
-# while the browser tests wait; JOBS=2: two worker processes, JOBS=0: none): the unit
+# while the browser tests wait, and a process per core for the built book's tests, which never wait;
+# JOBS=2: two worker processes, JOBS=0: none): the unit
 # tests, the property tests at 200 examples per invariant (HYPOTHESIS_PROFILE=test; =slow: 1 000) and
 # every chapter executed once, FAST, by papermill (the long tests first, see tests/conftest.py); then
 # the strict book build from those executed notebooks; then the tests that read the built book.

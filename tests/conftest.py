@@ -15,7 +15,8 @@ go first (:data:`LONG`, :data:`CHAPTERS`: a group by its tests' sum) and the sho
 only the tests that use a module fixture of :data:`GROUPED` share a process (so that the fixture is
 made once), the rest of those modules go wherever a process is free. ``-n auto`` starts one process
 more than there are cores (:func:`pytest_xdist_auto_num_workers`): the browser and server tests
-spend most of their time waiting for a page or a kernel. The order is the same without xdist.
+spend most of their time waiting for a page or a kernel (the built book's tests alone, ``-m built_book``,
+get a process per core). The order is the same without xdist.
 """
 
 from __future__ import annotations
@@ -93,8 +94,12 @@ CHAPTERS = {"11": 25, "06": 22, "12": 20, "08": 19, "10": 16, "02": 16, "05": 15
 @pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, which may be absent
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
     """``-n auto``: a process per core and one more, which runs while the others wait (the trust
-    test of ``tests/app/test_browser_trust.py`` takes about 75 s for 20 s of processor time)."""
+    test of ``tests/app/test_browser_trust.py`` takes about 75 s for 20 s of processor time); for the
+    tests of the built book alone (``-m built_book``), which never wait, a process per core (one
+    more made them 3-4 s slower on 2 cores)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if config.getoption("markexpr", "") == "built_book":
+        return cores  # the second run (the Makefile's BOOK_TESTS): Chromium's work on each page, no waits
     return cores + 1
 
 
