@@ -15,7 +15,9 @@
 # pure Python about 0.65 x, with the same numbers (benchmarks/bench_interpreter.py, side by side).
 # An existing .venv is kept: remove it to make it again from another interpreter.
 DEBIAN_PYTHON := /usr/bin/python3.11
-PYTHON ?= $(shell $(DEBIAN_PYTHON) -c "import ensurepip, venv" >/dev/null 2>&1 && echo $(DEBIAN_PYTHON) || echo python3.11)
+ifeq ($(origin PYTHON),undefined)  # PYTHON=... on the command line or in the environment wins
+PYTHON := $(shell $(DEBIAN_PYTHON) -c "import ensurepip, venv" >/dev/null 2>&1 && echo $(DEBIAN_PYTHON) || echo python3.11)
+endif
 # Every job here runs a process per core (chapters, pytest-xdist, Dask workers): one BLAS thread each,
 # or their idle threads spin for a core (the same numbers; scripts/build_book.py sets it too).
 export OPENBLAS_NUM_THREADS ?= 1
