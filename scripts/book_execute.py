@@ -15,7 +15,8 @@ Used by ``scripts/build_book.py`` (it is not a command of its own).
   nothing another writes, so their order never changes a number.
 * :func:`schedule_lines` says which chapters ran together.
 * :func:`start_compiling` / :func:`finish_compiling` (:func:`compile_kernels`: both) compile the package's Numba
-  loops once, two child interpreters at once, before the processes that use them start.
+  loops once, two child interpreters at once, before the processes that use them start (unless they
+  are cached already, :func:`kernels_cached`).
 """
 
 from __future__ import annotations
@@ -51,12 +52,37 @@ KERNEL_GROUPS = {
 }
 
 
+def kernels_cached(package: Path | None = None) -> bool:
+    """Whether every loop of the package marked ``@compiled`` (``amd.core.compiled``) has a Numba cache
+    index next to its module at least as new as the module, for this Python: then the processes
+    started after load the machine code and :func:`start_compiling` has nothing to do. (Numba names an
+    index ``<module>.<function>-<line of the decorator>.py<XY>.nbi`` in the module's ``__pycache__``; an
+    index this check accepts that Numba then finds stale only costs the compile at the loop's first
+    call, as without the check.)"""
+    package = Path(__file__).resolve().parents[1] / "amd" if package is None else package
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}.nbi"
+    for module in package.rglob("*.py"):
+        text = module.read_text(encoding="utf-8")
+        if "@compiled" not in text:
+            continue
+        lines = [i for i, line in enumerate(text.splitlines(), 1) if line.startswith("@compiled")]
+        built = module.stat().st_mtime
+        for line in lines:
+            found = list((module.parent / "__pycache__").glob(f"{module.stem}.*-{line}.{tag}"))
+            if not any(index.stat().st_mtime >= built for index in found):
+                return False
+    return True
+
+
 def start_compiling() -> list[subprocess.Popen[bytes]]:
     """Start compiling the package's Numba loops, a child interpreter per :data:`KERNEL_GROUPS` entry, at
     once; :func:`finish_compiling` waits for them. Numba caches the machine code next to each module,
     so that the processes started after (the chapters' kernels, the Dask workers, the test workers)
     load it instead of each compiling it at the same moment: in a fresh clone the loops cost about
-    5 s of a core, half of it in each child; later, each child only loads them."""
+    5 s of a core, half of it in each child. When they are cached already (:func:`kernels_cached`)
+    no child starts (each would spend about a second of a core loading them)."""
+    if kernels_cached():
+        return []
     return [subprocess.Popen([sys.executable, "-c", "import numpy as np; " + code], stdin=subprocess.DEVNULL)
             for code in KERNEL_GROUPS.values()]
 

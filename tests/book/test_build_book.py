@@ -4,6 +4,7 @@ and the glue collected from executed notebooks."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -457,3 +458,28 @@ def test_each_chapter_gives_its_sweeps_its_last_time_as_their_priority() -> None
     chapters = [bb.bx.Chapter("short", "x", 12.4), bb.bx.Chapter("long", "y", 700.6), bb.bx.Chapter("new", "z")]
     bb.bx.run_all(chapters, "script", "root", 2, task=task)
     assert seen == {"long": "701", "short": "12", "new": "0"}
+
+
+def test_the_loops_compile_again_only_when_a_cache_index_is_missing_or_older_than_its_module(tmp_path: Path) -> None:
+    bx = load_script("book_execute")
+    kernels = tmp_path / "amd" / "sub" / "_kernels.py"
+    kernels.parent.mkdir(parents=True)
+    kernels.write_text("from amd.core.compiled import compiled\n\n\n@compiled\ndef _one(x):\n    pass\n\n\n"
+                       "@compiled(inlined=('_h',))\ndef _two(x):\n    pass\n")
+    (tmp_path / "amd" / "plain.py").write_text("X = 1  # no @compiled loop here\n")
+    cache = kernels.parent / "__pycache__"
+    cache.mkdir()
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}.nbi"
+    assert not bx.kernels_cached(tmp_path / "amd")  # nothing compiled yet
+    (cache / f"_kernels._one-4.{tag}").write_bytes(b"")
+    assert not bx.kernels_cached(tmp_path / "amd")  # _two (decorated at line 9) not yet
+    (cache / f"_kernels._two-9.{tag}").write_bytes(b"")
+    assert bx.kernels_cached(tmp_path / "amd")
+    later = time.time() + 10
+    os.utime(kernels, (later, later))  # the module edited after its loops were compiled
+    assert not bx.kernels_cached(tmp_path / "amd")
+    for index in cache.iterdir():
+        os.utime(index, (later + 1, later + 1))
+    assert bx.kernels_cached(tmp_path / "amd")
+    if bx.kernels_cached():  # this checkout's loops: no child starts
+        assert bx.start_compiling() == []
