@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 bb = load_script("build_book")
+bi = bb.bi  # what a chapter reads (scripts/book_inputs.py), as the build imported it
 
 
 def _notebook(cells: list[str]) -> str:
@@ -47,9 +48,10 @@ def tree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     for name, text in files.items():
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(text)
-    monkeypatch.setattr(bb, "ROOT", tmp_path)
-    monkeypatch.setattr(bb, "DATA", tmp_path / "data")
-    monkeypatch.setattr(bb, "FULL_BUILD", tmp_path / "_build")
+    for module in (bb, bi):
+        monkeypatch.setattr(module, "ROOT", tmp_path)
+        monkeypatch.setattr(module, "DATA", tmp_path / "data")
+        monkeypatch.setattr(module, "FULL_BUILD", tmp_path / "_build")
     monkeypatch.setattr(bb, "FULL_EXECUTED", tmp_path / "_build" / "executed")
     monkeypatch.setattr(bb, "MANIFEST", tmp_path / "_build" / "executed" / "manifest.json")
     return tmp_path
@@ -262,9 +264,9 @@ def test_a_docstring_a_comment_or_the_layout_executes_no_chapter_code_and_data_d
 
 def _forget_analyses() -> None:
     """This process's memory of the static analysis (what a new build process starts without)."""
-    bb._module_imports.cache_clear()
-    bb._syntax_digest.cache_clear()
-    bb._ANALYSES.clear()
+    bi._module_imports.cache_clear()
+    bi._syntax_digest.cache_clear()
+    bi._ANALYSES.clear()
 
 
 def test_the_stored_source_analysis_is_a_shortcut_that_changes_no_answer(tree: Path, monkeypatch: pytest.MonkeyPatch
@@ -280,10 +282,10 @@ def test_the_stored_source_analysis_is_a_shortcut_that_changes_no_answer(tree: P
     assert json.loads((tree / "_build" / "source-analysis.json").read_text())["entries"]
     _forget_analyses()
     parsed: list[str] = []
-    parse = bb._parse
+    parse = bi._parse
     with monkeypatch.context() as m:
-        m.setattr(bb, "_syntax_tree_digest", lambda text: pytest.fail("an unchanged module was analysed again"))
-        m.setattr(bb, "_parse", lambda source: parsed.append(source) or parse(source))
+        m.setattr(bi, "_syntax_tree_digest", lambda text: pytest.fail("an unchanged module was analysed again"))
+        m.setattr(bi, "_parse", lambda source: parsed.append(source) or parse(source))
         assert {n: bb.chapter_inputs(n) for n in fresh} == fresh
         assert {n: bb.code_digest(list(i)) for n, i in fresh.items()} == digests
     modules = {p.read_text() for p in (tree / "amd").rglob("*.py")}

@@ -77,9 +77,14 @@ def test_every_layer_says_what_it_is_what_it_may_import_and_its_chapters(layer: 
     assert layer == "core" or any(f"amd.{b}`" in may for b in below) or "every layer below" in may
 
 
+#: Where the team's Python lives: the package, the build's and the data's scripts, the book's Sphinx
+#: extensions, the benchmarks and the tests. Each module at most 600 lines, each with a docstring.
+CODE = ("amd", "scripts", "book/_ext", "benchmarks", "tests")
+
+
 def test_every_module_has_a_docstring_and_at_most_600_lines() -> None:
     long, bare = [], []
-    for path in sorted((ROOT / "amd").rglob("*.py")):
+    for path in sorted(p for folder in CODE for p in (ROOT / folder).rglob("*.py")):
         text = path.read_text(encoding="utf-8")
         if len(text.splitlines()) > 600:
             long.append(f"{path.relative_to(ROOT)}: {len(text.splitlines())}")
