@@ -23,17 +23,15 @@ import pytest
 
 from amd.app.server import app_url, free_port, new_token, start, stop, wait_until_ready
 from amd.teaching.session import DEFAULT_DURATION, Session
+from chromium import launch, require_chromium  # tests/chromium.py
 
 if TYPE_CHECKING:
     from playwright.sync_api import Page
 
 pytestmark = pytest.mark.browser
 
-CHROMIUM = Path("/usr/bin/chromium")
 #: The session panel's page (the app itself now raises the robot: tests/app/test_robot_app.py).
 SESSION_APP = Path(__file__).resolve().parents[2] / "app" / "session.ipynb"
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 #: Kernel start plus the first execution of the notebook (imports, first synthesis) may be slow on CI.
 STARTUP_MS = 180_000
@@ -47,19 +45,11 @@ LOADED_DURATION_JS = """a => new Promise((resolve, reject) => {
 })"""
 
 
-def _require_chromium() -> None:
-    if CHROMIUM.exists():
-        return
-    if os.environ.get("CI"):
-        pytest.fail(f"{CHROMIUM} is missing on CI: install it with apt-get install -y chromium")
-    pytest.skip(f"{CHROMIUM} not installed (apt-get install -y chromium)")
-
-
 def served(tmp_path_factory: pytest.TempPathFactory, name: str, notebook: Path | None = None,
            **options: object) -> Iterator[tuple[str, Path, Path]]:
     """Serve ``notebook`` (default the app's) on a free 127.0.0.1 port with a sessions folder of its
     own; yields its URL (with the token), the folder and the server's log (for a module fixture)."""
-    _require_chromium()
+    require_chromium()
     tmp = tmp_path_factory.mktemp(name)
     folder = tmp / "sessions"
     port, token = free_port(), new_token()
@@ -83,7 +73,7 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path, P
 
 
 def _browser(pw: object) -> object:
-    return pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+    return launch(pw)
 
 
 @contextlib.contextmanager

@@ -31,13 +31,10 @@ import pytest
 
 from amd.app.server import app_url, free_port, new_token, start, stop, wait_for_port, wait_until_ready
 from amd.teaching.session import Session
-from test_browser import _require_chromium  # the app tests' one check
+from chromium import CHROMIUM, CHROMIUM_FLAGS, launch, require_chromium  # tests/chromium.py
 
 pytestmark = pytest.mark.browser
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 _ROOT = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
 SESSION_APP = _ROOT / "app" / "session.ipynb"
 ARTIFACTS = _ROOT / "artifacts"
@@ -104,13 +101,13 @@ def _shot(page: object, name: str) -> None:
 def test_a_third_tab_is_told_the_app_is_full_and_gets_a_panel_once_a_browser_is_killed(tmp_path: Path) -> None:
     from playwright.sync_api import expect, sync_playwright
 
-    _require_chromium()
+    require_chromium()
     env = {"AMD_SESSIONS_DIR": str(tmp_path / "sessions")}
     with _app(tmp_path, env, max_kernels=2, page_gone_timeout=GONE) as (url, log), sync_playwright() as pw:
         with _killable_chromium(pw, tmp_path / "profile") as (first, first_process):
             _panel_shown(first.contexts[0].new_page(), url)
-            second = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
-            third = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+            second = launch(pw)
+            third = launch(pw)
             try:
                 second_page = second.new_page()
                 _panel_shown(second_page, url)
@@ -156,7 +153,7 @@ def _make_read_only(folder: Path) -> str:
 def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy(tmp_path: Path) -> None:
     from playwright.sync_api import expect, sync_playwright
 
-    _require_chromium()
+    require_chromium()
     folder, mine = tmp_path / "class", tmp_path / "mine"
     folder.mkdir()
     s = Session(target="a", seed=1)
@@ -168,7 +165,7 @@ def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy
     env = {"AMD_SESSIONS_DIR": str(folder), "AMD_SESSIONS_FALLBACK_DIR": str(mine)}
     try:
         with _app(tmp_path, env) as (url, log), sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+            browser = launch(pw)
             console: list[str] = []
             try:
                 page = browser.new_page(viewport={"width": 1100, "height": 1100})

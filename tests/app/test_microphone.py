@@ -24,12 +24,9 @@ from amd.app.microphone import Microphone
 from amd.speech import voices
 from amd.speech.recording import EAR_RATE, Recording, wav_bytes
 from amd.speech.lpc import lpc_formants
-from test_browser import _require_chromium  # the app tests' one check
+from chromium import launch, require_chromium  # tests/chromium.py
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                  "--autoplay-policy=no-user-gesture-required"]
+AUTOPLAY = "--autoplay-policy=no-user-gesture-required"
 APP = Path(__file__).resolve().parents[2] / "amd" / "app"
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 
@@ -103,7 +100,7 @@ def test_the_browser_reports_a_missing_microphone():
 @pytest.fixture(scope="module")
 def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]]:
     """The widget's page on a free 127.0.0.1 port, and a folder of sound files."""
-    _require_chromium()
+    require_chromium()
     root = tmp_path_factory.mktemp("microphone-page")
     (root / "index.html").write_text(PAGE)
     for name in ("microphone.js", "microphone.css"):
@@ -139,7 +136,7 @@ def _page(url: str, mic: Microphone, flags: list[str], grant: bool) -> Iterator[
     state = {k: getattr(mic, k) for k in ("status", "error", "busy", "disabled", "max_seconds", "max_bytes",
                                           "accept", "speak_label", "stop_label", "upload_label")}
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS + flags)
+        browser = launch(pw, AUTOPLAY, *flags)
         try:
             context = browser.new_context(viewport={"width": 700, "height": 300})
             if grant:

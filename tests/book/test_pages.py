@@ -27,6 +27,8 @@ from typing import Iterator
 
 import pytest
 
+from chromium import launch, require_chromium  # tests/chromium.py
+
 pytestmark = [pytest.mark.browser, pytest.mark.built_book]
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -34,9 +36,6 @@ ROOT = Path(__file__).resolve().parents[2]
 #: artifacts/screenshots-full/).
 HTML = ROOT / os.environ.get("AMD_BOOK_HTML", "artifacts/book-fast/_build/html")
 SCREENSHOTS = ROOT / "artifacts" / ("screenshots" if "AMD_BOOK_HTML" not in os.environ else "screenshots-full")
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--no-first-run"]
 VIEWPORT = {"width": 1280, "height": 900}
 LOAD_MS = 60_000
 #: Slack in CSS pixels for sub-pixel rounding.
@@ -75,10 +74,7 @@ def server() -> Iterator[str]:
         if os.environ.get("CI"):
             pytest.fail(message)
         pytest.skip(message)
-    if not CHROMIUM.exists():
-        if os.environ.get("CI"):
-            pytest.fail(f"{CHROMIUM} is missing on CI: install it with apt-get install -y chromium")
-        pytest.skip(f"{CHROMIUM} not installed (apt-get install -y chromium)")
+    require_chromium()
     handler = functools.partial(_QuietHandler, directory=str(HTML))
     httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
@@ -95,7 +91,7 @@ def browser(server: str) -> Iterator[object]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
-        chromium = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_FLAGS)
+        chromium = launch(pw)
         try:
             yield chromium
         finally:
