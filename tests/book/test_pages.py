@@ -9,6 +9,7 @@ on 127.0.0.1 and each page is opened at a laptop's window size. A page fails on
   hides part of its content behind a horizontal scrollbar (tables, figures, equations, code),
 * a widget the page's saved state describes that is not drawn, or the widget manager's 3.7 MB of
   scripts on a page without widgets (``book/_ext/widget_scripts.py`` adds them where they are needed),
+* a text drawing (a ``text`` block: the layers, the tree) whose lines the column wraps,
 * an ``<audio>`` element without a name (``aria-label`` or a ``<figcaption>`` of its ``<figure>``),
   or one whose sound the browser cannot decode.
 
@@ -157,6 +158,18 @@ UNLABELLED_AUDIO_JS = """() => [...document.querySelectorAll('audio')].filter(a 
 }).length"""
 
 
+#: Text blocks (```text: diagrams, trees, tables drawn in characters) whose lines the column wraps: the
+#: book's code wraps inside the column (book/_static/amd.css), which breaks a drawing's columns and
+#: bars. A block wraps when it is taller than its lines; the first characters of each such block.
+WRAPPED_TEXT_JS = """() => [...document.querySelectorAll('.bd-article div.highlight-text pre')].filter(pre => {
+    const style = getComputedStyle(pre);
+    const line = parseFloat(style.lineHeight);
+    const lines = pre.textContent.replace(/\\n$/, '').split('\\n').length;
+    const inner = pre.clientHeight - parseFloat(style.paddingTop) - parseFloat(style.paddingBottom);
+    return Number.isFinite(line) && inner > (lines + 0.5) * line;
+}).map(pre => pre.textContent.trim().slice(0, 40))"""
+
+
 #: Cell outputs a cell printed to stderr (a warning, a library's log line): the first words of each.
 STDERR_JS = """() => [...document.querySelectorAll('.output.stderr')].map(e => e.textContent.trim().slice(0, 120))"""
 
@@ -220,6 +233,7 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
         widgets = tab.evaluate(WIDGETS_JS)
         durations = tab.evaluate(AUDIO_DURATIONS_JS)
         printed = tab.evaluate(STDERR_JS)
+        wrapped = tab.evaluate(WRAPPED_TEXT_JS)
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         tab.screenshot(path=str(SCREENSHOTS / _shot_name(page)), full_page=True, type="jpeg",
                        quality=SHOT_QUALITY)
@@ -234,6 +248,7 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
     if unlabelled:
         problems.append(f"{unlabelled} <audio> element(s) without aria-label or figcaption")
     problems += [f"printed to stderr under a cell: {p!r}" for p in printed]
+    problems += [f"a text drawing wider than the column wraps: {w!r}" for w in wrapped]
     silent = [i for i, d in enumerate(durations) if not (d is not None and d == d and d > 0)]
     if silent:
         problems.append(f"<audio> element(s) {silent} (in page order) do not decode")
