@@ -128,7 +128,8 @@ def kernel_config() -> Any:
 
 def execute_notebook(source: Path, output: Path, parameters: dict[str, Any] | None = None,
                      timeout: int = EXECUTION_TIMEOUT) -> float:
-    """Execute ``source`` with papermill into ``output`` (written only when the run succeeds);
+    """Execute ``source`` with papermill into ``output`` (written only when the run succeeds; a run
+    that fails leaves its notebook, to the failing cell, beside it as ``NAME.partial.ipynb``);
     returns the seconds it took. ``parameters=None`` injects nothing (the chapter's own values).
     The kernel inherits this process's environment (without ``AMD_FAST``) and standard error."""
     import papermill
@@ -138,9 +139,12 @@ def execute_notebook(source: Path, output: Path, parameters: dict[str, Any] | No
     env_fast = os.environ.pop("AMD_FAST", None)
     start = time.perf_counter()
     try:
+        # the notebook is written once, at the end (or at the failing cell): papermill's default
+        # rewrites the whole notebook after every cell, which cost a chapter up to 2 s of a core
         papermill.execute_notebook(str(source), str(partial), parameters=parameters or {},
                                    kernel_name="python3", cwd=str(source.parent), progress_bar=False,
-                                   execution_timeout=timeout, config=kernel_config())
+                                   execution_timeout=timeout, config=kernel_config(),
+                                   request_save_on_cell_execute=False)
     finally:
         if env_fast is not None:
             os.environ["AMD_FAST"] = env_fast
