@@ -20,7 +20,6 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import shutil
 import signal
 import subprocess
 import time
@@ -32,6 +31,7 @@ import pytest
 from amd.app.server import app_url, free_port, new_token, start, stop, wait_for_port, wait_until_ready
 from amd.teaching.session import Session
 from chromium import CHROMIUM, CHROMIUM_FLAGS, launch, require_chromium  # tests/chromium.py
+from folders import make_read_only, make_writable  # tests/folders.py
 
 pytestmark = pytest.mark.browser
 
@@ -139,17 +139,6 @@ def test_a_third_tab_is_told_the_app_is_full_and_gets_a_panel_once_a_browser_is_
     assert GONE - 1 <= freed < FREED_WITHIN_S  # released no sooner than the server was told
 
 
-def _make_read_only(folder: Path) -> str:
-    """Make ``folder`` read-only for the server's processes: mode 0555 for a user, the immutable
-    flag for root (whom modes do not stop); returns how, or skips."""
-    if os.geteuid() != 0:
-        folder.chmod(0o555)
-        return "chmod"
-    if shutil.which("chattr") and subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode == 0:
-        return "chattr"
-    pytest.skip("cannot make a folder read-only for root here (no chattr +i)")
-
-
 def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy(tmp_path: Path) -> None:
     from playwright.sync_api import expect, sync_playwright
 
@@ -161,7 +150,7 @@ def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy
         s.reward(r)
     s.save(folder / "student.npz")
     before = (folder / "student.npz").read_bytes()
-    how = _make_read_only(folder)
+    how = make_read_only(folder)
     env = {"AMD_SESSIONS_DIR": str(folder), "AMD_SESSIONS_FALLBACK_DIR": str(mine)}
     try:
         with _app(tmp_path, env) as (url, log), sync_playwright() as pw:
@@ -204,10 +193,7 @@ def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy
             finally:
                 browser.close()
     finally:
-        if how == "chattr":
-            subprocess.run(["chattr", "-i", str(folder)], check=True)
-        else:
-            folder.chmod(0o755)
+        make_writable(folder, how)
     assert (folder / "student.npz").read_bytes() == before  # the read-only session is untouched
     copies = [p for p in mine.glob("session-*.npz") if Session.load(p).iteration == 5]
     assert len(copies) == 1 and [int(h.reward) for h in Session.load(copies[0]).history] == [1, 0, -1, 1, -1]

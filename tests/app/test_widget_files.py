@@ -6,9 +6,7 @@ from __future__ import annotations
 
 import errno
 import os
-import shutil
 import struct
-import subprocess
 import zipfile
 from pathlib import Path
 
@@ -17,6 +15,7 @@ import pytest
 from amd.app.widgets import TeachingPanel, continue_as_copy, continue_session, load_session
 from amd.teaching.lock import lock_path, read_lock
 from amd.teaching.session import Session
+from folders import make_read_only, make_writable  # tests/folders.py
 
 pytestmark = pytest.mark.usefixtures("fallback_folder")
 
@@ -90,24 +89,6 @@ def test_an_unexpected_exception_in_a_file_callback_is_said(panel: TeachingPanel
     assert continue_session(panel) is None and "Could not continue: a bug" in panel.message.value
 
 
-def _make_read_only(folder: Path) -> str:
-    """Make ``folder`` read-only for this process, really: mode 0555 for a user, the immutable flag
-    for root (whom modes do not stop); returns how, or skips."""
-    if os.geteuid() != 0:
-        folder.chmod(0o555)
-        return "chmod"
-    if shutil.which("chattr") and subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode == 0:
-        return "chattr"
-    pytest.skip("cannot make a folder read-only for root here (no chattr +i)")
-
-
-def _make_writable(folder: Path, how: str) -> None:
-    if how == "chattr":
-        subprocess.run(["chattr", "-i", str(folder)], check=True)
-    else:
-        folder.chmod(0o755)
-
-
 @pytest.fixture
 def class_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Path, str]:
     """A sessions folder holding one session of 3 rewards, read-only; and the user's writable folder."""
@@ -117,10 +98,10 @@ def class_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path,
     for r in (1, 0, -1):
         s.reward(r)
     s.save(folder / "student.npz")
-    how = _make_read_only(folder)
+    how = make_read_only(folder)
     monkeypatch.setenv("AMD_SESSIONS_FALLBACK_DIR", str(mine))
     yield folder, mine, "student.npz"
-    _make_writable(folder, how)
+    make_writable(folder, how)
 
 
 @pytest.mark.parametrize("action", ["load", "continue"])
