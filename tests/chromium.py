@@ -15,6 +15,8 @@ CHROMIUM = Path("/usr/bin/chromium")
 #: its own (the book and the app must work offline: a request that leaves 127.0.0.1 is a failure).
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
+#: The flag that lets a page play sound without a click first (the microphone's and the robot's voice tests).
+AUTOPLAY = "--autoplay-policy=no-user-gesture-required"
 
 
 def launch(pw: Any, *extra: str) -> Any:

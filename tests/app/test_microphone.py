@@ -24,9 +24,8 @@ from amd.app.microphone import Microphone
 from amd.speech import voices
 from amd.speech.recording import EAR_RATE, Recording, wav_bytes
 from amd.speech.lpc import lpc_formants
-from chromium import launch, require_chromium  # tests/chromium.py
+from chromium import AUTOPLAY, launch, require_chromium  # tests/chromium.py
 
-AUTOPLAY = "--autoplay-policy=no-user-gesture-required"
 APP = Path(__file__).resolve().parents[2] / "amd" / "app"
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 

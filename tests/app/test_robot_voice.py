@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 
 pytestmark = pytest.mark.browser
 
-from chromium import launch  # noqa: E402
+from chromium import AUTOPLAY, launch  # noqa: E402
 from test_browser import ARTIFACTS, STARTUP_MS, STEP_MS, served  # noqa: E402
 
 ROBOT = "robot-raised-by-the-book.robot.npz"
@@ -63,7 +63,7 @@ def voice_app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, P
 
 def _browser_with_microphone(pw: object, wav: Path) -> object:
     return launch(pw, "--use-fake-ui-for-media-stream", "--use-fake-device-for-media-stream",
-                  f"--use-file-for-fake-audio-capture={wav}", "--autoplay-policy=no-user-gesture-required")
+                  f"--use-file-for-fake-audio-capture={wav}", AUTOPLAY)
 
 
 def _decode(src: str) -> tuple[np.ndarray, int]:

@@ -463,7 +463,7 @@ def test_each_chapter_gives_its_sweeps_its_last_time_as_their_priority() -> None
 
 
 def test_the_loops_compile_again_only_when_a_cache_index_is_missing_or_older_than_its_module(tmp_path: Path) -> None:
-    bx = load_script("book_execute")
+    bx = bb.bx
     kernels = tmp_path / "amd" / "sub" / "_kernels.py"
     kernels.parent.mkdir(parents=True)
     kernels.write_text("from amd.core.compiled import compiled\n\n\n@compiled\ndef _one(x):\n    pass\n\n\n"
