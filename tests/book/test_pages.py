@@ -1,7 +1,8 @@
 """Every page of the built (FAST) book as a reader's browser shows it: Debian's Chromium, Playwright.
 
 The book that ``scripts/build_book.py --fast`` built (``artifacts/book-fast/_build/html``) is served
-on 127.0.0.1 and each page is opened at a laptop's window size. A page fails on
+on 127.0.0.1 and every page is opened in one window at a laptop's size, one after another as a reader goes
+from page to page (each process of the run has its window). A page fails on
 
 * a console error or an uncaught exception (e.g. a script declared twice),
 * a request answered 404 (or any error status), or a request that fails (the book must work offline),
@@ -87,15 +88,54 @@ def server() -> Iterator[str]:
         httpd.server_close()
 
 
+class _Window:
+    """One browser window that goes from page to page, as a reader's does: a context (a private
+    profile at :data:`VIEWPORT`) and its tab, opened at the first page and kept. A new context for
+    every page cost Chromium about 1.2 s of a core each, a new tab in the same context 0.35 s; the
+    pages themselves about 1 s. :meth:`leave` blanks the tab after each page, so that nothing of one
+    page (a late request, a console message) reaches the next; a tab that cannot be blanked is
+    thrown away, and the next page gets a fresh context."""
+
+    def __init__(self, browser: object) -> None:
+        self.browser = browser
+        self.context: object | None = None
+        self.tab: object | None = None
+
+    def open(self) -> object:
+        """The window's tab (a new context and tab if there is none, or it was thrown away)."""
+        if self.tab is None:
+            self.context = self.browser.new_context(viewport=VIEWPORT)  # type: ignore[attr-defined]
+            self.tab = self.context.new_page()  # type: ignore[attr-defined]
+        return self.tab
+
+    def leave(self) -> None:
+        """Blank the tab (``about:blank``); throw the context away if that fails."""
+        try:
+            self.tab.goto("about:blank", timeout=LOAD_MS)  # type: ignore[attr-defined]
+        except Exception:  # noqa: BLE001 - any failure: the next page gets a fresh context
+            self.close()
+
+    def close(self) -> None:
+        if self.context is not None:
+            try:
+                self.context.close()  # type: ignore[attr-defined]
+            except Exception:  # noqa: BLE001 - a crashed context is gone already
+                pass
+        self.context = self.tab = None
+
+
 @pytest.fixture(scope="module")
-def browser(server: str) -> Iterator[object]:
+def window(server: str) -> Iterator[_Window]:
+    """Chromium with one :class:`_Window` for every page of the module's process."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
         chromium = launch(pw)
+        shared = _Window(chromium)
         try:
-            yield chromium
+            yield shared
         finally:
+            shared.close()
             chromium.close()
 
 
@@ -215,14 +255,17 @@ def _shot_name(page: str) -> str:
 
 
 @pytest.mark.parametrize("page", PAGES)
-def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> None:
+def test_page_as_a_reader_sees_it(page: str, server: str, window: _Window) -> None:
     problems: list[str] = []
-    context = browser.new_context(viewport=VIEWPORT)  # type: ignore[attr-defined]
-    tab = context.new_page()
-    tab.on("console", lambda m: problems.append(_console(m)) if _console(m) else None)
-    tab.on("pageerror", lambda e: problems.append(f"uncaught: {e}"))
-    tab.on("response", lambda r: problems.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None)
-    tab.on("requestfailed", lambda r: problems.append(f"request failed ({r.failure}): {r.url}"))
+    tab = window.open()
+    listeners = {
+        "console": lambda m: problems.append(_console(m)) if _console(m) else None,
+        "pageerror": lambda e: problems.append(f"uncaught: {e}"),
+        "response": lambda r: problems.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None,
+        "requestfailed": lambda r: problems.append(f"request failed ({r.failure}): {r.url}"),
+    }
+    for event, listener in listeners.items():
+        tab.on(event, listener)  # type: ignore[attr-defined]
     try:
         tab.goto(server + page, wait_until="load", timeout=LOAD_MS)
         tab.wait_for_load_state("networkidle", timeout=LOAD_MS)
@@ -238,7 +281,9 @@ def test_page_as_a_reader_sees_it(page: str, server: str, browser: object) -> No
         tab.screenshot(path=str(SCREENSHOTS / _shot_name(page)), full_page=True, type="jpeg",
                        quality=SHOT_QUALITY)
     finally:
-        context.close()
+        for event, listener in listeners.items():
+            tab.remove_listener(event, listener)  # type: ignore[attr-defined]
+        window.leave()
     problems += [f"wider than the content column: {o}" for o in layout["offenders"]]
     if widgets["drawn"] < widgets["views"]:
         problems.append(f"{widgets['views'] - widgets['drawn']} of {widgets['views']} widget(s) of the page's state not drawn")
