@@ -88,13 +88,20 @@ def server() -> Iterator[str]:
         httpd.server_close()
 
 
+#: Run before any script of every document of the window: the page's storage starts empty, as in a
+#: new reader's browser (``about:blank`` has none to empty).
+FRESH_STORAGE_JS = "try { sessionStorage.clear(); localStorage.clear(); } catch (e) {}"
+
+
 class _Window:
     """One browser window that goes from page to page, as a reader's does: a context (a private
     profile at :data:`VIEWPORT`) and its tab, opened at the first page and kept. A new context for
     every page cost Chromium about 1.2 s of a core each, a new tab in the same context 0.35 s; the
-    pages themselves about 1 s. :meth:`leave` blanks the tab after each page, so that nothing of one
-    page (a late request, a console message) reaches the next; a tab that cannot be blanked is
-    thrown away, and the next page gets a fresh context."""
+    pages themselves about 1 s. Each page still opens as a new reader's would: its storage is
+    emptied before its scripts run (the theme keeps the sidebar's scroll position there, which
+    scrolled the book's title out of the next page's screenshot). :meth:`leave` blanks the tab
+    after each page, so that nothing of one page (a late request, a console message) reaches the
+    next; a tab that cannot be blanked is thrown away, and the next page gets a fresh context."""
 
     def __init__(self, browser: object) -> None:
         self.browser = browser
@@ -105,6 +112,7 @@ class _Window:
         """The window's tab (a new context and tab if there is none, or it was thrown away)."""
         if self.tab is None:
             self.context = self.browser.new_context(viewport=VIEWPORT)  # type: ignore[attr-defined]
+            self.context.add_init_script(FRESH_STORAGE_JS)  # type: ignore[attr-defined]
             self.tab = self.context.new_page()  # type: ignore[attr-defined]
         return self.tab
 
