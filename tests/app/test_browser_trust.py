@@ -31,7 +31,6 @@ import pytest
 from amd.app.server import app_url, free_port, new_token, start, stop, wait_for_port, wait_until_ready
 from amd.teaching.session import Session
 from chromium import CHROMIUM, CHROMIUM_FLAGS, launch, require_chromium  # tests/chromium.py
-from folders import make_read_only, make_writable  # tests/folders.py
 
 pytestmark = pytest.mark.browser
 
@@ -139,61 +138,53 @@ def test_a_third_tab_is_told_the_app_is_full_and_gets_a_panel_once_a_browser_is_
     assert GONE - 1 <= freed < FREED_WITHIN_S  # released no sooner than the server was told
 
 
-def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy(tmp_path: Path) -> None:
+def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy(
+        tmp_path: Path, class_folder: tuple[Path, Path, str]) -> None:
     from playwright.sync_api import expect, sync_playwright
 
     require_chromium()
-    folder, mine = tmp_path / "class", tmp_path / "mine"
-    folder.mkdir()
-    s = Session(target="a", seed=1)
-    for r in (1, 0, -1):
-        s.reward(r)
-    s.save(folder / "student.npz")
+    folder, mine, _ = class_folder
     before = (folder / "student.npz").read_bytes()
-    how = make_read_only(folder)
     env = {"AMD_SESSIONS_DIR": str(folder), "AMD_SESSIONS_FALLBACK_DIR": str(mine)}
-    try:
-        with _app(tmp_path, env) as (url, log), sync_playwright() as pw:
-            browser = launch(pw)
-            console: list[str] = []
-            try:
-                page = browser.new_page(viewport={"width": 1100, "height": 1100})
-                page.on("console", lambda m: console.append(f"{m.type}: {m.text}")
-                        if m.type in ("warning", "error") else None)
-                _panel_shown(page, url)
-                panel = page.locator(".amd-teaching-panel")
-                expect(panel.get_by_text(re.compile(r"read-only here: its sessions open read-only"))).to_have_count(1)
-                field = panel.locator("input[type=text]").first
-                field.fill("student")
-                field.press("Enter")
-                panel.get_by_role("button", name="Load", exact=True).click()
-                message = panel.get_by_text(re.compile(r"^Opened student\.npz read-only at iteration 3"))
-                expect(message).to_have_count(1, timeout=STEP_MS)
-                expect(message).to_contain_text("cannot be written here")
-                expect(message).to_contain_text("so this session will not autosave")
-                expect(_status(page)).to_have_text(re.compile(r"^Iteration 3 "))
-                _shot(page, "trust_read_only")
-                panel.get_by_role("button", name="Good", exact=True).click()
-                expect(_status(page)).to_have_text(re.compile(r"^Iteration 4 "), timeout=STEP_MS)
-                expect(panel.get_by_text(re.compile("Not saved: student.npz is open read-only"))).to_have_count(1)
-                panel.get_by_role("button", name="Continue as a copy", exact=True).click()
-                expect(panel.get_by_text(re.compile(r"^Continuing a copy of student\.npz as session-"))
-                       ).to_have_count(1, timeout=STEP_MS)
-                panel.get_by_role("button", name="Bad", exact=True).click()
-                expect(_status(page)).to_have_text(re.compile(r"^Iteration 5 "), timeout=STEP_MS)
-                _shot(page, "trust_read_only_copy")
-                # a reload: Continue of the read-only session opens it read-only again
-                _panel_shown(page, url)
-                recent = panel.locator(".amd-recent select")
-                option = next(o for o in recent.locator("option").all_text_contents() if o.startswith("student"))
-                recent.select_option(label=option)
-                panel.get_by_role("button", name="Continue", exact=True).click()
-                expect(panel.get_by_text(re.compile(r"^Opened student\.npz read-only at iteration 3"))
-                       ).to_have_count(1, timeout=STEP_MS)
-            finally:
-                browser.close()
-    finally:
-        make_writable(folder, how)
+    with _app(tmp_path, env) as (url, log), sync_playwright() as pw:
+        browser = launch(pw)
+        console: list[str] = []
+        try:
+            page = browser.new_page(viewport={"width": 1100, "height": 1100})
+            page.on("console", lambda m: console.append(f"{m.type}: {m.text}")
+                    if m.type in ("warning", "error") else None)
+            _panel_shown(page, url)
+            panel = page.locator(".amd-teaching-panel")
+            expect(panel.get_by_text(re.compile(r"read-only here: its sessions open read-only"))).to_have_count(1)
+            field = panel.locator("input[type=text]").first
+            field.fill("student")
+            field.press("Enter")
+            panel.get_by_role("button", name="Load", exact=True).click()
+            message = panel.get_by_text(re.compile(r"^Opened student\.npz read-only at iteration 3"))
+            expect(message).to_have_count(1, timeout=STEP_MS)
+            expect(message).to_contain_text("cannot be written here")
+            expect(message).to_contain_text("so this session will not autosave")
+            expect(_status(page)).to_have_text(re.compile(r"^Iteration 3 "))
+            _shot(page, "trust_read_only")
+            panel.get_by_role("button", name="Good", exact=True).click()
+            expect(_status(page)).to_have_text(re.compile(r"^Iteration 4 "), timeout=STEP_MS)
+            expect(panel.get_by_text(re.compile("Not saved: student.npz is open read-only"))).to_have_count(1)
+            panel.get_by_role("button", name="Continue as a copy", exact=True).click()
+            expect(panel.get_by_text(re.compile(r"^Continuing a copy of student\.npz as session-"))
+                   ).to_have_count(1, timeout=STEP_MS)
+            panel.get_by_role("button", name="Bad", exact=True).click()
+            expect(_status(page)).to_have_text(re.compile(r"^Iteration 5 "), timeout=STEP_MS)
+            _shot(page, "trust_read_only_copy")
+            # a reload: Continue of the read-only session opens it read-only again
+            _panel_shown(page, url)
+            recent = panel.locator(".amd-recent select")
+            option = next(o for o in recent.locator("option").all_text_contents() if o.startswith("student"))
+            recent.select_option(label=option)
+            panel.get_by_role("button", name="Continue", exact=True).click()
+            expect(panel.get_by_text(re.compile(r"^Opened student\.npz read-only at iteration 3"))
+                   ).to_have_count(1, timeout=STEP_MS)
+        finally:
+            browser.close()
     assert (folder / "student.npz").read_bytes() == before  # the read-only session is untouched
     copies = [p for p in mine.glob("session-*.npz") if Session.load(p).iteration == 5]
     assert len(copies) == 1 and [int(h.reward) for h in Session.load(copies[0]).history] == [1, 0, -1, 1, -1]

@@ -15,7 +15,6 @@ import pytest
 from amd.app.widgets import TeachingPanel, continue_as_copy, continue_session, load_session
 from amd.teaching.lock import lock_path, read_lock
 from amd.teaching.session import Session
-from folders import make_read_only, make_writable  # tests/folders.py
 
 pytestmark = pytest.mark.usefixtures("fallback_folder")
 
@@ -87,21 +86,6 @@ def test_an_unexpected_exception_in_a_file_callback_is_said(panel: TeachingPanel
     assert panel.message.value == "Could not list the recent sessions: a bug in the loader (ZeroDivisionError)."
     monkeypatch.setattr(files, "_adopt", boom)
     assert continue_session(panel) is None and "Could not continue: a bug" in panel.message.value
-
-
-@pytest.fixture
-def class_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Path, str]:
-    """A sessions folder holding one session of 3 rewards, read-only; and the user's writable folder."""
-    folder, mine = tmp_path / "class", tmp_path / "mine"
-    folder.mkdir()
-    s = Session(target="a", seed=1)
-    for r in (1, 0, -1):
-        s.reward(r)
-    s.save(folder / "student.npz")
-    how = make_read_only(folder)
-    monkeypatch.setenv("AMD_SESSIONS_FALLBACK_DIR", str(mine))
-    yield folder, mine, "student.npz"
-    make_writable(folder, how)
 
 
 @pytest.mark.parametrize("action", ["load", "continue"])
