@@ -274,16 +274,20 @@ def speak_to_it(runs: int = 3, seed: int = 0, rewards: int = VOICE_REWARDS, laps
                     robot.voices.pop(name)
                     adapt_hits.setdefault((voice, n), []).extend(
                         (judge.recognised(np.array(answered)) == np.array(spoken)).tolist())
-            # taught by this voice, with and without imitation, by the same scripted person
+            # taught by this voice, with and without imitation, by the same scripted person; first
+            # the robots without x hear the voice's other vowels (the same in every condition: heard
+            # once, each condition continues from the robots' states after it)
             x_tokens = [s for v, s in toks if v == x]
             kept: dict[str, np.ndarray] = {}
             alone: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+            primed = [Robot.from_state(*st) for st in base]
+            for robot in primed:
+                for i in order:
+                    if toks[i][0] != x:
+                        robot.answer(toks[i][1], speak=False, voice=voice)
+            heard_others = [robot.state() for robot in primed]
             for condition in ("taught", "imitating", "raw"):
-                robots = [Robot.from_state(*st) for st in base]
-                for robot in robots:
-                    for i in order:
-                        if toks[i][0] != x:
-                            robot.answer(toks[i][1], speak=False, voice=voice)
+                robots = [Robot.from_state(*st) for st in heard_others]
                 lesson_rng = stream(seed, k, 1)
                 states = None
                 if condition != "taught":
