@@ -25,7 +25,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: context-stats book test test-slow unit notebooks book-fast pages benchmarks teach lab clean widget-js
+.PHONY: bytecode context-stats book test test-slow unit notebooks book-fast pages benchmarks teach lab clean widget-js
 
 $(STAMP): requirements.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 1; }
@@ -42,10 +42,18 @@ $(STAMP): requirements.txt pyproject.toml
 widget-js:
 	@bash scripts/fetch_widget_js.sh
 
+# The package's bytecode, written once before the many interpreters of a run import it (kernels,
+# pytest-xdist and Dask workers, servers: about 90 in `make test`). Where PYTHONDONTWRITEBYTECODE is
+# set (as on this project's machines) no interpreter writes it, so each would compile amd again (about
+# 0.2 s of processor time each; compiling it all once takes about 0.4 s); pip does the same for what it
+# installs. Python checks each .pyc against its source, so a stale one is never used.
+bytecode: $(STAMP)
+	@$(PY) -m compileall -q -j 0 amd scripts tests
+
 # BOOK_ARGS: e.g. --jobs 1 (one chapter at a time; default one per core) or --scheduler tcp://HOST:PORT
 BOOK_ARGS ?=
 
-book: $(STAMP) widget-js
+book: $(STAMP) widget-js bytecode
 	@$(PY) scripts/build_book.py --full $(BOOK_ARGS)
 	@$(PY) scripts/readme_results.py --write
 	@$(PY) -c "import webbrowser, pathlib; webbrowser.open(pathlib.Path('_build/html/index.html').resolve().as_uri())" >/dev/null 2>&1 || true
@@ -66,7 +74,7 @@ XDIST = -n $(JOBS) --dist loadgroup --no-loadscope-reorder
 # the list): the second pytest run collects only these.
 BOOK_TESTS = tests/book/test_pages.py tests/book/test_readme.py
 
-test: $(STAMP) widget-js
+test: $(STAMP) widget-js bytecode
 	@echo "test: unit tests, property tests ($(HYPOTHESIS_PROFILE) profile), every chapter executed small (FAST) ..."
 	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book" --hypothesis-profile=$(HYPOTHESIS_PROFILE) $(XDIST)
 	@$(PY) scripts/build_book.py --fast
