@@ -34,9 +34,10 @@ options. Every operation is pycma's, in pycma's order, on each run's numbers: el
 operations batched over the runs give the same results as pycma's on one run; pycma's matrix
 products (``numpy.dot`` of one run's arrays) are batched ``matmul`` of arrays in the same memory
 layout (``B`` column-major, as pycma's ``B[:, idx]``), which BLAS computes alike; pycma's sums of
-Python scalars are summed in their order, and its powers of scalars are ``numpy.power`` with an
-array exponent (``x ** 0.5`` of an array is a square root, of a scalar a ``pow``, and the two differ
-in the last bit now and then). The same normal draws give the same generations
+Python scalars are summed in their order, and its powers of scalars are the C library's ``pow`` of
+each element (``x ** 0.5`` of an array is a square root, of a scalar a ``pow``, and the two differ
+in the last bit now and then; NumPy's ``power`` of arrays is a vectorised approximation on processors
+with AVX-512, which differs from ``pow`` in about one element in twenty). The same normal draws give the same generations
 (``tests/algorithms/test_peers.py`` runs pycma beside it). pycma's move of an ill-conditioned
 covariance (a sampler condition above 10¹²) into a linear transformation of the genotypes is not
 reproduced: :meth:`PycmaBatch.ask` raises instead.
@@ -45,6 +46,7 @@ reproduced: :meth:`PycmaBatch.ask` raises instead.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -58,9 +60,22 @@ __all__ = ["PYCMA_VERSION", "PycmaConstants", "PycmaBatch", "reproducible"]
 PYCMA_VERSION = "4.6.0"
 
 
-def _pow(x: np.ndarray, exponent: float) -> np.ndarray:
-    """``x ** exponent`` as pycma's scalars compute it (``pow``, not the square root of arrays)."""
-    return np.power(x, np.full(np.shape(x), exponent))
+def _libm_pow(x: float, exponent: float) -> float:
+    try:
+        return math.pow(x, exponent)
+    except OverflowError:  # NumPy's scalars overflow to infinity
+        return math.inf
+
+
+#: The C library's ``pow`` of each element, as NumPy computes a power of two scalars.
+_LIBM_POW = np.frompyfunc(_libm_pow, 2, 1)
+
+
+def _pow(x: np.ndarray | float, exponent: np.ndarray | float) -> np.ndarray:
+    """``x ** exponent`` element by element as pycma's scalars compute it: the C library's ``pow``, not
+    the square root of arrays nor ``numpy.power`` of arrays (on a processor with AVX-512 NumPy takes a
+    vectorised approximation whose last bit differs now and then). The bases are not negative."""
+    return np.asarray(_LIBM_POW(x, exponent), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -303,7 +318,7 @@ class PycmaBatch:
         shift *= (k.mueff**0.5 / sigma / k.cmean)[:, None]
         ps = self.ps[rows] * (1 - k.cs)
         ps += np.sqrt(k.cs * (2 - k.cs)) * shift
-        squared_sum = np.sum(ps**2, axis=1) / (1 - np.power(1 - k.cs, 2.0 * self.countiter[rows]))
+        squared_sum = np.sum(ps**2, axis=1) / (1 - _pow(1 - k.cs, 2.0 * self.countiter[rows]))
         hsig = squared_sum / n - 1 < 1 + 4. / (n + 1)
         h = hsig.astype(np.int64)
         pc = (1 - k.cc) * self.pc[rows] + (hsig * (
