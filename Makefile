@@ -21,6 +21,16 @@ endif
 # Every job here runs a process per core (chapters, pytest-xdist, Dask workers): one BLAS thread each,
 # or their idle threads spin for a core (the same numbers; scripts/build_book.py sets it too).
 export OPENBLAS_NUM_THREADS ?= 1
+# The same numbers on every x86-64 machine: on a processor with AVX-512 NumPy dispatches some loops to
+# AVX-512 versions (its X86_V4 group: power, exp, log, sorting, ...), whose last bits differ from its
+# AVX2 versions, and the learners' long runs carry such a bit into other steps. The book's numbers are
+# the AVX2 loops' (on an AVX-512 machine they are the same with X86_V4 off, every glued value); NumPy
+# ignores the setting on a machine without AVX-512, where it is left empty. scripts/build_book.py sets
+# it too.
+ifeq ($(origin NPY_DISABLE_CPU_FEATURES),undefined)
+NPY_DISABLE_CPU_FEATURES := $(shell for f in avx512f avx512cd avx512bw avx512dq avx512vl; do grep -qsw $$f /proc/cpuinfo || exit 0; done; echo X86_V4)
+endif
+export NPY_DISABLE_CPU_FEATURES
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
