@@ -60,35 +60,35 @@ settings.load_profile(os.environ.get("AMD_HYPOTHESIS_PROFILE", "quick"))
 #: other test counts as :func:`_default_seconds`. The numbers only order the run; a stale one costs
 #: time, never a test.
 LONG = {
-    "tests/results/test_voices_results.py": 145,  # one module fixture: Chapter 12's experiment, small
+    "tests/results/test_voices_results.py": 135,  # one module fixture: Chapter 12's experiment, small
     "tests/results/test_fit.py::test_the_fit_is_a_declared_result": 7,
-    "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 75,
-    "tests/app/test_browser_trust.py::test_a_third_tab": 61,  # its 20 s release, then the retry
-    "tests/results/test_fit.py::test_killed_fit_resumes": 40,
-    "tests/app/test_server.py::test_a_full_app": 52,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 31,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 19,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 11,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 10,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 12,
-    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 14,
-    "tests/app/test_browser_trust.py::test_a_session_in_a_read_only_folder": 16,
-    "tests/app/test_browser.py::test_reload_continues": 21,
-    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[robot]": 7,
-    "tests/results/test_fit.py::test_reproduce_table1": 25,
-    "tests/app/test_robot_app.py::test_the_same_person_through_the_panel": 19,
-    "tests/app/test_robot_voice.py": 18,
-    "tests/app/test_browser.py::test_two_tabs": 22,
-    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[session]": 8,
-    "tests/book/test_readme.py::test_write_takes_only": 5,
-    "tests/book/test_build_book.py::test_static_inputs": 9,
+    "tests/app/test_robot_app.py::test_a_person_raises_the_robot": 87,
+    "tests/app/test_browser_trust.py::test_a_third_tab": 68,  # its 20 s release, then the retry
+    "tests/results/test_fit.py::test_killed_fit_resumes": 18,
+    "tests/app/test_server.py::test_a_full_app": 51,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[hcgs]": 19,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[bisect]": 16,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[cma]": 9,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es-confirm]": 7,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[dudc]": 7,
+    "tests/teaching/test_invariants.py::test_save_load_gives_the_same_next_100_attempts[es]": 6,
+    "tests/app/test_browser_trust.py::test_a_session_in_a_read_only_folder": 25,
+    "tests/app/test_browser.py::test_reload_continues": 39,
+    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[robot]": 10,
+    "tests/results/test_fit.py::test_reproduce_table1": 13,
+    "tests/app/test_robot_app.py::test_the_same_person_through_the_panel": 14,
+    "tests/app/test_robot_voice.py": 31,
+    "tests/app/test_browser.py::test_two_tabs": 26,
+    "tests/teaching/test_fuzz_files.py::test_every_mutant_is_loaded_or_refused_with_the_file_error[session]": 5,
+    "tests/book/test_readme.py::test_write_takes_only": 3,
+    "tests/book/test_build_book.py::test_static_inputs": 7,
     "tests/app/test_server.py::test_shutdown_beacon": 11,
-    "tests/app/test_browser.py::test_click_good": 17,
-    "tests/results/test_fit.py::test_tiny_fit": 21,
+    "tests/app/test_browser.py::test_click_good": 14,
+    "tests/results/test_fit.py::test_tiny_fit": 14,
 }
 #: A chapter executed by papermill (FAST), by name: its time in ``make test``.
-CHAPTERS = {"11": 25, "06": 22, "12": 20, "08": 19, "10": 16, "02": 16, "05": 15, "04": 14, "09": 13,
-            "13": 13, "07": 12, "03": 12, "01": 9}
+CHAPTERS = {"11": 24, "10": 15, "04": 13, "12": 12, "05": 12, "06": 11, "02": 11, "07": 10, "09": 9,
+            "13": 9, "08": 9, "03": 8, "01": 4}
 
 
 @pytest.hookimpl(optionalhook=True)  # a hook of pytest-xdist, which may be absent
