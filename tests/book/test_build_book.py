@@ -485,3 +485,25 @@ def test_the_loops_compile_again_only_when_a_cache_index_is_missing_or_older_tha
     assert bx.kernels_cached(tmp_path / "amd")
     if bx.kernels_cached():  # this checkout's loops: no child starts
         assert bx.start_compiling() == []
+
+
+_POWERS = """
+import math, numpy as np
+x = np.random.default_rng(0).random(20_000) * 10
+exact = np.array([math.pow(v, 0.5) for v in x])
+print(int(np.sum(np.power(x, np.full(x.shape, 0.5)) != exact)))
+"""
+
+
+def test_the_chapters_interpreters_compute_numpys_powers_as_the_c_library_does() -> None:
+    """A chapter's kernel, started by the build with the environment the build sets, runs NumPy's AVX2
+    loops, whose ``power`` is the C library's ``pow`` of each element, also on a processor with AVX-512,
+    where NumPy's own AVX-512 loops differ in about one element in twenty (``book/architecture.md``:
+    the same numbers on every x86-64 machine)."""
+    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    child = ("import os, subprocess, sys; sys.path.insert(0, 'scripts'); import build_book; "
+             f"sys.exit(subprocess.run([sys.executable, '-c', {_POWERS!r}]).returncode)")
+    out = subprocess.run([sys.executable, "-c", child], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-1] == "0", out.stdout
