@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import hashlib
 import json
 import os
@@ -54,7 +55,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the scripts are no package
 
@@ -283,6 +284,28 @@ def committed_seconds() -> dict[str, float]:
     return {n: float(c["seconds"]) for n, c in chapters.items() if isinstance(c, dict) and "seconds" in c}
 
 
+@contextlib.contextmanager
+def reader_home(home: str) -> Iterator[None]:
+    """A chapter's kernel in a new reader's home: ``HOME`` is ``home``, and neither the sessions folder
+    (``$AMD_SESSIONS_DIR``) nor ``$XDG_DATA_HOME`` is set. Its teaching panels (Chapter 7) autosave
+    into that home's sessions folder, never the reader's own, whose *Recent* list the build would
+    otherwise fill, and the page shows the folder as a reader's panel would
+    (``~/.local/share/amd/sessions``), not a folder of the build's; nor does the kernel read the
+    reader's own Jupyter or IPython settings."""
+    saved = {k: os.environ.get(k) for k in ("HOME", SESSIONS_DIR_ENV, "XDG_DATA_HOME")}
+    os.environ["HOME"] = home
+    os.environ.pop(SESSIONS_DIR_ENV, None)
+    os.environ.pop("XDG_DATA_HOME", None)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def execute_one(name: str, output: Path, expect: str) -> int:
     """The child of :func:`book_execute.run_chapter`: check the inputs, execute, write ``output``."""
     current = chapter_inputs(name)
@@ -290,10 +313,7 @@ def execute_one(name: str, output: Path, expect: str) -> int:
         say(f"error: the inputs of {name} here are not those the build planned with (a file changed "
             "during the build, or this worker's checkout differs from the build's)")
         return 3
-    # A chapter's teaching panels autosave (Chapter 7): into a folder of this run, never the reader's
-    # sessions folder, whose Recent list the build would otherwise fill (and the page would show).
-    with tempfile.TemporaryDirectory(prefix="amd-chapter-sessions-") as sessions:
-        os.environ[SESSIONS_DIR_ENV] = sessions
+    with tempfile.TemporaryDirectory(prefix="amd-chapter-home-") as home, reader_home(home):
         execute_notebook(ROOT / "notebooks" / f"{name}.ipynb", output)
     if inputs_digest(chapter_inputs(name)) != expect:
         say(f"error: an input of {name} changed while it was executing")

@@ -52,7 +52,7 @@ from amd.teaching.knows import teacher_example, what_it_heard, what_it_knows
 from amd.teaching.lock import SessionLock, SessionLockedError
 from amd.teaching.robot import Robot
 from amd.teaching.robot_file import ROBOT_SUFFIX, RobotFileError, robot_summary
-from amd.teaching.store import MAX_NAME_LENGTH, newest_files, sessions_dir
+from amd.teaching.store import MAX_NAME_LENGTH, newest_files, sessions_dir, shown_path
 
 __all__ = ["RobotPanel", "reward_robot", "speak_target", "play_robot", "ask_robot", "continue_robot",
            "new_robot", "recent_robots", "new_robot_name", "ROBOT_MEANINGS", "KNOWS_EVERY"]
@@ -218,7 +218,7 @@ class RobotPanel:
         self.recent.options = entries or [("no robots saved yet", None)]
         self.recent.value = entries[0][1] if entries else None
         self.continue_button.disabled = not entries
-        self.folder_label.value = (f"Robots folder: <code>{html.escape(str(self.folder))}</code>; this robot "
+        self.folder_label.value = (f"Robots folder: <code>{html.escape(shown_path(self.folder))}</code>; this robot "
                                    f"is <code>{html.escape(self.file)}</code> and saves itself after every reward.")
 
     @property

@@ -30,7 +30,7 @@ from typing import Any, Callable
 
 from amd.teaching.lock import SessionLock, SessionLockedError, is_stale, lock_path, read_lock
 from amd.teaching.session import Session, SessionFileError
-from amd.teaching.store import check_name, is_read_only_error, new_name, recent_sessions, writable_dir
+from amd.teaching.store import check_name, is_read_only_error, new_name, recent_sessions, shown_path, writable_dir
 
 __all__ = ["reported", "save_session", "load_session", "continue_session", "continue_as_copy", "new_session",
            "save_own_file", "recent_options", "folder_text"]
@@ -106,13 +106,13 @@ def save_own_file(panel: Any) -> Path:
 # -- what the panel shows -------------------------------------------------------------------------
 def folder_text(panel: Any) -> str:
     """The line under *Recent*: the sessions folder, where this session saves itself, or why not."""
-    folder = f"Sessions folder: <code>{html.escape(str(panel.folder))}</code>"
+    folder = f"Sessions folder: <code>{html.escape(shown_path(panel.folder))}</code>"
     if panel.read_only is not None:
         return (f"{folder}. This session is open read-only: it is not saved; <b>Continue as a copy</b> "
                 "saves it and goes on.")
     if panel.write_folder != panel.folder:
         return (f"{folder} (read-only here: its sessions open read-only); this session saves itself in "
-                f"<code>{html.escape(str(panel.write_folder))}</code> after every reward.")
+                f"<code>{html.escape(shown_path(panel.write_folder))}</code> after every reward.")
     return f"{folder}; this session saves itself after every reward."
 
 
@@ -125,7 +125,7 @@ def recent_options(panel: Any) -> list[tuple[str, str | None]]:
         for e in recent_sessions(folder):
             path = folder / e.name
             mine = folder == panel.write_folder and e.name == panel.file
-            label = e.label + ("" if folder == panel.folder else f" (in {folder})")
+            label = e.label + ("" if folder == panel.folder else f" (in {shown_path(folder)})")
             label += " (open in another tab)" if not mine and _held_elsewhere(path) else ""
             entries.append((e.mtime, label, e.name if folder == panel.folder else str(path)))
     entries.sort(key=lambda x: x[0], reverse=True)
@@ -223,12 +223,12 @@ def _open_read_only(panel: Any, path: Path, verb: str, why: OSError) -> bool:
         panel._lock = None
     _show(panel, session, path, read_only=True)
     try:
-        dest = f" in <code>{html.escape(str(writable_dir(panel.write_folder)))}</code>"
+        dest = f" in <code>{html.escape(shown_path(writable_dir(panel.write_folder)))}</code>"
     except OSError:
         dest = ""
     reason = why.strerror or type(why).__name__
     panel.message.value = (f"Opened {html.escape(path.name)} read-only at iteration {session.iteration}: "
-                           f"<code>{html.escape(str(path.parent))}</code> cannot be written here "
+                           f"<code>{html.escape(shown_path(path.parent))}</code> cannot be written here "
                            f"({html.escape(reason)}), so this session will not autosave. "
                            f"<b>Continue as a copy</b> saves it{dest} and goes on from there.")
     return True
@@ -347,7 +347,7 @@ def continue_as_copy(panel: Any, button: Any = None) -> bool:
         panel.message.value = f"Could not save the copy: {html.escape(str(exc))}"
         return False
     panel.update_recent()
-    where = "" if dest == origin.parent else f" in <code>{html.escape(str(dest))}</code>"
+    where = "" if dest == origin.parent else f" in <code>{html.escape(shown_path(dest))}</code>"
     kept = "stays as it was" if read_only else "is kept by the other tab"
     panel.message.value = (f"Continuing a copy of {html.escape(origin.name)} as {html.escape(name)}{where} at "
                            f"iteration {session.iteration}; {html.escape(origin.name)} {kept}.")

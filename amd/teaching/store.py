@@ -34,7 +34,7 @@ from amd.teaching.session import session_summary
 
 __all__ = ["newest_files", "SESSIONS_DIR_ENV", "FALLBACK_DIR_ENV", "SUFFIX", "MAX_NAME_LENGTH", "sessions_dir", "check_name",
            "new_name", "session_path", "SessionEntry", "recent_sessions", "can_write", "writable_dir",
-           "is_read_only_error"]
+           "is_read_only_error", "shown_path"]
 
 #: Environment variable that overrides the sessions folder.
 SESSIONS_DIR_ENV = "AMD_SESSIONS_DIR"
@@ -66,6 +66,18 @@ def sessions_dir(create: bool = True) -> Path:
 
 def _user_sessions_dir() -> Path:
     return platformdirs.user_data_path("amd") / "sessions"
+
+
+def shown_path(path: str | os.PathLike[str]) -> str:
+    """A folder or file as the panels name it to a person: under the home directory as ``~/…``
+    (``~/.local/share/amd/sessions`` on Linux), so that a page or a screenshot shown to a class names
+    no user; elsewhere in full."""
+    p = Path(path)
+    try:
+        rel = p.relative_to(Path.home())
+    except (ValueError, RuntimeError):  # not under the home directory, or no home directory
+        return str(p)
+    return "~" if rel == Path(".") else f"~/{rel.as_posix()}"
 
 
 def is_read_only_error(exc: BaseException) -> bool:

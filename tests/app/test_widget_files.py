@@ -15,6 +15,7 @@ import pytest
 from amd.app.widgets import TeachingPanel, continue_as_copy, continue_session, load_session
 from amd.teaching.lock import lock_path, read_lock
 from amd.teaching.session import Session
+from amd.teaching.store import shown_path
 
 pytestmark = pytest.mark.usefixtures("fallback_folder")
 
@@ -106,7 +107,7 @@ def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy
         assert p.read_only == folder / name and p.session.iteration == 3
         message = p.message.value
         assert f"Opened {name} read-only at iteration 3" in message and "cannot be written here" in message
-        assert "will not autosave" in message and f"saves it in <code>{mine}</code>" in message
+        assert "will not autosave" in message and f"saves it in <code>{shown_path(mine)}</code>" in message
         assert "Continue as a copy" in p.buttons and p.copy_button.layout.display is None
         p.buttons["Good"].click()  # taught read-only: not saved, and the page says so
         assert p.session.iteration == 4 and "Not saved: student.npz is open read-only" in p.message.value
@@ -114,11 +115,11 @@ def test_a_session_in_a_read_only_folder_opens_read_only_and_continues_as_a_copy
         p.buttons["Continue as a copy"].click()
         copy = mine / p.file
         assert p.read_only is None and p.write_folder == mine and Session.load(copy).iteration == 4
-        assert f"Continuing a copy of {name} as {p.file} in <code>{mine}</code> at iteration 4" in p.message.value
+        assert f"Continuing a copy of {name} as {p.file} in <code>{shown_path(mine)}</code> at iteration 4" in p.message.value
         p.buttons["Bad"].click()  # and it autosaves from now on
         assert Session.load(copy).iteration == 5 and (folder / name).read_bytes() == before
         assert [r.reward for r in Session.load(copy).history] == [1, 0, -1, 1, -1]
-        assert any(label.startswith(p.file) and f"(in {mine})" in label for label, _ in p.recent.options)
+        assert any(label.startswith(p.file) and f"(in {shown_path(mine)})" in label for label, _ in p.recent.options)
     finally:
         p.close()
     reloaded = TeachingPanel(target="a", seed=0, progress=False, folder=folder)  # after a reload

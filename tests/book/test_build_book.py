@@ -507,3 +507,23 @@ def test_the_chapters_interpreters_compute_numpys_powers_as_the_c_library_does()
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[-1] == "0", out.stdout
+
+
+def test_a_chapter_runs_in_a_new_readers_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``reader_home``: a chapter's panels save in the new home's sessions folder and show it as a
+    reader's panel would, never the reader's own folder nor one named by the environment; afterwards
+    the environment is as it was."""
+    from amd.teaching.store import SESSIONS_DIR_ENV, sessions_dir, shown_path
+
+    monkeypatch.setenv(SESSIONS_DIR_ENV, str(tmp_path / "elsewhere"))
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    before = dict(os.environ)
+    home = tmp_path / "home"
+    home.mkdir()
+    with bb.reader_home(str(home)):
+        folder = sessions_dir()
+        assert folder.is_relative_to(home) and folder.is_dir()
+        if sys.platform.startswith("linux"):
+            assert shown_path(folder) == "~/.local/share/amd/sessions"
+    assert dict(os.environ) == before
+    assert not (tmp_path / "elsewhere").exists() and not (tmp_path / "data").exists()

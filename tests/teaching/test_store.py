@@ -93,3 +93,12 @@ def test_sessions_dir_in_a_read_only_place_is_returned_not_raised(read_only: Pat
                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(store.SESSIONS_DIR_ENV, str(read_only / "sessions"))
     assert sessions_dir() == read_only / "sessions" and not (read_only / "sessions").exists()
+
+
+def test_shown_path_names_the_home_directory_as_a_tilde(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    home = tmp_path / "reader"
+    monkeypatch.setenv("HOME", str(home))
+    assert store.shown_path(home / ".local" / "share" / "amd" / "sessions") == "~/.local/share/amd/sessions"
+    assert store.shown_path(home) == "~"
+    assert store.shown_path(tmp_path / "class") == str(tmp_path / "class")  # not under the home: in full
+    assert store.shown_path(tmp_path / "reader-2") == str(tmp_path / "reader-2")  # a sibling is not inside
