@@ -184,9 +184,10 @@ def _plain_tree(root: Path) -> list[str]:
     """Two chapters that import nothing of the package, each sleeping a little."""
     (root / "data").mkdir(parents=True)
     for name in ("alpha", "beta"):
-        # a chapter that autosaves a session, as Chapter 7's panel does
-        nb = json.loads(_notebook(["import os, pathlib, time\ntime.sleep(1)\nvalue = 6 * 7\n"
-                                   "folder = pathlib.Path(os.environ['AMD_SESSIONS_DIR'])\n"
+        # a chapter that autosaves a session where Chapter 7's panel does (amd.teaching.store.sessions_dir)
+        nb = json.loads(_notebook(["import os, pathlib, time, platformdirs\ntime.sleep(1)\nvalue = 6 * 7\n"
+                                   "folder = pathlib.Path(os.environ.get('AMD_SESSIONS_DIR')\n"
+                                   "                      or platformdirs.user_data_path('amd') / 'sessions')\n"
                                    "folder.mkdir(parents=True, exist_ok=True)\n"
                                    "(folder / 'session-of-the-chapter.npz').write_bytes(b'')", "print(value)"]))
         nb["metadata"] = {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}
@@ -204,10 +205,14 @@ def _executed_output(path: Path) -> str:
 def test_chapters_execute_in_child_interpreters_at_the_same_time(tmp_path: Path,
                                                               monkeypatch: pytest.MonkeyPatch) -> None:
     """The real path: each chapter in a fresh interpreter and kernel, two at once; a session a
-    chapter saves goes to a folder of the build's, not the reader's sessions folder."""
+    chapter saves goes to a folder of the build's, neither the sessions folder the environment names
+    nor the reader's own."""
     names = _plain_tree(tmp_path)
     readers = tmp_path / "readers-sessions"
     monkeypatch.setenv("AMD_SESSIONS_DIR", str(readers))
+    home = tmp_path / "readers-home"
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.delenv("XDG_DATA_HOME", raising=False)
     root = bb.ROOT
     try:
         bb.set_root(tmp_path)
@@ -218,6 +223,7 @@ def test_chapters_execute_in_child_interpreters_at_the_same_time(tmp_path: Path,
     assert manifest["chapters"]["alpha"]["beside"] == ["beta"]
     assert all(_executed_output(tmp_path / "_build" / "executed" / f"{n}.ipynb") == "42\n" for n in names)
     assert not readers.exists() or not any(readers.iterdir())
+    assert not home.exists()
 
 
 @pytest.mark.notebook
