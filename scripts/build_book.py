@@ -80,15 +80,21 @@ os.environ.setdefault("MALLOC_TOP_PAD_", str(64 * 2**20))
 #: thread): a kernel's own BLAS threads would only wait for a core, spinning. One thread each; the
 #: numbers are the same (the book's matrices are small enough for OpenBLAS's one-thread path).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def _has_avx512() -> bool:
+    """Whether the processor has NumPy's ``X86_V4`` group (AVX-512 F, CD, BW, DQ and VL)."""
+    try:
+        flags = set(Path("/proc/cpuinfo").read_text(encoding="ascii", errors="replace").split())
+    except OSError:
+        return False
+    return {"avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl"} <= flags
+
+
 #: The same numbers on every x86-64 machine (the Makefile says why): the chapters' kernels and the
 #: build's Dask workers use NumPy's AVX2 loops, not its AVX-512 ones, where the processor has both.
-if "NPY_DISABLE_CPU_FEATURES" not in os.environ:
-    try:
-        _flags = set(Path("/proc/cpuinfo").read_text(encoding="ascii", errors="replace").split())
-    except OSError:
-        _flags = set()
-    os.environ["NPY_DISABLE_CPU_FEATURES"] = (
-        "X86_V4" if {"avx512f", "avx512cd", "avx512bw", "avx512dq", "avx512vl"} <= _flags else "")
+os.environ.setdefault("NPY_DISABLE_CPU_FEATURES", "X86_V4" if _has_avx512() else "")
+
 #: Matplotlib keeps its font list in the user's cache, shared by every installation of one version; a
 #: list written by another installation lacks this one's own fonts (STIX, DejaVu Sans Display), and each
 #: chapter's first figure with mathematics then printed 21 "findfont: … not found" lines under it. The

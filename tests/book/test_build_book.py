@@ -507,7 +507,7 @@ def test_the_chapters_interpreters_compute_numpys_powers_as_the_c_library_does()
     where NumPy's own AVX-512 loops differ in about one element in twenty (``book/architecture.md``:
     the same numbers on every x86-64 machine)."""
     env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
-    child = ("import os, subprocess, sys; sys.path.insert(0, 'scripts'); import build_book; "
+    child = ("import subprocess, sys; sys.path.insert(0, 'scripts'); import build_book; "
              f"sys.exit(subprocess.run([sys.executable, '-c', {_POWERS!r}]).returncode)")
     out = subprocess.run([sys.executable, "-c", child], cwd=ROOT, env=env, capture_output=True, text=True,
                          timeout=120)
