@@ -35,7 +35,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: bytecode context-stats book test test-slow unit notebooks book-fast pages benchmarks teach lab clean widget-js
+.PHONY: bytecode test-bytecode context-stats book test test-slow unit notebooks book-fast pages benchmarks teach lab clean widget-js
 
 $(STAMP): requirements.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 1; }
@@ -59,6 +59,13 @@ widget-js:
 # installs. Python checks each .pyc against its source, so a stale one is never used.
 bytecode: $(STAMP)
 	@$(PY) -m compileall -q -j 0 amd scripts tests
+
+# The same for pytest's own bytecode of the test modules, their asserts rewritten (scripts/rewrite_tests.py,
+# checked against pytest's by tests/book/test_bytecode.py): each pytest process would otherwise rewrite
+# all 79 modules when it collects, some 3-5 s of a core each, three processes at once at the start of
+# `make test`; writing them once takes about 2.5 s of processor time, 1.6 s on 2 cores.
+test-bytecode: $(STAMP)
+	@$(PY) scripts/rewrite_tests.py tests
 
 # BOOK_ARGS: e.g. --jobs 1 (one chapter at a time; default one per core) or --scheduler tcp://HOST:PORT
 BOOK_ARGS ?=
@@ -84,7 +91,7 @@ XDIST = -n $(JOBS) --dist loadgroup --no-loadscope-reorder
 # the list): the second pytest run collects only these.
 BOOK_TESTS = tests/book/test_pages.py tests/book/test_readme.py
 
-test: $(STAMP) widget-js bytecode
+test: $(STAMP) widget-js bytecode test-bytecode
 	@echo "test: unit tests, property tests ($(HYPOTHESIS_PROFILE) profile), every chapter executed small (FAST) ..."
 	@AMD_FAST=1 $(PY) -m pytest tests -m "not built_book" --hypothesis-profile=$(HYPOTHESIS_PROFILE) $(XDIST)
 	@$(PY) scripts/build_book.py --fast
@@ -92,7 +99,7 @@ test: $(STAMP) widget-js bytecode
 	@$(PY) -m pytest $(BOOK_TESTS) -m built_book $(XDIST)
 
 # The property tests alone at 1 000 examples per invariant (make test runs them at 200).
-test-slow: $(STAMP)
+test-slow: $(STAMP) bytecode test-bytecode
 	@echo "test-slow: the property tests at 1 000 examples per invariant ..."
 	@AMD_FAST=1 $(PY) -m pytest tests -m slow --hypothesis-profile=slow $(XDIST)
 

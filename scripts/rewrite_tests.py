@@ -1,0 +1,86 @@
+"""Write pytest's assertion-rewritten bytecode of the test modules once, before a test run (``make bytecode``).
+
+pytest compiles each test module (``test_*.py``, ``conftest.py``) with its asserts rewritten, and keeps that
+code in ``__pycache__/NAME.cpython-311-pytest-VERSION.pyc`` — unless ``PYTHONDONTWRITEBYTECODE`` is set, as
+on this project's machines: then every pytest process rewrites every test module again when it collects
+(about 5.5 s of a core for the 79 modules; ``make test`` starts three such processes at the same moment,
+before any test runs). pytest reads such a file whatever that setting, and uses it only when the hash
+of its source matches (a checked hash-based pyc, PEP 552), so a stale one is never used.
+
+This writes those files with pytest's own functions, the way its import hook does (the rewrite of a
+run without ``enable_assertion_pass_hook``, which this project never sets), on every core;
+``tests/book/test_bytecode.py`` checks that they are byte for byte the files pytest writes itself.
+A module whose file is up to date is skipped; the files are written atomically.
+
+Usage: ``python scripts/rewrite_tests.py [FOLDER ...]`` (default ``tests``).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def modules(folders: list[Path]) -> list[Path]:
+    """The files pytest rewrites under ``folders``: its default ``python_files`` (``test_*.py``,
+    ``*_test.py``, the project sets no other) and ``conftest.py``."""
+    out: set[Path] = set()
+    for folder in folders:
+        for pattern in ("test_*.py", "*_test.py", "conftest.py"):
+            out.update(p for p in folder.rglob(pattern) if "__pycache__" not in p.parts)
+    return sorted(out)
+
+
+def _pyc(source: Path) -> Path:
+    from _pytest.assertion.rewrite import PYC_TAIL, get_cache_dir
+
+    return get_cache_dir(source) / (source.name[:-3] + PYC_TAIL)
+
+
+def write(source: Path) -> bool:
+    """Write the rewritten bytecode of ``source`` where pytest looks for it; False if it was up to date."""
+    from _pytest.assertion.rewrite import _read_pyc, _rewrite_test, _write_pyc_fp
+
+    pyc = _pyc(source)
+    if _read_pyc(source, pyc) is not None:
+        return False
+    source_hash, code = _rewrite_test(source, None)  # type: ignore[arg-type] - no config: pytest's defaults
+    pyc.parent.mkdir(exist_ok=True)
+    partial = pyc.with_name(f"{pyc.name}.{os.getpid()}")
+    try:
+        with open(partial, "wb") as f:
+            _write_pyc_fp(f, source_hash, code)
+        os.replace(partial, pyc)
+    finally:
+        partial.unlink(missing_ok=True)
+    return True
+
+
+def _write_all(sources: list[str]) -> int:
+    return sum(write(Path(s)) for s in sources)
+
+
+def main(argv: list[str]) -> int:
+    folders = [Path(a) for a in argv] or [ROOT / "tests"]
+    missing = [str(f) for f in folders if not f.is_dir()]
+    if missing:
+        print(f"rewrite_tests: no such folder: {', '.join(missing)}", file=sys.stderr)
+        return 2
+    files = [str(p) for p in modules(folders)]
+    jobs = max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1,
+                      len(files)))
+    if jobs == 1 or len(files) < 8:
+        _write_all(files)
+        return 0
+    chunks = [files[i::jobs] for i in range(jobs)]  # interleaved: the long modules spread over the cores
+    with ProcessPoolExecutor(jobs) as pool:
+        list(pool.map(_write_all, chunks))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
