@@ -26,11 +26,14 @@ export OPENBLAS_NUM_THREADS ?= 1
 # AVX2 versions, and the learners' long runs carry such a bit into other steps. The book's numbers are
 # the AVX2 loops' (on an AVX-512 machine they are the same with X86_V4 off, every glued value); NumPy
 # ignores the setting on a machine without AVX-512, where it is left empty. scripts/build_book.py sets
-# it too.
+# it too, and the virtualenv's kernel has it in its kernel spec (KERNEL_ENV), so that a chapter run in a
+# JupyterLab or a Voila started by hand gives the book's numbers as well.
+X86_V4 := $(shell for f in avx512f avx512cd avx512bw avx512dq avx512vl; do grep -qsw $$f /proc/cpuinfo || exit 0; done; echo X86_V4)
 ifeq ($(origin NPY_DISABLE_CPU_FEATURES),undefined)
-NPY_DISABLE_CPU_FEATURES := $(shell for f in avx512f avx512cd avx512bw avx512dq avx512vl; do grep -qsw $$f /proc/cpuinfo || exit 0; done; echo X86_V4)
+NPY_DISABLE_CPU_FEATURES := $(X86_V4)
 endif
 export NPY_DISABLE_CPU_FEATURES
+KERNEL_ENV := $(if $(X86_V4),--env NPY_DISABLE_CPU_FEATURES $(X86_V4))
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
@@ -44,7 +47,7 @@ $(STAMP): requirements.txt pyproject.toml
 	@log=$(VENV)/install.log; : > $$log; \
 	{ $(PY) -m pip install --upgrade pip && \
 	  $(PY) -m pip install -r requirements.txt && \
-	  $(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3"; } >> $$log 2>&1 \
+	  $(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3" $(KERNEL_ENV); } >> $$log 2>&1 \
 	|| { tail -n 60 $$log; echo "setup: FAILED (the whole log: $$log)"; exit 1; }
 	@touch $(STAMP)
 	@echo "setup: done"

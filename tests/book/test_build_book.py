@@ -515,6 +515,38 @@ def test_the_chapters_interpreters_compute_numpys_powers_as_the_c_library_does()
     assert out.stdout.split()[-1] == "0", out.stdout
 
 
+def test_the_virtualenvs_kernel_computes_numpys_powers_as_the_c_library_does_when_started_by_hand(
+        tmp_path: Path) -> None:
+    """A kernel started from the virtualenv's kernel spec, as a JupyterLab or Voila started by hand starts
+    it (an environment without the build's setting), runs NumPy's AVX2 loops too: the Makefile writes the
+    setting into the spec on a processor with AVX-512 (``KERNEL_ENV``)."""
+    from jupyter_client.kernelspec import KernelSpecManager
+    from jupyter_client.manager import KernelManager
+
+    specs = KernelSpecManager(kernel_dirs=[os.path.join(sys.prefix, "share", "jupyter", "kernels")])
+    if "python3" not in specs.find_kernel_specs():
+        pytest.skip(f"no python3 kernel spec in {sys.prefix} (the Makefile installs it)")
+    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    manager = KernelManager(kernel_name="python3", kernel_spec_manager=specs, transport="ipc",
+                            ip=str(tmp_path / "kernel"))  # sockets in a folder of the test's: nothing on TCP
+    manager.start_kernel(env=env)
+    try:
+        client = manager.client()
+        client.start_channels()
+        client.wait_for_ready(timeout=60)
+        printed: list[str] = []
+        reply = client.execute_interactive(
+            _POWERS, timeout=60,
+            output_hook=lambda m: printed.append(m["content"].get("text", "")) if m["msg_type"] == "stream" else None)
+        client.stop_channels()
+    finally:
+        manager.shutdown_kernel(now=True)
+    assert reply["content"]["status"] == "ok", reply["content"]
+    assert "".join(printed).split()[-1] == "0", (
+        f"{printed}: the kernel spec lacks NPY_DISABLE_CPU_FEATURES (a virtualenv made before the Makefile wrote "
+        "it: rm .venv/.installed; make test installs the spec again)")
+
+
 def test_a_chapter_runs_in_a_new_readers_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """``reader_home``: a chapter's panels save in the new home's sessions folder and show it as a
     reader's panel would, never the reader's own folder nor one named by the environment; afterwards
