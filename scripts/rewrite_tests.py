@@ -42,26 +42,46 @@ def _pyc(source: Path) -> Path:
 
 
 def write(source: Path) -> bool:
-    """Write the rewritten bytecode of ``source`` where pytest looks for it; False if it was up to date."""
+    """Write the rewritten bytecode of ``source`` where pytest looks for it; False if it was up to date
+    or cannot be written there (a read-only folder: pytest then rewrites the module itself, as it does
+    without this script)."""
     from _pytest.assertion.rewrite import _read_pyc, _rewrite_test, _write_pyc_fp
 
     pyc = _pyc(source)
     if _read_pyc(source, pyc) is not None:
         return False
     source_hash, code = _rewrite_test(source, None)  # type: ignore[arg-type] - no config: pytest's defaults
-    pyc.parent.mkdir(exist_ok=True)
     partial = pyc.with_name(f"{pyc.name}.{os.getpid()}")
     try:
+        pyc.parent.mkdir(exist_ok=True)
         with open(partial, "wb") as f:
             _write_pyc_fp(f, source_hash, code)
         os.replace(partial, pyc)
-    finally:
-        partial.unlink(missing_ok=True)
+    except OSError:
+        _remove(partial)
+        return False
     return True
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:  # its folder is not one: nothing was written
+        pass
 
 
 def _write_all(sources: list[str]) -> int:
     return sum(write(Path(s)) for s in sources)
+
+
+def _pytest_has_them() -> bool:
+    """Whether this pytest has the functions used here (they are internal: a later pytest may not)."""
+    try:
+        from _pytest.assertion import rewrite
+    except ImportError:
+        return False
+    return all(hasattr(rewrite, n) for n in ("_read_pyc", "_rewrite_test", "_write_pyc_fp", "PYC_TAIL",
+                                             "get_cache_dir"))
 
 
 def main(argv: list[str]) -> int:
@@ -70,6 +90,10 @@ def main(argv: list[str]) -> int:
     if missing:
         print(f"rewrite_tests: no such folder: {', '.join(missing)}", file=sys.stderr)
         return 2
+    if not _pytest_has_them():
+        print("rewrite_tests: this pytest lacks the functions it uses; skipped (each pytest process rewrites "
+              "the test modules itself, as before)", file=sys.stderr)
+        return 0
     files = [str(p) for p in modules(folders)]
     jobs = max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1,
                       len(files)))

@@ -124,3 +124,14 @@ def test_a_stale_file_is_written_again_and_a_fresh_one_skipped(folder: Path) -> 
 def test_a_missing_folder_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert load_script("rewrite_tests").main([str(tmp_path / "nowhere")]) == 2
     assert "no such folder" in capsys.readouterr().err
+
+
+def test_a_folder_it_cannot_write_is_left_to_pytest(folder: Path) -> None:
+    """Where the cache folder cannot be made (here a file is in its place; a read-only folder is alike,
+    except for root), the module is skipped and the others are written."""
+    tests = folder / "tests"
+    (tests / "__pycache__").write_text("not a folder")
+    assert load_script("rewrite_tests").main([str(tests)]) == 0
+    assert (tests / "__pycache__").read_text() == "not a folder"
+    assert [p.name.split(".")[0] for p in (tests / "inner" / "__pycache__").glob("*-pytest-*.pyc")] == ["test_two"]
+    assert not list(folder.rglob("*.pyc.*")), "a partial file left behind"
