@@ -7,6 +7,7 @@ strictly (``scripts/build_book.py --fast``).
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -55,8 +56,11 @@ def test_notebook_executes_fast(path: Path) -> None:
     EXECUTED.mkdir(parents=True, exist_ok=True)
     out = EXECUTED / path.name
     # as the book executes a chapter, whose kernel runs without AMD_FAST: only papermill's injected
-    # FAST = True makes the run small (sizes must derive from FAST after the parameters cell)
-    _build_book().execute_notebook(path, out, parameters={"FAST": True}, timeout=600)
+    # FAST = True makes the run small (sizes must derive from FAST after the parameters cell); and in a
+    # new reader's home, so that the FAST book's panels show the folder a reader's would
+    bb = _build_book()
+    with tempfile.TemporaryDirectory(prefix="amd-chapter-home-") as home, bb.reader_home(home):
+        bb.execute_notebook(path, out, parameters={"FAST": True}, timeout=600)
     errors = [o for c in _cells(out) if c["cell_type"] == "code" for o in c.get("outputs", [])
               if o.get("output_type") == "error"]
     assert not errors

@@ -24,6 +24,7 @@ import functools
 import http.server
 import os
 import threading
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -262,26 +263,57 @@ def _shot_name(page: str) -> str:
     return page.removesuffix(".html").replace("/", "__") + ".jpg"
 
 
+class _Requests:
+    """The tab's requests not answered yet (Playwright's ``request``, ``requestfinished`` and
+    ``requestfailed`` events)."""
+
+    def __init__(self) -> None:
+        self.open: dict[int, str] = {}
+
+    def started(self, request: object) -> None:
+        self.open[id(request)] = request.url  # type: ignore[attr-defined]
+
+    def ended(self, request: object) -> None:
+        self.open.pop(id(request), None)
+
+    def wait_until_answered(self, tab: object, timeout_ms: int = LOAD_MS) -> None:
+        """Return once every request of the tab has its answer (or its failure), else fail naming them."""
+        deadline = time.monotonic() + timeout_ms / 1000
+        while self.open:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"requests unanswered after {timeout_ms / 1000:.0f} s: {list(self.open.values())[:5]}")
+            tab.wait_for_timeout(20)  # type: ignore[attr-defined] - Playwright delivers the events meanwhile
+
+
 @pytest.mark.parametrize("page", PAGES)
 def test_page_as_a_reader_sees_it(page: str, server: str, window: _Window) -> None:
     problems: list[str] = []
     tab = window.open()
+    requests = _Requests()
     listeners = {
         "console": lambda m: problems.append(_console(m)) if _console(m) else None,
         "pageerror": lambda e: problems.append(f"uncaught: {e}"),
         "response": lambda r: problems.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None,
-        "requestfailed": lambda r: problems.append(f"request failed ({r.failure}): {r.url}"),
+        "request": requests.started,
+        "requestfinished": requests.ended,
+        "requestfailed": lambda r: (requests.ended(r), problems.append(f"request failed ({r.failure}): {r.url}")),
     }
     for event, listener in listeners.items():
         tab.on(event, listener)  # type: ignore[attr-defined]
     try:
+        # the conditions the page's late work ends on, not a fixed quiet time (Playwright's "networkidle"
+        # waits for 500 ms without a request): the requests made so far answered, MathJax's typesetting,
+        # the fonts and two frames, every widget of the page's state drawn (its scripts loaded), and
+        # again every request answered; then the layout is measured
         tab.goto(server + page, wait_until="load", timeout=LOAD_MS)
-        tab.wait_for_load_state("networkidle", timeout=LOAD_MS)
+        requests.wait_until_answered(tab)
         tab.evaluate(TYPESET_JS)
+        tab.evaluate(SETTLED_JS)
+        widgets = tab.evaluate(WIDGETS_JS)
+        requests.wait_until_answered(tab)
         tab.evaluate(SETTLED_JS)
         layout = tab.evaluate(OVERFLOW_JS, SLACK)
         unlabelled = tab.evaluate(UNLABELLED_AUDIO_JS)
-        widgets = tab.evaluate(WIDGETS_JS)
         durations = tab.evaluate(AUDIO_DURATIONS_JS)
         printed = tab.evaluate(STDERR_JS)
         wrapped = tab.evaluate(WRAPPED_TEXT_JS)
