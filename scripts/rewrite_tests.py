@@ -1,15 +1,15 @@
-"""Write pytest's assertion-rewritten bytecode of the test modules once, before a test run (``make bytecode``).
+"""Write pytest's assertion-rewritten bytecode of the test modules once, before a test run (``make test-bytecode``).
 
 pytest compiles each test module (``test_*.py``, ``conftest.py``) with its asserts rewritten, and keeps that
 code in ``__pycache__/NAME.cpython-311-pytest-VERSION.pyc`` — unless ``PYTHONDONTWRITEBYTECODE`` is set, as
 on this project's machines: then every pytest process rewrites every test module again when it collects
-(about 5.5 s of a core for the 79 modules; ``make test`` starts three such processes at the same moment,
+(about 3 s of a core for the 79 modules; ``make test`` starts three such processes at the same moment,
 before any test runs). pytest reads such a file whatever that setting, and uses it only when the hash
 of its source matches (a checked hash-based pyc, PEP 552), so a stale one is never used.
 
 This writes those files with pytest's own functions, the way its import hook does (the rewrite of a
 run without ``enable_assertion_pass_hook``, which this project never sets), on every core;
-``tests/book/test_bytecode.py`` checks that they are byte for byte the files pytest writes itself.
+``tests/book/test_bytecode.py`` checks that they hold the code pytest writes itself, and that pytest uses them.
 A module whose file is up to date is skipped; the files are written atomically.
 
 Usage: ``python scripts/rewrite_tests.py [FOLDER ...]`` (default ``tests``).
@@ -95,14 +95,12 @@ def main(argv: list[str]) -> int:
               "the test modules itself, as before)", file=sys.stderr)
         return 0
     files = [str(p) for p in modules(folders)]
-    jobs = max(1, min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1,
-                      len(files)))
-    if jobs == 1 or len(files) < 8:
+    jobs = min(len(os.sched_getaffinity(0)), len(files))
+    if jobs <= 1:
         _write_all(files)
         return 0
-    chunks = [files[i::jobs] for i in range(jobs)]  # interleaved: the long modules spread over the cores
-    with ProcessPoolExecutor(jobs) as pool:
-        list(pool.map(_write_all, chunks))
+    with ProcessPoolExecutor(jobs) as pool:  # interleaved chunks: the long modules spread over the cores
+        list(pool.map(_write_all, [files[i::jobs] for i in range(jobs)]))
     return 0
 
 
