@@ -65,7 +65,7 @@ bytecode: $(STAMP)
 
 # The same for pytest's own bytecode of the test modules, their asserts rewritten (scripts/rewrite_tests.py,
 # checked against pytest's by tests/book/test_bytecode.py): each pytest process would otherwise rewrite
-# all 79 modules when it collects, about 3 s of a core each, three processes at once at the start of
+# all the test modules (some 80) when it collects, about 3 s of a core each, three processes at once at the start of
 # `make test`; writing them once takes about 2.2 s of processor time, 1.0-1.4 s on 2 cores.
 test-bytecode: $(STAMP)
 	@$(PY) scripts/rewrite_tests.py tests

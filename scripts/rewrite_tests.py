@@ -3,7 +3,7 @@
 pytest compiles each test module (``test_*.py``, ``conftest.py``) with its asserts rewritten, and keeps that
 code in ``__pycache__/NAME.cpython-311-pytest-VERSION.pyc`` — unless ``PYTHONDONTWRITEBYTECODE`` is set, as
 on this project's machines: then every pytest process rewrites every test module again when it collects
-(about 3 s of a core for the 79 modules; ``make test`` starts three such processes at the same moment,
+(about 3 s of a core for the some 80 modules; ``make test`` starts three such processes at the same moment,
 before any test runs). pytest reads such a file whatever that setting, and uses it only when the hash
 of its source matches (a checked hash-based pyc, PEP 552), so a stale one is never used.
 
@@ -23,6 +23,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Fewer modules than this are written in this process: starting the workers would cost more.
+SERIAL_BELOW = 8
 
 
 def modules(folders: list[Path]) -> list[Path]:
@@ -96,7 +98,7 @@ def main(argv: list[str]) -> int:
         return 0
     files = [str(p) for p in modules(folders)]
     jobs = min(len(os.sched_getaffinity(0)), len(files))
-    if jobs <= 1:
+    if jobs <= 1 or len(files) < SERIAL_BELOW:
         _write_all(files)
         return 0
     with ProcessPoolExecutor(jobs) as pool:  # interleaved chunks: the long modules spread over the cores
