@@ -130,11 +130,20 @@ def _shared_fixtures(item: pytest.Item) -> set[str]:
 GROUPED = ("test_fit.py", "test_server.py", "test_browser.py", "test_registry.py")
 
 
+#: Tests that spend most of their time waiting (a release timeout, sleeps of the server's page-gone
+#: time), by the start of their node id: they share one process (with the tests of their fixtures'
+#: groups), one after the other, so that two of them never wait at the same time while a core idles
+#: (in one ``make test`` on 2 cores these two overlapped for about 20 s, with one core idle).
+WAITING = ("tests/app/test_server.py::test_a_full_app", "tests/app/test_browser_trust.py::test_a_third_tab")
+_WAITS = ("", "waiting")
+
+
 def _groups(items: list[pytest.Item]) -> dict[pytest.Item, str]:
     """The ``xdist_group`` of the tests of :data:`GROUPED` that use one of its module's fixtures
-    (tests whose fixtures overlap share a group: the fixtures' connected components); the module's
-    other tests go wherever a process is free (``test_fit.py``'s in-process fit need not wait for
-    the tests of its LocalCluster)."""
+    (tests whose fixtures overlap share a group: the fixtures' connected components) and of the tests
+    of :data:`WAITING` (one group, joined with their fixtures' groups); a module's other tests go
+    wherever a process is free (``test_fit.py``'s in-process fit need not wait for the tests of its
+    LocalCluster)."""
     parent: dict[tuple[str, str], tuple[str, str]] = {}
 
     def find(x: tuple[str, str]) -> tuple[str, str]:
@@ -144,18 +153,19 @@ def _groups(items: list[pytest.Item]) -> dict[pytest.Item, str]:
 
     used = {}
     for item in items:
-        if item.path.name not in GROUPED:
+        waits = item.nodeid.startswith(WAITING)
+        if item.path.name not in GROUPED and not waits:
             continue
         module = item.nodeid.split("::", 1)[0]
-        names = sorted(_shared_fixtures(item))
-        used[item] = [(module, n) for n in names]
+        names = sorted(_shared_fixtures(item)) if item.path.name in GROUPED else []
+        used[item] = [(module, n) for n in names] + ([_WAITS] if waits else [])
         for other in used[item][1:]:
             parent[find(other)] = find(used[item][0])
     groups = {}
     for item, nodes in used.items():
         if nodes:
             module, name = find(nodes[0])
-            groups[item] = f"{Path(module).stem}-{name}"
+            groups[item] = f"{Path(module).stem}-{name}" if module else name
     return groups
 
 
