@@ -211,11 +211,13 @@ def _src(html_value: str) -> str:
 
 def test_the_same_person_through_the_panel_keeps_every_vowel(tmp_path) -> None:
     """The panel of the app, in this process: the Praat person teaches /a e i o u/, each until kept and
-    then :data:`AFTER_KEPT_FULL` rewards; at least 80 % of those attempts sound right, per vowel."""
+    then :data:`AFTER_KEPT_FULL` rewards; at least 80 % of those attempts sound right, per vowel. (Without
+    the chart and the autosave, which change no attempt: the robot's file after every reward, which
+    the browser test above reloads and continues, was 40 % of this test's time.)"""
     from amd.app.robot_panel import RobotPanel, speak_target
 
     person = PraatPerson(seed=1)
-    panel = RobotPanel(seed=1, folder=tmp_path, knows=False)
+    panel = RobotPanel(seed=1, folder=tmp_path, knows=False, autosave=False)
     before = None
     results = {}
     for v in VOWELS:
