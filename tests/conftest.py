@@ -153,11 +153,11 @@ def _groups(items: list[pytest.Item]) -> dict[pytest.Item, str]:
 
     used = {}
     for item in items:
-        waits = item.nodeid.startswith(WAITING)
-        if item.path.name not in GROUPED and not waits:
+        grouped, waits = item.path.name in GROUPED, item.nodeid.startswith(WAITING)
+        if not (grouped or waits):
             continue
         module = item.nodeid.split("::", 1)[0]
-        names = sorted(_shared_fixtures(item)) if item.path.name in GROUPED else []
+        names = sorted(_shared_fixtures(item)) if grouped else []
         used[item] = [(module, n) for n in names] + ([_WAITS] if waits else [])
         for other in used[item][1:]:
             parent[find(other)] = find(used[item][0])

@@ -211,9 +211,9 @@ def _src(html_value: str) -> str:
 
 def test_the_same_person_through_the_panel_keeps_every_vowel(tmp_path) -> None:
     """The panel of the app, in this process: the Praat person teaches /a e i o u/, each until kept and
-    then :data:`AFTER_KEPT_FULL` rewards; at least 80 % of those attempts sound right, per vowel. (Without
-    the chart and the autosave, which change no attempt: the robot's file after every reward, which
-    the browser test above reloads and continues, was 40 % of this test's time.)"""
+    then :data:`AFTER_KEPT_FULL` rewards; at least 80 % of those attempts sound right, per vowel. The panel
+    draws no chart and does not autosave: neither changes an attempt, and writing the robot's file after
+    every reward was 40 % of this test's time (the browser test above autosaves, reloads and continues)."""
     from amd.app.robot_panel import RobotPanel, speak_target
 
     person = PraatPerson(seed=1)
